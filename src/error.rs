@@ -1,0 +1,103 @@
+//! The crate's one error type.
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// Where in a system file something went wrong: the file, the TOML key (dotted, e.g.
+/// `dynamics.x2`) and, for expressions, the 1-based character column inside the string.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Location {
+    /// The system file as the user named it.
+    pub file: PathBuf,
+    /// The dotted TOML key, when the problem belongs to one.
+    pub key: Option<String>,
+    /// The 1-based column inside the key's expression string, for expression errors.
+    pub column: Option<usize>,
+}
+
+impl Location {
+    /// A location for a whole file.
+    pub fn file(file: impl Into<PathBuf>) -> Location {
+        Location { file: file.into(), key: None, column: None }
+    }
+
+    /// A location for a key of a file.
+    pub fn key(file: impl Into<PathBuf>, key: impl Into<String>) -> Location {
+        Location { file: file.into(), key: Some(key.into()), column: None }
+    }
+
+    /// The same location at `column` of the key's expression.
+    pub fn at_column(mut self, column: usize) -> Location {
+        self.column = Some(column);
+        self
+    }
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(k) = &self.key {
+            write!(f, ": {k}")?;
+        }
+        if let Some(c) = self.column {
+            write!(f, ", column {c}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Everything that can go wrong, each variant naming what failed and where.
+///
+/// `Display` is one lowercase line without a trailing period, followed by an indented
+/// `hint:` line when there is an actionable hint.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The system file could not be read.
+    #[error("{}: cannot read the file: {source}", file.display())]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An output file could not be written.
+    #[error("{}: cannot write the file: {source}", file.display())]
+    Write {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The system file (or a design request) is invalid: the message says what is wrong,
+    /// the location where.
+    #[error("{location}: {message}{}", hint.as_ref().map(|h| format!("\n  hint: {h}")).unwrap_or_default())]
+    Invalid {
+        /// Where the problem is.
+        location: Location,
+        /// What is wrong, lowercase, no trailing period.
+        message: String,
+        /// What to do about it, when there is something specific.
+        hint: Option<String>,
+    },
+    /// An internal invariant failed (for instance a derived law whose certificate does not
+    /// hold). This is a bug in baclns-codegen, never a problem of the input.
+    #[error("internal error (please report it): {0}")]
+    Internal(String),
+}
+
+impl Error {
+    /// An [`Error::Invalid`] without a hint.
+    pub fn invalid(location: Location, message: impl Into<String>) -> Error {
+        Error::Invalid { location, message: message.into(), hint: None }
+    }
+
+    /// An [`Error::Invalid`] with a hint.
+    pub fn invalid_hint(location: Location, message: impl Into<String>, hint: impl Into<String>) -> Error {
+        Error::Invalid { location, message: message.into(), hint: Some(hint.into()) }
+    }
+}
+
+/// The crate's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,935 @@
+//! The symbolic core: a hash-consed arena of canonical expressions.
+//!
+//! Every expression lives in a [`Pool`] and is named by an [`ExprId`]. Constructors
+//! ([`Pool::add`], [`Pool::mul`], [`Pool::pow`], [`Pool::call`], …) canonicalise cheaply
+//! as they build, so that structurally equal expressions — and the common equal forms
+//! `x*x` / `x^2`, `y + x` / `x + y`, `2*x - x` / `x` — share one id:
+//!
+//! * sums and products are flattened, their operands sorted by a total structural order
+//!   ([`Pool::cmp_structural`]) that never depends on ids or hashes;
+//! * exact rational constants are folded, like terms collected (`2*x + 3*x = 5*x`) and
+//!   like factors merged (`x*x^2 = x^3`);
+//! * `x^1 = x`, `x^0 = 1`, `0*x = 0`, `(x^a)^k = x^(a*k)` and `(x*y)^k = x^k*y^k` for
+//!   integer `k`, `exp(a)^b = exp(a*b)`, `sqrt(x) = x^(1/2)`, `e = exp(1)`;
+//! * odd functions pull a negative sign out of their argument, even ones drop it.
+//!
+//! Deeper work is in the submodules: [`diff`] (derivatives), [`expand`] (sum-of-products
+//! normal form and the exact zero test), [`eval`] (f64 evaluation), [`parse`] and
+//! [`print`] (the system-file grammar and LaTeX).
+
+pub mod diff;
+pub mod eval;
+pub mod expand;
+pub mod parse;
+pub mod print;
+
+use std::cmp::Ordering;
+use std::collections::HashMap;
+use std::fmt;
+use std::ops::Index;
+
+use num_bigint::BigInt;
+use num_integer::Roots;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+
+/// Exact, arbitrary-precision rational numbers: every constant in an expression is one.
+pub type Rational = num_rational::BigRational;
+
+/// The name of an expression node inside its [`Pool`].
+///
+/// Ids are dense indices into the pool's node vector. Because a node can only be added
+/// after its children, a child's id is always smaller than its parent's; iterating ids in
+/// ascending order therefore visits children before parents (the arena is topologically
+/// sorted), which lets every traversal here be a loop instead of a recursion.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub struct ExprId(u32);
+
+impl ExprId {
+    /// The dense index of this id in its pool.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// An interned symbol name (state, input, parameter, gain, `t`, reference component).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub struct SymId(u32);
+
+impl SymId {
+    /// The dense index of this symbol in its pool.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// The functions of the system-file grammar that stay functions in the arena.
+///
+/// `sqrt(a)` and `pow(a, b)` are not here: they become powers (`a^(1/2)`, `a^b`).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
+pub enum Func {
+    /// sine
+    Sin,
+    /// cosine
+    Cos,
+    /// tangent
+    Tan,
+    /// arcsine
+    Asin,
+    /// arccosine
+    Acos,
+    /// arctangent
+    Atan,
+    /// hyperbolic sine
+    Sinh,
+    /// hyperbolic cosine
+    Cosh,
+    /// hyperbolic tangent
+    Tanh,
+    /// natural exponential
+    Exp,
+    /// natural logarithm
+    Log,
+    /// absolute value (not smooth)
+    Abs,
+    /// sign function, -1, 0 or 1 (not smooth)
+    Sign,
+    /// two-argument arctangent `atan2(y, x)`
+    Atan2,
+    /// minimum of two values (not smooth)
+    Min,
+    /// maximum of two values (not smooth)
+    Max,
+}
+
+impl Func {
+    /// Every function, in the order of the spec's grammar.
+    pub const ALL: [Func; 16] = [
+        Func::Sin,
+        Func::Cos,
+        Func::Tan,
+        Func::Asin,
+        Func::Acos,
+        Func::Atan,
+        Func::Sinh,
+        Func::Cosh,
+        Func::Tanh,
+        Func::Exp,
+        Func::Log,
+        Func::Abs,
+        Func::Sign,
+        Func::Atan2,
+        Func::Min,
+        Func::Max,
+    ];
+
+    /// The name used in the system-file grammar.
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Asin => "asin",
+            Func::Acos => "acos",
+            Func::Atan => "atan",
+            Func::Sinh => "sinh",
+            Func::Cosh => "cosh",
+            Func::Tanh => "tanh",
+            Func::Exp => "exp",
+            Func::Log => "log",
+            Func::Abs => "abs",
+            Func::Sign => "sign",
+            Func::Atan2 => "atan2",
+            Func::Min => "min",
+            Func::Max => "max",
+        }
+    }
+
+    /// Looks a function up by its grammar name (`sqrt` and `pow` are handled by the parser).
+    pub fn from_name(name: &str) -> Option<Func> {
+        Func::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// How many arguments the function takes.
+    pub fn arity(self) -> usize {
+        match self {
+            Func::Atan2 | Func::Min | Func::Max => 2,
+            _ => 1,
+        }
+    }
+
+    /// Whether the function is smooth wherever it is defined; the non-smooth ones cannot be
+    /// differentiated by a design.
+    pub fn is_smooth(self) -> bool {
+        !matches!(self, Func::Abs | Func::Sign | Func::Min | Func::Max)
+    }
+}
+
+/// One node of the arena. Operands of [`Node::Add`] and [`Node::Mul`] are sorted and, for
+/// products, a numeric coefficient (never 0 or 1) comes first.
+#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+pub enum Node {
+    /// An exact rational constant.
+    Num(Rational),
+    /// The constant π.
+    Pi,
+    /// A named symbol.
+    Sym(SymId),
+    /// A sum of at least two terms, at most one of them numeric (and then first).
+    Add(Box<[ExprId]>),
+    /// A product of at least two factors, at most one of them numeric (and then first).
+    Mul(Box<[ExprId]>),
+    /// `base ^ exponent`.
+    Pow(ExprId, ExprId),
+    /// A function call with its arguments.
+    Call(Func, Box<[ExprId]>),
+}
+
+/// The arena of canonical expressions.
+///
+/// # Invariants
+/// * hash-consing: `add_node` returns the existing id for a node equal to one already in
+///   the pool, so structural equality of canonical expressions is id equality;
+/// * topological order: every child id is smaller than its parent's id (checked with
+///   `debug_assert!` when a node is added).
+#[derive(Default, Clone)]
+pub struct Pool {
+    nodes: Vec<Node>,
+    memo: HashMap<Node, ExprId>,
+    names: Vec<String>,
+    by_name: HashMap<String, SymId>,
+    diff_memo: HashMap<(ExprId, SymId), ExprId>,
+    expand_memo: HashMap<ExprId, ExprId>,
+}
+
+impl Index<ExprId> for Pool {
+    type Output = Node;
+    fn index(&self, id: ExprId) -> &Node {
+        &self.nodes[id.index()]
+    }
+}
+
+fn rat(n: i64) -> Rational {
+    Rational::from_integer(BigInt::from(n))
+}
+
+impl Pool {
+    /// An empty pool.
+    pub fn new() -> Pool {
+        Pool::default()
+    }
+
+    /// How many distinct nodes the pool holds.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether the pool holds no node yet.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Adds `node` as it is (it must already be canonical) and returns its id, or the id of
+    /// the equal node already present.
+    fn add_node(&mut self, node: Node) -> ExprId {
+        if let Some(&id) = self.memo.get(&node) {
+            return id;
+        }
+        let id = ExprId(u32::try_from(self.nodes.len()).expect("expression pool exceeds 2^32 nodes"));
+        debug_assert!(
+            node_children(&node).iter().all(|c| *c < id),
+            "children must be added before their parent"
+        );
+        self.nodes.push(node.clone());
+        self.memo.insert(node, id);
+        id
+    }
+
+    // ----- leaves -------------------------------------------------------------------
+
+    /// Interns a symbol name.
+    pub fn symbol(&mut self, name: &str) -> SymId {
+        if let Some(&s) = self.by_name.get(name) {
+            return s;
+        }
+        let s = SymId(u32::try_from(self.names.len()).expect("more than 2^32 symbols"));
+        self.names.push(name.to_string());
+        self.by_name.insert(name.to_string(), s);
+        s
+    }
+
+    /// Looks up an already interned symbol.
+    pub fn lookup_symbol(&self, name: &str) -> Option<SymId> {
+        self.by_name.get(name).copied()
+    }
+
+    /// The name of an interned symbol.
+    pub fn name(&self, s: SymId) -> &str {
+        &self.names[s.index()]
+    }
+
+    /// How many symbols have been interned.
+    pub fn symbol_count(&self) -> usize {
+        self.names.len()
+    }
+
+    /// The expression consisting of the symbol `s`.
+    pub fn sym(&mut self, s: SymId) -> ExprId {
+        self.add_node(Node::Sym(s))
+    }
+
+    /// The expression consisting of the symbol named `name` (interned if new).
+    pub fn var(&mut self, name: &str) -> ExprId {
+        let s = self.symbol(name);
+        self.sym(s)
+    }
+
+    /// An exact rational constant.
+    pub fn num(&mut self, value: Rational) -> ExprId {
+        self.add_node(Node::Num(value))
+    }
+
+    /// An integer constant.
+    pub fn int(&mut self, value: i64) -> ExprId {
+        self.num(rat(value))
+    }
+
+    /// The constant `p/q`.
+    ///
+    /// # Panics
+    /// When `q == 0`.
+    pub fn frac(&mut self, p: i64, q: i64) -> ExprId {
+        self.num(Rational::new(BigInt::from(p), BigInt::from(q)))
+    }
+
+    /// The constant 0.
+    pub fn zero(&mut self) -> ExprId {
+        self.int(0)
+    }
+
+    /// The constant 1.
+    pub fn one(&mut self) -> ExprId {
+        self.int(1)
+    }
+
+    /// The constant π.
+    pub fn pi(&mut self) -> ExprId {
+        self.add_node(Node::Pi)
+    }
+
+    /// The constant e, represented as `exp(1)`.
+    pub fn e(&mut self) -> ExprId {
+        let one = self.one();
+        self.call(Func::Exp, &[one])
+    }
+
+    /// The numeric value of `id` if it is a constant node.
+    pub fn as_num(&self, id: ExprId) -> Option<&Rational> {
+        match &self[id] {
+            Node::Num(r) => Some(r),
+            _ => None,
+        }
+    }
+
+    /// Whether `id` is the constant 0.
+    pub fn is_zero(&self, id: ExprId) -> bool {
+        self.as_num(id).is_some_and(|r| r.is_zero())
+    }
+
+    /// Whether `id` is the constant 1.
+    pub fn is_one(&self, id: ExprId) -> bool {
+        self.as_num(id).is_some_and(|r| r.is_one())
+    }
+
+    // ----- arithmetic ---------------------------------------------------------------
+
+    /// `a + b`.
+    pub fn add2(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        self.add(&[a, b])
+    }
+
+    /// `a - b`.
+    pub fn sub(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let nb = self.neg(b);
+        self.add(&[a, nb])
+    }
+
+    /// `-a`.
+    pub fn neg(&mut self, a: ExprId) -> ExprId {
+        let m1 = self.int(-1);
+        self.mul(&[m1, a])
+    }
+
+    /// `a * b`.
+    pub fn mul2(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        self.mul(&[a, b])
+    }
+
+    /// `a / b`, as `a * b^-1`.
+    pub fn div(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let inv = self.recip(b);
+        self.mul(&[a, inv])
+    }
+
+    /// `1 / a`, as `a^-1`.
+    pub fn recip(&mut self, a: ExprId) -> ExprId {
+        let m1 = self.int(-1);
+        self.pow(a, m1)
+    }
+
+    /// `a^k` for an integer `k`.
+    pub fn powi(&mut self, a: ExprId, k: i64) -> ExprId {
+        let k = self.int(k);
+        self.pow(a, k)
+    }
+
+    /// `c * a` for a rational `c`.
+    pub fn scale(&mut self, c: Rational, a: ExprId) -> ExprId {
+        let c = self.num(c);
+        self.mul(&[c, a])
+    }
+
+    /// Splits a term into its rational coefficient and the rest (`3*x*y` → `(3, x*y)`).
+    pub fn split_coeff(&mut self, id: ExprId) -> (Rational, ExprId) {
+        match &self[id] {
+            Node::Num(r) => {
+                let r = r.clone();
+                (r, self.one())
+            }
+            Node::Mul(fs) => match &self[fs[0]] {
+                Node::Num(c) => {
+                    let c = c.clone();
+                    let rest: Vec<ExprId> = fs[1..].to_vec();
+                    let rest = if rest.len() == 1 {
+                        rest[0]
+                    } else {
+                        self.add_node(Node::Mul(rest.into_boxed_slice()))
+                    };
+                    (c, rest)
+                }
+                _ => (Rational::one(), id),
+            },
+            _ => (Rational::one(), id),
+        }
+    }
+
+    /// Builds `c * rest` from a coefficient and a coefficient-free canonical term without
+    /// re-canonicalising (the same node [`Pool::mul`] would build).
+    fn with_coeff(&mut self, c: Rational, rest: ExprId) -> ExprId {
+        if c.is_zero() {
+            return self.zero();
+        }
+        if self.is_one(rest) {
+            return self.num(c);
+        }
+        if c.is_one() {
+            return rest;
+        }
+        let cid = self.num(c);
+        let mut fs = vec![cid];
+        match &self[rest] {
+            Node::Mul(rs) => fs.extend_from_slice(rs),
+            _ => fs.push(rest),
+        }
+        self.add_node(Node::Mul(fs.into_boxed_slice()))
+    }
+
+    /// The canonical sum of `terms`.
+    pub fn add(&mut self, terms: &[ExprId]) -> ExprId {
+        // Flatten and split every term into (coefficient, rest).
+        let mut constant = Rational::zero();
+        let mut parts: Vec<(ExprId, Rational)> = Vec::with_capacity(terms.len());
+        let mut stack: Vec<ExprId> = terms.iter().rev().copied().collect();
+        while let Some(t) = stack.pop() {
+            match &self[t] {
+                Node::Num(r) => constant += r,
+                Node::Add(xs) => stack.extend(xs.iter().rev()),
+                _ => {
+                    let (c, rest) = self.split_coeff(t);
+                    parts.push((rest, c));
+                }
+            }
+        }
+        // Collect like terms: sorting by id groups equal rests; the final order is structural.
+        parts.sort_by_key(|p| p.0);
+        let mut merged: Vec<(ExprId, Rational)> = Vec::with_capacity(parts.len());
+        for (rest, c) in parts {
+            match merged.last_mut() {
+                Some((r, acc)) if *r == rest => *acc += c,
+                _ => merged.push((rest, c)),
+            }
+        }
+        let mut out: Vec<ExprId> = Vec::with_capacity(merged.len() + 1);
+        for (rest, c) in merged {
+            if !c.is_zero() {
+                out.push(self.with_coeff(c, rest));
+            }
+        }
+        out.sort_by(|a, b| self.cmp_structural(*a, *b));
+        if !constant.is_zero() {
+            out.insert(0, self.num(constant));
+        }
+        match out.len() {
+            0 => self.zero(),
+            1 => out[0],
+            _ => self.add_node(Node::Add(out.into_boxed_slice())),
+        }
+    }
+
+    /// Splits a factor into base and exponent (`x^3` → `(x, 3)`, `y` → `(y, 1)`).
+    fn split_pow(&mut self, id: ExprId) -> (ExprId, ExprId) {
+        match &self[id] {
+            Node::Pow(b, e) => (*b, *e),
+            _ => (id, self.one()),
+        }
+    }
+
+    /// The canonical product of `factors`.
+    pub fn mul(&mut self, factors: &[ExprId]) -> ExprId {
+        let mut coeff = Rational::one();
+        let mut parts: Vec<(ExprId, ExprId)> = Vec::with_capacity(factors.len());
+        let mut stack: Vec<ExprId> = factors.iter().rev().copied().collect();
+        while let Some(f) = stack.pop() {
+            match &self[f] {
+                Node::Num(r) => {
+                    if r.is_zero() {
+                        return self.zero();
+                    }
+                    coeff *= r;
+                }
+                Node::Mul(xs) => stack.extend(xs.iter().rev()),
+                _ => {
+                    let be = self.split_pow(f);
+                    parts.push(be);
+                }
+            }
+        }
+        parts.sort_by_key(|p| p.0);
+        let mut merged: Vec<(ExprId, Vec<ExprId>)> = Vec::with_capacity(parts.len());
+        for (b, e) in parts {
+            match merged.last_mut() {
+                Some((mb, es)) if *mb == b => es.push(e),
+                _ => merged.push((b, vec![e])),
+            }
+        }
+        let mut out: Vec<ExprId> = Vec::with_capacity(merged.len());
+        let mut needs_refold = false;
+        for (b, es) in merged {
+            let f = if es.len() == 1 {
+                // The factor was canonical already; rebuild it only if it was a bare base.
+                if self.is_one(es[0]) {
+                    b
+                } else {
+                    self.add_node(Node::Pow(b, es[0]))
+                }
+            } else {
+                let e = self.add(&es);
+                let f = self.pow(b, e);
+                if matches!(self[f], Node::Num(_) | Node::Mul(_)) {
+                    needs_refold = true;
+                }
+                f
+            };
+            if !self.is_one(f) {
+                out.push(f);
+            }
+        }
+        if needs_refold {
+            // A merge produced a constant or a product (e.g. sqrt(2)*sqrt(2) = 2): fold again.
+            let c = self.num(coeff);
+            out.push(c);
+            return self.mul(&out);
+        }
+        if coeff.is_zero() {
+            return self.zero();
+        }
+        out.sort_by(|a, b| self.cmp_factor(*a, *b));
+        if !coeff.is_one() {
+            out.insert(0, self.num(coeff));
+        }
+        match out.len() {
+            0 => self.one(),
+            1 => out[0],
+            _ => self.add_node(Node::Mul(out.into_boxed_slice())),
+        }
+    }
+
+    /// The canonical power `base ^ exponent`.
+    pub fn pow(&mut self, base: ExprId, exponent: ExprId) -> ExprId {
+        if self.is_zero(exponent) {
+            return self.one();
+        }
+        if self.is_one(exponent) {
+            return base;
+        }
+        if self.is_one(base) {
+            return self.one();
+        }
+        let int_exp: Option<BigInt> = self
+            .as_num(exponent)
+            .filter(|r| r.is_integer())
+            .map(|r| r.to_integer());
+        if let (Some(b), Some(r)) = (self.as_num(base).cloned(), self.as_num(exponent).cloned()) {
+            if b.is_zero() {
+                if r.is_positive() {
+                    return self.zero();
+                }
+                // 0 to a negative power: kept unevaluated (it evaluates to inf).
+                return self.add_node(Node::Pow(base, exponent));
+            }
+            if let Some(v) = rational_pow(&b, &r) {
+                return self.num(v);
+            }
+            // Pull out the sign and integer part of a rational exponent: 2^(3/2) = 2*2^(1/2).
+            if !r.is_integer() && b.is_positive() {
+                let fl = r.floor();
+                if !fl.is_zero() {
+                    let frac_part = &r - &fl;
+                    let whole = rational_pow(&b, &fl).expect("integer powers of nonzero rationals fold");
+                    let fp = self.num(frac_part);
+                    let rest = self.add_node(Node::Pow(base, fp));
+                    let w = self.num(whole);
+                    return self.mul(&[w, rest]);
+                }
+            }
+            return self.add_node(Node::Pow(base, exponent));
+        }
+        match self[base].clone() {
+            Node::Pow(b, e) if int_exp.is_some() => {
+                let ne = self.mul(&[e, exponent]);
+                return self.pow(b, ne);
+            }
+            Node::Mul(fs) if int_exp.is_some() => {
+                let ps: Vec<ExprId> = fs.iter().map(|&f| self.pow(f, exponent)).collect();
+                return self.mul(&ps);
+            }
+            Node::Call(Func::Exp, args) => {
+                let ne = self.mul(&[args[0], exponent]);
+                return self.call(Func::Exp, &[ne]);
+            }
+            _ => {}
+        }
+        self.add_node(Node::Pow(base, exponent))
+    }
+
+    /// `sqrt(a)`, as `a^(1/2)`.
+    pub fn sqrt(&mut self, a: ExprId) -> ExprId {
+        let h = self.frac(1, 2);
+        self.pow(a, h)
+    }
+
+    /// Whether the expression's leading coefficient is negative (`-x`, `-2*x*y`, `-3`).
+    fn has_negative_sign(&self, id: ExprId) -> bool {
+        match &self[id] {
+            Node::Num(r) => r.is_negative(),
+            Node::Mul(fs) => matches!(&self[fs[0]], Node::Num(r) if r.is_negative()),
+            _ => false,
+        }
+    }
+
+    /// The canonical function call `f(args)`.
+    ///
+    /// # Panics
+    /// When `args.len()` differs from `f.arity()` (the parser checks arity first).
+    pub fn call(&mut self, f: Func, args: &[ExprId]) -> ExprId {
+        assert_eq!(args.len(), f.arity(), "{} takes {} argument(s)", f.name(), f.arity());
+        let a = args[0];
+        if args.len() == 1 {
+            if let Some(v) = self.as_num(a).cloned() {
+                if let Some(folded) = fold_call(f, &v) {
+                    return self.num(folded);
+                }
+            }
+            let odd = matches!(
+                f,
+                Func::Sin | Func::Tan | Func::Asin | Func::Atan | Func::Sinh | Func::Tanh | Func::Sign
+            );
+            let even = matches!(f, Func::Cos | Func::Cosh | Func::Abs);
+            if (odd || even) && self.has_negative_sign(a) {
+                let na = self.neg(a);
+                let inner = self.call(f, &[na]);
+                return if odd { self.neg(inner) } else { inner };
+            }
+            if f == Func::Log {
+                if let Node::Call(Func::Exp, inner) = &self[a] {
+                    return inner[0];
+                }
+            }
+        } else {
+            let b = args[1];
+            if let (Some(x), Some(y)) = (self.as_num(a).cloned(), self.as_num(b).cloned()) {
+                match f {
+                    Func::Min => return self.num(x.min(y)),
+                    Func::Max => return self.num(x.max(y)),
+                    _ => {}
+                }
+            }
+            if matches!(f, Func::Min | Func::Max) && a == b {
+                return a;
+            }
+            if f == Func::Atan2 && self.is_zero(a) && self.as_num(b).is_some_and(|r| r.is_positive()) {
+                return self.zero();
+            }
+        }
+        let node = Node::Call(f, args.to_vec().into_boxed_slice());
+        self.add_node(node)
+    }
+
+    // ----- order ----------------------------------------------------------------------
+
+    fn rank(&self, id: ExprId) -> u8 {
+        match &self[id] {
+            Node::Num(_) => 0,
+            Node::Pi => 1,
+            Node::Sym(_) => 2,
+            Node::Call(..) => 3,
+            Node::Pow(..) => 4,
+            Node::Mul(_) => 5,
+            Node::Add(_) => 6,
+        }
+    }
+
+    /// The total structural order used to sort operands. It depends only on the structure of
+    /// the two expressions (symbol names compared in natural order, `x2 < x10`), never on ids
+    /// or hashes, so canonical forms and everything printed from them are independent of the
+    /// order in which expressions were built.
+    pub fn cmp_structural(&self, a: ExprId, b: ExprId) -> Ordering {
+        if a == b {
+            return Ordering::Equal;
+        }
+        let (ra, rb) = (self.rank(a), self.rank(b));
+        if ra != rb {
+            return ra.cmp(&rb);
+        }
+        match (&self[a], &self[b]) {
+            (Node::Num(x), Node::Num(y)) => x.cmp(y),
+            (Node::Sym(x), Node::Sym(y)) => natural_cmp(self.name(*x), self.name(*y)),
+            (Node::Call(f, xs), Node::Call(g, ys)) => f.cmp(g).then_with(|| self.cmp_lists(xs, ys)),
+            (Node::Pow(b1, e1), Node::Pow(b2, e2)) => self
+                .cmp_structural(*b1, *b2)
+                .then_with(|| self.cmp_structural(*e1, *e2)),
+            (Node::Mul(xs), Node::Mul(ys)) | (Node::Add(xs), Node::Add(ys)) => self.cmp_lists(xs, ys),
+            _ => unreachable!("equal ranks imply equal node kinds"),
+        }
+    }
+
+    fn cmp_lists(&self, xs: &[ExprId], ys: &[ExprId]) -> Ordering {
+        for (x, y) in xs.iter().zip(ys) {
+            let o = self.cmp_structural(*x, *y);
+            if o != Ordering::Equal {
+                return o;
+            }
+        }
+        xs.len().cmp(&ys.len())
+    }
+
+    /// Order of factors inside a product: by base, then exponent, so `k1*x1^2*x2` reads
+    /// naturally.
+    fn cmp_factor(&self, a: ExprId, b: ExprId) -> Ordering {
+        let split = |id: ExprId| match &self[id] {
+            Node::Pow(b, e) => (*b, Some(*e)),
+            _ => (id, None),
+        };
+        let ((b1, e1), (b2, e2)) = (split(a), split(b));
+        self.cmp_structural(b1, b2).then_with(|| match (e1, e2) {
+            (None, None) => Ordering::Equal,
+            (None, Some(_)) => Ordering::Less,
+            (Some(_), None) => Ordering::Greater,
+            (Some(x), Some(y)) => self.cmp_structural(x, y),
+        })
+    }
+
+    // ----- traversal ------------------------------------------------------------------
+
+    /// The children of a node, in operand order.
+    pub fn children(&self, id: ExprId) -> Kids<'_> {
+        node_children(&self[id])
+    }
+
+    /// Every node reachable from `roots`, in ascending id order (children first).
+    pub fn reachable(&self, roots: &[ExprId]) -> Vec<ExprId> {
+        let mut seen = vec![false; self.nodes.len()];
+        let mut stack: Vec<ExprId> = roots.to_vec();
+        let mut out = Vec::new();
+        while let Some(id) = stack.pop() {
+            if std::mem::replace(&mut seen[id.index()], true) {
+                continue;
+            }
+            out.push(id);
+            stack.extend_from_slice(&self.children(id));
+        }
+        out.sort_unstable();
+        out
+    }
+
+    /// The number of distinct nodes reachable from `roots` (the DAG size).
+    pub fn dag_size(&self, roots: &[ExprId]) -> usize {
+        self.reachable(roots).len()
+    }
+
+    /// The symbols that occur in `id`, sorted by natural name order.
+    pub fn free_symbols(&self, id: ExprId) -> Vec<SymId> {
+        let mut syms: Vec<SymId> = self
+            .reachable(&[id])
+            .into_iter()
+            .filter_map(|n| match self[n] {
+                Node::Sym(s) => Some(s),
+                _ => None,
+            })
+            .collect();
+        syms.sort_by(|a, b| natural_cmp(self.name(*a), self.name(*b)));
+        syms.dedup();
+        syms
+    }
+
+    /// Whether `id` depends on the symbol `s`.
+    pub fn depends_on(&self, id: ExprId, s: SymId) -> bool {
+        self.reachable(&[id]).into_iter().any(|n| self[n] == Node::Sym(s))
+    }
+
+    /// The function calls (with their arguments) occurring in `id` in ascending id order.
+    pub fn calls_in(&self, id: ExprId) -> Vec<ExprId> {
+        self.reachable(&[id])
+            .into_iter()
+            .filter(|n| matches!(self[*n], Node::Call(..)))
+            .collect()
+    }
+
+    /// Replaces symbols by expressions everywhere in `id` (simultaneously).
+    pub fn substitute(&mut self, id: ExprId, map: &[(SymId, ExprId)]) -> ExprId {
+        self.substitute_many(&[id], map)[0]
+    }
+
+    /// [`Pool::substitute`] for several roots at once, sharing the work on common nodes.
+    pub fn substitute_many(&mut self, roots: &[ExprId], map: &[(SymId, ExprId)]) -> Vec<ExprId> {
+        let order = self.reachable(roots);
+        let mut new: HashMap<ExprId, ExprId> = HashMap::with_capacity(order.len());
+        for id in order {
+            let node = self[id].clone();
+            let r = match node {
+                Node::Sym(s) => map.iter().find(|(k, _)| *k == s).map_or(id, |(_, v)| *v),
+                Node::Num(_) | Node::Pi => id,
+                Node::Add(xs) => {
+                    let ys: Vec<ExprId> = xs.iter().map(|x| new[x]).collect();
+                    if ys[..] == xs[..] { id } else { self.add(&ys) }
+                }
+                Node::Mul(xs) => {
+                    let ys: Vec<ExprId> = xs.iter().map(|x| new[x]).collect();
+                    if ys[..] == xs[..] { id } else { self.mul(&ys) }
+                }
+                Node::Pow(b, e) => {
+                    let (nb, ne) = (new[&b], new[&e]);
+                    if nb == b && ne == e { id } else { self.pow(nb, ne) }
+                }
+                Node::Call(f, xs) => {
+                    let ys: Vec<ExprId> = xs.iter().map(|x| new[x]).collect();
+                    if ys[..] == xs[..] { id } else { self.call(f, &ys) }
+                }
+            };
+            new.insert(id, r);
+        }
+        roots.iter().map(|r| new[r]).collect()
+    }
+}
+
+/// The children of a node, borrowed or (for a power) copied into a pair.
+pub enum Kids<'a> {
+    /// The operands of a sum, product or call.
+    Slice(&'a [ExprId]),
+    /// The base and exponent of a power.
+    Pair([ExprId; 2]),
+}
+
+impl std::ops::Deref for Kids<'_> {
+    type Target = [ExprId];
+    fn deref(&self) -> &[ExprId] {
+        match self {
+            Kids::Slice(s) => s,
+            Kids::Pair(p) => p,
+        }
+    }
+}
+
+fn node_children(node: &Node) -> Kids<'_> {
+    match node {
+        Node::Num(_) | Node::Pi | Node::Sym(_) => Kids::Slice(&[]),
+        Node::Add(xs) | Node::Mul(xs) | Node::Call(_, xs) => Kids::Slice(xs),
+        Node::Pow(b, e) => Kids::Pair([*b, *e]),
+    }
+}
+
+/// Natural order of names: digit runs compare numerically, so `x2 < x10`.
+pub fn natural_cmp(a: &str, b: &str) -> Ordering {
+    let (ab, bb) = (a.as_bytes(), b.as_bytes());
+    let (mut i, mut j) = (0, 0);
+    while i < ab.len() && j < bb.len() {
+        if ab[i].is_ascii_digit() && bb[j].is_ascii_digit() {
+            let si = i;
+            while i < ab.len() && ab[i].is_ascii_digit() {
+                i += 1;
+            }
+            let sj = j;
+            while j < bb.len() && bb[j].is_ascii_digit() {
+                j += 1;
+            }
+            let (na, nb) = (a[si..i].trim_start_matches('0'), b[sj..j].trim_start_matches('0'));
+            let o = na.len().cmp(&nb.len()).then_with(|| na.cmp(nb));
+            if o != Ordering::Equal {
+                return o;
+            }
+        } else {
+            let o = ab[i].cmp(&bb[j]);
+            if o != Ordering::Equal {
+                return o;
+            }
+            i += 1;
+            j += 1;
+        }
+    }
+    (ab.len() - i).cmp(&(bb.len() - j)).then_with(|| a.cmp(b))
+}
+
+/// `b^r` when it is rational: integer `r` (bounded so constants stay small), or a rational
+/// `r = p/q` with `b` a perfect `q`-th power.
+fn rational_pow(b: &Rational, r: &Rational) -> Option<Rational> {
+    if r.is_integer() {
+        let k = r.to_integer().to_i32()?;
+        if k.unsigned_abs() > 4096 || (b.is_zero() && k < 0) {
+            return None;
+        }
+        return Some(num_traits::pow::Pow::pow(b, k));
+    }
+    if !b.is_positive() {
+        return None;
+    }
+    let q = r.denom().to_u32()?;
+    if q > 64 {
+        return None;
+    }
+    let root = |n: &BigInt| -> Option<BigInt> {
+        let c = n.nth_root(q);
+        (num_traits::pow::Pow::pow(&c, q) == *n).then_some(c)
+    };
+    let base = Rational::new(root(b.numer())?, root(b.denom())?);
+    rational_pow(&base, &Rational::from_integer(r.numer().clone()))
+}
+
+/// Exact values of functions at rational points, where they are rational.
+fn fold_call(f: Func, v: &Rational) -> Option<Rational> {
+    let zero = v.is_zero();
+    match f {
+        Func::Sin | Func::Tan | Func::Asin | Func::Atan | Func::Sinh | Func::Tanh if zero => Some(Rational::zero()),
+        Func::Cos | Func::Cosh | Func::Exp if zero => Some(Rational::one()),
+        Func::Log if v.is_one() => Some(Rational::zero()),
+        Func::Acos if v.is_one() => Some(Rational::zero()),
+        Func::Abs => Some(v.abs()),
+        Func::Sign => Some(if zero { Rational::zero() } else { rat(if v.is_positive() { 1 } else { -1 }) }),
+        _ => None,
+    }
+}
+
+impl fmt::Debug for Pool {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Pool").field("nodes", &self.nodes.len()).field("symbols", &self.names).finish()
+    }
+}
+

@@ -1,0 +1,2 @@
+//! The `baclns-codegen` command line. (Being written.)
+fn main() {}
