@@ -18,12 +18,20 @@ pub struct Location {
 impl Location {
     /// A location for a whole file.
     pub fn file(file: impl Into<PathBuf>) -> Location {
-        Location { file: file.into(), key: None, column: None }
+        Location {
+            file: file.into(),
+            key: None,
+            column: None,
+        }
     }
 
     /// A location for a key of a file.
     pub fn key(file: impl Into<PathBuf>, key: impl Into<String>) -> Location {
-        Location { file: file.into(), key: Some(key.into()), column: None }
+        Location {
+            file: file.into(),
+            key: Some(key.into()),
+            column: None,
+        }
     }
 
     /// The same location at `column` of the key's expression.
@@ -90,12 +98,24 @@ pub enum Error {
 impl Error {
     /// An [`Error::Invalid`] without a hint.
     pub fn invalid(location: Location, message: impl Into<String>) -> Error {
-        Error::Invalid { location, message: message.into(), hint: None }
+        Error::Invalid {
+            location,
+            message: message.into(),
+            hint: None,
+        }
     }
 
     /// An [`Error::Invalid`] with a hint.
-    pub fn invalid_hint(location: Location, message: impl Into<String>, hint: impl Into<String>) -> Error {
-        Error::Invalid { location, message: message.into(), hint: Some(hint.into()) }
+    pub fn invalid_hint(
+        location: Location,
+        message: impl Into<String>,
+        hint: impl Into<String>,
+    ) -> Error {
+        Error::Invalid {
+            location,
+            message: message.into(),
+            hint: Some(hint.into()),
+        }
     }
 }
 

@@ -11,6 +11,7 @@
 pub mod design;
 pub mod error;
 pub mod expr;
+pub mod report;
 pub mod system;
 
 pub use error::{Error, Location, Result};

@@ -1,1 +1,156 @@
-//! design
+//! Control design: from a validated [`System`] to a certified [`Law`].
+//!
+//! [`derive`] finds the strict-feedback chain ([`structure::Chain`]), runs the chosen
+//! recursion ([`backstepping`] or [`baclns`]) and checks the result
+//! ([`certificate::Certificate`]). A backstepping law whose certificate fails is a bug and
+//! is returned as [`Error::Internal`], never silently.
+
+pub mod backstepping;
+pub mod baclns;
+pub mod certificate;
+pub mod interval;
+pub mod structure;
+
+use crate::expr::{diff::NotSmooth, ExprId, SymId};
+use crate::system::{Method, Reference, System};
+use crate::{Error, Location, Result};
+
+pub use certificate::Certificate;
+pub use structure::Chain;
+
+/// The largest normal form (in terms) that is computed for printing and comparison; beyond
+/// it the law is kept only as a DAG.
+pub const NORMAL_FORM_MAX_TERMS: usize = 5_000;
+
+/// A derived control law with everything needed to print, check and generate it.
+#[derive(Debug, Clone)]
+pub struct Law {
+    /// The method that produced it.
+    pub method: Method,
+    /// The strict-feedback decomposition, in chain order.
+    pub chain: Chain,
+    /// The error coordinates `z_1..z_n` as functions of the state (and of `t`, `yr*`).
+    /// For `baclns` these are `x_1, z_1, …, z_{n-1}` of the paper.
+    pub errors: Vec<ExprId>,
+    /// The virtual controls `α_1..α_{n-1}` (the paper's `φ_i` for `baclns`).
+    pub virtual_controls: Vec<ExprId>,
+    /// The control law `u` as a DAG (shared subexpressions are single nodes).
+    pub control: ExprId,
+    /// The expanded normal form of `u`, when it has at most [`NORMAL_FORM_MAX_TERMS`] terms.
+    pub control_normal: Option<ExprId>,
+    /// The error symbols `z1..zn` used to state `V` and `V̇`.
+    pub z: Vec<SymId>,
+    /// `V = ½ Σ z_i²` in the symbols `z`.
+    pub lyapunov: ExprId,
+    /// `V̇` along the closed loop: `-Σ k_i z_i²` in the symbols `z` for backstepping; for
+    /// `baclns`, the actual derivative in state coordinates (normal form when small, else DAG).
+    pub lyapunov_derivative: ExprId,
+    /// What was checked about the law.
+    pub certificate: Certificate,
+    /// The time derivatives of the reference used by the law: `y_r, ẏ_r, …, y_r^(n)`.
+    pub reference_derivatives: Vec<ExprId>,
+    /// Non-fatal findings (a coefficient that can vanish, …).
+    pub warnings: Vec<String>,
+}
+
+/// The flow used for time derivatives along the dynamics: every chain state with its
+/// equation, and `yr_k → yr_{k+1}` for an external reference.
+pub(crate) fn open_loop_flow(sys: &mut System) -> Vec<(SymId, ExprId)> {
+    let mut flow: Vec<(SymId, ExprId)> = sys
+        .states
+        .iter()
+        .map(|s| s.sym)
+        .zip(sys.dynamics.iter().copied())
+        .collect();
+    if let Reference::External { yr } = &sys.reference {
+        for k in 0..yr.len() - 1 {
+            let next = sys.pool.sym(yr[k + 1]);
+            flow.push((yr[k], next));
+        }
+    }
+    flow
+}
+
+/// The error for a derivative that passes through a non-smooth function.
+pub(crate) fn not_smooth(sys: &System, ns: NotSmooth, what: &str) -> Error {
+    // Name the equation whose expression holds the call, when one does.
+    let holder = sys
+        .dynamics
+        .iter()
+        .position(|&d| sys.pool.reachable(&[d]).binary_search(&ns.call).is_ok());
+    let key = holder.map_or_else(
+        || "controller".to_string(),
+        |j| format!("dynamics.{}", sys.states[j].name),
+    );
+    Error::invalid_hint(
+        Location::key(&sys.file, key),
+        format!(
+            "{what} must differentiate {}, but {} is not smooth",
+            sys.pool.display(ns.call),
+            ns.func.name()
+        ),
+        "abs, min, max and sign may appear only where the design does not differentiate them: in the last equation's drift, or replace them by smooth approximations such as sqrt(x^2 + eps)",
+    )
+}
+
+/// The reference and its first `n` time derivatives.
+pub(crate) fn reference_derivatives(sys: &mut System) -> Result<Vec<ExprId>> {
+    let n = sys.n();
+    match sys.reference.clone() {
+        Reference::External { yr } => Ok(yr.iter().map(|&s| sys.pool.sym(s)).collect()),
+        Reference::Expr(r) => {
+            let mut out = vec![r];
+            let t = sys.time;
+            for _ in 0..n {
+                let last = *out.last().expect("starts with y_r");
+                let d = sys.pool.diff(last, t).map_err(|ns| {
+                    Error::invalid(
+                        Location::key(&sys.file, "controller.reference"),
+                        format!(
+                            "the design must differentiate {}, but {} is not smooth",
+                            sys.pool.display(ns.call),
+                            ns.func.name()
+                        ),
+                    )
+                })?;
+                out.push(d);
+            }
+            Ok(out)
+        }
+    }
+}
+
+/// Derives the law of the system's own `[controller] method`.
+///
+/// # Errors
+/// [`Error::Invalid`] when the system is not in strict-feedback form or the design would
+/// have to differentiate a non-smooth function; [`Error::Internal`] when a certificate fails.
+pub fn derive(sys: &mut System) -> Result<Law> {
+    let m = sys.method;
+    derive_with(sys, m)
+}
+
+/// Derives the law with an explicit method (overriding the file's).
+///
+/// # Errors
+/// As for [`derive`].
+pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
+    let chain = Chain::detect(sys)?;
+    let mut law = match method {
+        Method::Backstepping => backstepping::derive(sys, chain)?,
+        Method::Baclns => baclns::derive(sys, chain)?,
+    };
+    law.control_normal = sys
+        .pool
+        .expand_bounded(law.control, NORMAL_FORM_MAX_TERMS)
+        .ok();
+    law.certificate = certificate::check(sys, &mut law)?;
+    if method == Method::Backstepping && !law.certificate.holds() {
+        return Err(Error::Internal(format!(
+            "the backstepping law of {} failed its Lyapunov certificate: {}",
+            sys.name,
+            law.certificate.summary()
+        )));
+    }
+    Ok(law)
+}

@@ -1,1 +1,165 @@
-//! eval
+//! Numeric (f64) evaluation of expressions.
+//!
+//! This is the reference evaluator the differential tests compare generated code against;
+//! it walks the DAG once per call (children first, so no recursion).
+
+use num_traits::ToPrimitive;
+
+use super::{ExprId, Func, Node, Pool, Rational};
+
+/// The f64 nearest to an exact rational.
+pub fn rational_to_f64(r: &Rational) -> f64 {
+    r.to_f64().unwrap_or(f64::NAN)
+}
+
+/// Applies one of the grammar's functions to f64 arguments, with the grammar's semantics
+/// (`sign(0) = 0`).
+pub fn apply(f: Func, a: f64, b: f64) -> f64 {
+    match f {
+        Func::Sin => a.sin(),
+        Func::Cos => a.cos(),
+        Func::Tan => a.tan(),
+        Func::Asin => a.asin(),
+        Func::Acos => a.acos(),
+        Func::Atan => a.atan(),
+        Func::Sinh => a.sinh(),
+        Func::Cosh => a.cosh(),
+        Func::Tanh => a.tanh(),
+        Func::Exp => a.exp(),
+        Func::Log => a.ln(),
+        Func::Abs => a.abs(),
+        Func::Sign => {
+            if a > 0.0 {
+                1.0
+            } else if a < 0.0 {
+                -1.0
+            } else {
+                a // 0.0, -0.0 or NaN
+            }
+        }
+        Func::Atan2 => a.atan2(b),
+        Func::Min => a.min(b),
+        Func::Max => a.max(b),
+    }
+}
+
+/// `b^e` in f64, exact for small integer exponents as far as repeated multiplication is.
+pub fn pow_f64(b: f64, e: f64) -> f64 {
+    if e == e.trunc() && e.abs() <= 64.0 {
+        b.powi(e as i32)
+    } else {
+        b.powf(e)
+    }
+}
+
+impl Pool {
+    /// Evaluates `roots` with symbol values taken from `env`, indexed by [`SymId`](super::SymId)
+    /// index; symbols beyond `env` evaluate to NaN.
+    pub fn eval_many(&self, roots: &[ExprId], env: &[f64]) -> Vec<f64> {
+        let order = self.reachable(roots);
+        // Dense scratch indexed by position in `order`; ids map to positions by binary search,
+        // which keeps memory proportional to the expression, not to the pool.
+        let mut vals: Vec<f64> = Vec::with_capacity(order.len());
+        let pos = |id: ExprId| order.binary_search(&id).expect("children are reachable");
+        for &id in &order {
+            let v = match &self[id] {
+                Node::Num(r) => rational_to_f64(r),
+                Node::Pi => std::f64::consts::PI,
+                Node::Sym(s) => env.get(s.index()).copied().unwrap_or(f64::NAN),
+                Node::Add(ts) => ts.iter().map(|t| vals[pos(*t)]).sum(),
+                Node::Mul(fs) => fs.iter().map(|f| vals[pos(*f)]).product(),
+                Node::Pow(b, e) => pow_f64(vals[pos(*b)], vals[pos(*e)]),
+                Node::Call(f, args) => {
+                    let a = vals[pos(args[0])];
+                    let b = args.get(1).map_or(0.0, |x| vals[pos(*x)]);
+                    apply(*f, a, b)
+                }
+            };
+            vals.push(v);
+        }
+        roots.iter().map(|r| vals[pos(*r)]).collect()
+    }
+
+    /// Evaluates one expression; see [`Pool::eval_many`].
+    pub fn eval(&self, root: ExprId, env: &[f64]) -> f64 {
+        self.eval_many(&[root], env)[0]
+    }
+}
+
+/// One instruction of a [`DagTape`]: operands are indices of earlier slots.
+#[derive(Debug, Clone)]
+enum Op {
+    Const(f64),
+    Sym(usize),
+    Add(Box<[u32]>),
+    Mul(Box<[u32]>),
+    Pow(u32, u32),
+    Call(Func, u32, u32),
+}
+
+/// The DAG below some roots flattened once into slots, for evaluating the same expressions at
+/// many points (the certificate's random points, differential tests) in O(size) per point.
+#[derive(Debug, Clone)]
+pub struct DagTape {
+    ops: Vec<Op>,
+    roots: Vec<u32>,
+}
+
+impl DagTape {
+    /// Evaluates the roots with symbol values from `env` (indexed by symbol index; missing
+    /// symbols are NaN), using `slots` as scratch (resized as needed).
+    pub fn eval(&self, env: &[f64], slots: &mut Vec<f64>) -> Vec<f64> {
+        slots.clear();
+        slots.reserve(self.ops.len());
+        for op in &self.ops {
+            let v = match op {
+                Op::Const(c) => *c,
+                Op::Sym(s) => env.get(*s).copied().unwrap_or(f64::NAN),
+                Op::Add(xs) => xs.iter().map(|&i| slots[i as usize]).sum(),
+                Op::Mul(xs) => xs.iter().map(|&i| slots[i as usize]).product(),
+                Op::Pow(b, e) => pow_f64(slots[*b as usize], slots[*e as usize]),
+                Op::Call(f, a, b) => apply(*f, slots[*a as usize], slots[*b as usize]),
+            };
+            slots.push(v);
+        }
+        self.roots.iter().map(|&r| slots[r as usize]).collect()
+    }
+
+    /// How many slots (distinct nodes) the tape has.
+    pub fn len(&self) -> usize {
+        self.ops.len()
+    }
+
+    /// Whether the tape is empty.
+    pub fn is_empty(&self) -> bool {
+        self.ops.is_empty()
+    }
+}
+
+impl Pool {
+    /// Flattens the DAG below `roots` into a [`DagTape`].
+    pub fn tape(&self, roots: &[ExprId]) -> DagTape {
+        let order = self.reachable(roots);
+        let slot = |id: ExprId| order.binary_search(&id).expect("children are reachable") as u32;
+        let ops = order
+            .iter()
+            .map(|&id| match &self[id] {
+                Node::Num(r) => Op::Const(rational_to_f64(r)),
+                Node::Pi => Op::Const(std::f64::consts::PI),
+                Node::Sym(s) => Op::Sym(s.index()),
+                Node::Add(ts) => Op::Add(ts.iter().map(|t| slot(*t)).collect()),
+                Node::Mul(fs) => Op::Mul(fs.iter().map(|t| slot(*t)).collect()),
+                Node::Pow(b, e) => Op::Pow(slot(*b), slot(*e)),
+                Node::Call(f, args) => Op::Call(
+                    *f,
+                    slot(args[0]),
+                    args.get(1).map_or(slot(args[0]), |a| slot(*a)),
+                ),
+            })
+            .collect();
+        DagTape {
+            ops,
+            roots: roots.iter().map(|r| slot(*r)).collect(),
+        }
+    }
+}

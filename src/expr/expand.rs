@@ -1,1 +1,369 @@
-//! expand
+//! The sum-of-products normal form and the exact zero test.
+//!
+//! [`Pool::expand`] distributes products over sums and integer powers of sums, recursively
+//! inside function arguments; because construction already collects like terms with exact
+//! coefficients, the result is a canonical polynomial in *atoms* (symbols, π, function calls,
+//! and powers with non-integer or negative exponents).
+//!
+//! [`Pool::is_identically_zero`] decides `e ≡ 0` for expressions that are rational in such
+//! atoms: it brings `e` over a common denominator (a product of powers of denominator atoms,
+//! combined by least common multiple) and expands the numerator. It is exact for
+//! polynomial and rational expressions in symbols and trig/exp/log atoms, but knows no
+//! identities between atoms (it will not prove `sin(x)^2 + cos(x)^2 - 1 ≡ 0`); the designs
+//! here never need them, because every law and certificate is built from the same
+//! differentiation rules.
+
+use std::collections::{BTreeMap, HashMap};
+
+use num_traits::{One, Signed, ToPrimitive};
+
+use super::{ExprId, Node, Pool, Rational};
+
+/// A size bound was exceeded while expanding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TooLarge;
+
+/// A fraction `num / Π den_atom^k` with `num` not yet expanded.
+#[derive(Clone)]
+struct Frac {
+    num: ExprId,
+    den: BTreeMap<ExprId, u32>,
+}
+
+impl Pool {
+    /// The number of terms of `id` seen as a sum (1 for anything that is not a sum).
+    pub fn term_count(&self, id: ExprId) -> usize {
+        match &self[id] {
+            Node::Add(ts) => ts.len(),
+            _ => 1,
+        }
+    }
+
+    /// The terms of `id` seen as a sum.
+    pub fn terms(&self, id: ExprId) -> Vec<ExprId> {
+        match &self[id] {
+            Node::Add(ts) => ts.to_vec(),
+            _ => vec![id],
+        }
+    }
+
+    /// The expanded sum-of-products normal form of `id`, without a size bound.
+    pub fn expand(&mut self, id: ExprId) -> ExprId {
+        self.expand_bounded(id, usize::MAX)
+            .expect("an unbounded expansion cannot exceed its bound")
+    }
+
+    /// The expanded normal form, or `Err(TooLarge)` as soon as any intermediate sum would
+    /// have more than `max_terms` terms.
+    ///
+    /// # Errors
+    /// [`TooLarge`] when the bound is exceeded.
+    pub fn expand_bounded(&mut self, id: ExprId, max_terms: usize) -> Result<ExprId, TooLarge> {
+        if let Some(&e) = self.expand_memo.get(&id) {
+            return Ok(e);
+        }
+        let mut todo = Vec::new();
+        let mut stack = vec![id];
+        let mut seen: HashMap<ExprId, ()> = HashMap::new();
+        while let Some(n) = stack.pop() {
+            if self.expand_memo.contains_key(&n) || seen.insert(n, ()).is_some() {
+                continue;
+            }
+            todo.push(n);
+            stack.extend_from_slice(&self.children(n));
+        }
+        todo.sort_unstable();
+        for n in todo {
+            let e = self.expand_node(n, max_terms)?;
+            self.expand_memo.insert(n, e);
+        }
+        Ok(self.expand_memo[&id])
+    }
+
+    fn ex(&self, id: ExprId) -> ExprId {
+        self.expand_memo[&id]
+    }
+
+    fn expand_node(&mut self, id: ExprId, max_terms: usize) -> Result<ExprId, TooLarge> {
+        let node = self[id].clone();
+        Ok(match node {
+            Node::Num(_) | Node::Pi | Node::Sym(_) => id,
+            Node::Add(ts) => {
+                let es: Vec<ExprId> = ts.iter().map(|t| self.ex(*t)).collect();
+                let s = self.add(&es);
+                if self.term_count(s) > max_terms {
+                    return Err(TooLarge);
+                }
+                s
+            }
+            Node::Mul(fs) => {
+                let es: Vec<ExprId> = fs.iter().map(|t| self.ex(*t)).collect();
+                self.distribute(&es, max_terms)?
+            }
+            Node::Pow(b, e) => {
+                let (eb, ee) = (self.ex(b), self.ex(e));
+                let k = self
+                    .as_num(ee)
+                    .filter(|r| r.is_integer() && r.is_positive())
+                    .and_then(|r| r.to_integer().to_usize());
+                match k {
+                    Some(k) if matches!(self[eb], Node::Add(_)) => {
+                        if k > 1
+                            && self.term_count(eb).saturating_pow(k.min(8) as u32)
+                                > max_terms.saturating_mul(64)
+                        {
+                            // Even with collection this will not fit; fail early.
+                            return Err(TooLarge);
+                        }
+                        let factors = vec![eb; k];
+                        self.distribute(&factors, max_terms)?
+                    }
+                    _ => self.pow(eb, ee),
+                }
+            }
+            Node::Call(f, args) => {
+                let es: Vec<ExprId> = args.iter().map(|t| self.ex(*t)).collect();
+                self.call(f, &es)
+            }
+        })
+    }
+
+    /// The expanded product of already expanded factors.
+    fn distribute(&mut self, factors: &[ExprId], max_terms: usize) -> Result<ExprId, TooLarge> {
+        let mut acc: Vec<ExprId> = vec![self.one()];
+        let mut plain: Vec<ExprId> = Vec::new();
+        for &f in factors {
+            match &self[f] {
+                Node::Add(ts) => {
+                    let ts = ts.to_vec();
+                    if acc.len().saturating_mul(ts.len()) > max_terms.saturating_mul(16) {
+                        return Err(TooLarge);
+                    }
+                    let mut next = Vec::with_capacity(acc.len() * ts.len());
+                    for &a in &acc {
+                        for &t in &ts {
+                            next.push(self.mul2(a, t));
+                        }
+                    }
+                    let s = self.add(&next);
+                    if self.term_count(s) > max_terms {
+                        return Err(TooLarge);
+                    }
+                    acc = self.terms(s);
+                }
+                _ => plain.push(f),
+            }
+        }
+        let p = self.mul(&plain);
+        let terms: Vec<ExprId> = acc.into_iter().map(|a| self.mul2(a, p)).collect();
+        // Multiplying by a monomial cannot merge terms, except through atoms such as
+        // x^(1/2)*x^(1/2) = x, which `add` collects.
+        Ok(self.add(&terms))
+    }
+
+    /// Whether `a` and `b` are equal as rational functions of their atoms; `None` when the
+    /// test exceeded `max_terms` (see [`Pool::is_identically_zero`]).
+    pub fn equal_rational(&mut self, a: ExprId, b: ExprId, max_terms: usize) -> Option<bool> {
+        let d = self.sub(a, b);
+        self.is_identically_zero(d, max_terms)
+    }
+
+    /// Decides `e ≡ 0` as a rational function of its atoms; `None` when the numerator's
+    /// expansion would exceed `max_terms` terms (the test is then inconclusive).
+    pub fn is_identically_zero(&mut self, e: ExprId, max_terms: usize) -> Option<bool> {
+        if self.is_zero(e) {
+            return Some(true);
+        }
+        let mut memo = HashMap::new();
+        let f = self.fraction(e, max_terms, &mut memo).ok()?;
+        let n = self.expand_bounded(f.num, max_terms).ok()?;
+        Some(self.is_zero(n))
+    }
+
+    /// `e` as a single canonical fraction `expanded numerator * denominator^-1`, used to
+    /// normalise the arguments of atoms so that equal arguments give equal atoms.
+    fn normal(
+        &mut self,
+        e: ExprId,
+        max_terms: usize,
+        memo: &mut HashMap<ExprId, Frac>,
+    ) -> Result<ExprId, TooLarge> {
+        let f = self.fraction(e, max_terms, memo)?;
+        let n = self.expand_bounded(f.num, max_terms)?;
+        let d = self.den_expr(&f.den, -1);
+        Ok(self.mul2(n, d))
+    }
+
+    /// `Π atom^(sign*k)` for a denominator map.
+    fn den_expr(&mut self, den: &BTreeMap<ExprId, u32>, sign: i64) -> ExprId {
+        let fs: Vec<ExprId> = den
+            .iter()
+            .map(|(&a, &k)| self.powi(a, sign * i64::from(k)))
+            .collect();
+        self.mul(&fs)
+    }
+
+    fn atom_frac(&mut self, atom: ExprId, k: i64) -> Frac {
+        if k >= 0 {
+            Frac {
+                num: self.powi(atom, k),
+                den: BTreeMap::new(),
+            }
+        } else {
+            let one = self.one();
+            // A constant denominator is folded into the numerator.
+            if let Some(r) = self.as_num(atom).cloned() {
+                let inv = num_traits::pow::Pow::pow(&r, -k as i32);
+                let c = self.num(inv.recip());
+                return Frac {
+                    num: c,
+                    den: BTreeMap::new(),
+                };
+            }
+            let _ = one;
+            let mut den = BTreeMap::new();
+            den.insert(atom, u32::try_from(-k).unwrap_or(u32::MAX));
+            Frac {
+                num: self.one(),
+                den,
+            }
+        }
+    }
+
+    fn fraction(
+        &mut self,
+        e: ExprId,
+        max_terms: usize,
+        memo: &mut HashMap<ExprId, Frac>,
+    ) -> Result<Frac, TooLarge> {
+        if let Some(f) = memo.get(&e) {
+            return Ok(f.clone());
+        }
+        let node = self[e].clone();
+        let f = match node {
+            Node::Num(_) | Node::Pi | Node::Sym(_) => Frac {
+                num: e,
+                den: BTreeMap::new(),
+            },
+            Node::Add(ts) => {
+                let parts: Vec<Frac> = ts
+                    .iter()
+                    .map(|t| self.fraction(*t, max_terms, memo))
+                    .collect::<Result<_, _>>()?;
+                let mut lcm: BTreeMap<ExprId, u32> = BTreeMap::new();
+                for p in &parts {
+                    for (&a, &k) in &p.den {
+                        let slot = lcm.entry(a).or_insert(0);
+                        *slot = (*slot).max(k);
+                    }
+                }
+                let mut nums = Vec::with_capacity(parts.len());
+                for p in parts {
+                    let mut fs = vec![p.num];
+                    for (&a, &k) in &lcm {
+                        let missing = k - p.den.get(&a).copied().unwrap_or(0);
+                        if missing > 0 {
+                            fs.push(self.powi(a, i64::from(missing)));
+                        }
+                    }
+                    nums.push(self.mul(&fs));
+                }
+                Frac {
+                    num: self.add(&nums),
+                    den: lcm,
+                }
+            }
+            Node::Mul(fs) => {
+                let mut nums = Vec::with_capacity(fs.len());
+                let mut den: BTreeMap<ExprId, u32> = BTreeMap::new();
+                for x in fs.iter() {
+                    let p = self.fraction(*x, max_terms, memo)?;
+                    nums.push(p.num);
+                    for (a, k) in p.den {
+                        *den.entry(a).or_insert(0) += k;
+                    }
+                }
+                Frac {
+                    num: self.mul(&nums),
+                    den,
+                }
+            }
+            Node::Pow(b, x) => {
+                let r = self.as_num(x).cloned();
+                match r {
+                    Some(r) if r.is_integer() => {
+                        let k = r.to_integer().to_i64().unwrap_or(i64::MAX);
+                        let pb = self.fraction(b, max_terms, memo)?;
+                        if k >= 0 {
+                            let num = self.powi(pb.num, k);
+                            let den = pb
+                                .den
+                                .into_iter()
+                                .map(|(a, j)| (a, j.saturating_mul(k as u32)))
+                                .collect();
+                            Frac { num, den }
+                        } else {
+                            // (n/d)^-m = d^m / n^m: the expanded numerator becomes a denominator atom.
+                            let m = -k;
+                            let atom = self.expand_bounded(pb.num, max_terms)?;
+                            let mut out = self.atom_frac(atom, -m);
+                            let dpow = self.den_expr(&pb.den, m);
+                            out.num = self.mul2(out.num, dpow);
+                            out
+                        }
+                    }
+                    Some(r) => {
+                        // b^(p/q) = (b^(1/q))^p with the atom b^(1/q) over the normalised base.
+                        let q = Rational::from_integer(r.denom().clone());
+                        let p = r.numer().to_i64().unwrap_or(i64::MAX);
+                        let nb = self.normal(b, max_terms, memo)?;
+                        let inv_q = self.num(q.recip());
+                        let atom = self.pow(nb, inv_q);
+                        match &self[atom] {
+                            Node::Pow(..)
+                            | Node::Sym(_)
+                            | Node::Pi
+                            | Node::Call(..)
+                            | Node::Add(_) => self.atom_frac(atom, p),
+                            // The root simplified (e.g. a perfect power); treat the result generally.
+                            _ => {
+                                let pe = self.powi(atom, p);
+                                if pe == e {
+                                    Frac {
+                                        num: e,
+                                        den: BTreeMap::new(),
+                                    }
+                                } else {
+                                    self.fraction(pe, max_terms, memo)?
+                                }
+                            }
+                        }
+                    }
+                    None => {
+                        let nb = self.normal(b, max_terms, memo)?;
+                        let nx = self.normal(x, max_terms, memo)?;
+                        let atom = self.pow(nb, nx);
+                        Frac {
+                            num: atom,
+                            den: BTreeMap::new(),
+                        }
+                    }
+                }
+            }
+            Node::Call(func, args) => {
+                let na: Vec<ExprId> = args
+                    .iter()
+                    .map(|a| self.normal(*a, max_terms, memo))
+                    .collect::<Result<_, _>>()?;
+                let atom = self.call(func, &na);
+                Frac {
+                    num: atom,
+                    den: BTreeMap::new(),
+                }
+            }
+        };
+        let _ = Rational::one();
+        memo.insert(e, f.clone());
+        Ok(f)
+    }
+}

@@ -29,7 +29,6 @@ use std::fmt;
 use std::ops::Index;
 
 use num_bigint::BigInt;
-use num_integer::Roots;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
 /// Exact, arbitrary-precision rational numbers: every constant in an expression is one.
@@ -234,7 +233,8 @@ impl Pool {
         if let Some(&id) = self.memo.get(&node) {
             return id;
         }
-        let id = ExprId(u32::try_from(self.nodes.len()).expect("expression pool exceeds 2^32 nodes"));
+        let id =
+            ExprId(u32::try_from(self.nodes.len()).expect("expression pool exceeds 2^32 nodes"));
         debug_assert!(
             node_children(&node).iter().all(|c| *c < id),
             "children must be added before their parent"
@@ -584,7 +584,8 @@ impl Pool {
                 let fl = r.floor();
                 if !fl.is_zero() {
                     let frac_part = &r - &fl;
-                    let whole = rational_pow(&b, &fl).expect("integer powers of nonzero rationals fold");
+                    let whole =
+                        rational_pow(&b, &fl).expect("integer powers of nonzero rationals fold");
                     let fp = self.num(frac_part);
                     let rest = self.add_node(Node::Pow(base, fp));
                     let w = self.num(whole);
@@ -631,7 +632,13 @@ impl Pool {
     /// # Panics
     /// When `args.len()` differs from `f.arity()` (the parser checks arity first).
     pub fn call(&mut self, f: Func, args: &[ExprId]) -> ExprId {
-        assert_eq!(args.len(), f.arity(), "{} takes {} argument(s)", f.name(), f.arity());
+        assert_eq!(
+            args.len(),
+            f.arity(),
+            "{} takes {} argument(s)",
+            f.name(),
+            f.arity()
+        );
         let a = args[0];
         if args.len() == 1 {
             if let Some(v) = self.as_num(a).cloned() {
@@ -641,7 +648,13 @@ impl Pool {
             }
             let odd = matches!(
                 f,
-                Func::Sin | Func::Tan | Func::Asin | Func::Atan | Func::Sinh | Func::Tanh | Func::Sign
+                Func::Sin
+                    | Func::Tan
+                    | Func::Asin
+                    | Func::Atan
+                    | Func::Sinh
+                    | Func::Tanh
+                    | Func::Sign
             );
             let even = matches!(f, Func::Cos | Func::Cosh | Func::Abs);
             if (odd || even) && self.has_negative_sign(a) {
@@ -666,7 +679,10 @@ impl Pool {
             if matches!(f, Func::Min | Func::Max) && a == b {
                 return a;
             }
-            if f == Func::Atan2 && self.is_zero(a) && self.as_num(b).is_some_and(|r| r.is_positive()) {
+            if f == Func::Atan2
+                && self.is_zero(a)
+                && self.as_num(b).is_some_and(|r| r.is_positive())
+            {
                 return self.zero();
             }
         }
@@ -707,7 +723,9 @@ impl Pool {
             (Node::Pow(b1, e1), Node::Pow(b2, e2)) => self
                 .cmp_structural(*b1, *b2)
                 .then_with(|| self.cmp_structural(*e1, *e2)),
-            (Node::Mul(xs), Node::Mul(ys)) | (Node::Add(xs), Node::Add(ys)) => self.cmp_lists(xs, ys),
+            (Node::Mul(xs), Node::Mul(ys)) | (Node::Add(xs), Node::Add(ys)) => {
+                self.cmp_lists(xs, ys)
+            }
             _ => unreachable!("equal ranks imply equal node kinds"),
         }
     }
@@ -783,7 +801,9 @@ impl Pool {
 
     /// Whether `id` depends on the symbol `s`.
     pub fn depends_on(&self, id: ExprId, s: SymId) -> bool {
-        self.reachable(&[id]).into_iter().any(|n| self[n] == Node::Sym(s))
+        self.reachable(&[id])
+            .into_iter()
+            .any(|n| self[n] == Node::Sym(s))
     }
 
     /// The function calls (with their arguments) occurring in `id` in ascending id order.
@@ -810,19 +830,35 @@ impl Pool {
                 Node::Num(_) | Node::Pi => id,
                 Node::Add(xs) => {
                     let ys: Vec<ExprId> = xs.iter().map(|x| new[x]).collect();
-                    if ys[..] == xs[..] { id } else { self.add(&ys) }
+                    if ys[..] == xs[..] {
+                        id
+                    } else {
+                        self.add(&ys)
+                    }
                 }
                 Node::Mul(xs) => {
                     let ys: Vec<ExprId> = xs.iter().map(|x| new[x]).collect();
-                    if ys[..] == xs[..] { id } else { self.mul(&ys) }
+                    if ys[..] == xs[..] {
+                        id
+                    } else {
+                        self.mul(&ys)
+                    }
                 }
                 Node::Pow(b, e) => {
                     let (nb, ne) = (new[&b], new[&e]);
-                    if nb == b && ne == e { id } else { self.pow(nb, ne) }
+                    if nb == b && ne == e {
+                        id
+                    } else {
+                        self.pow(nb, ne)
+                    }
                 }
                 Node::Call(f, xs) => {
                     let ys: Vec<ExprId> = xs.iter().map(|x| new[x]).collect();
-                    if ys[..] == xs[..] { id } else { self.call(f, &ys) }
+                    if ys[..] == xs[..] {
+                        id
+                    } else {
+                        self.call(f, &ys)
+                    }
                 }
             };
             new.insert(id, r);
@@ -871,7 +907,10 @@ pub fn natural_cmp(a: &str, b: &str) -> Ordering {
             while j < bb.len() && bb[j].is_ascii_digit() {
                 j += 1;
             }
-            let (na, nb) = (a[si..i].trim_start_matches('0'), b[sj..j].trim_start_matches('0'));
+            let (na, nb) = (
+                a[si..i].trim_start_matches('0'),
+                b[sj..j].trim_start_matches('0'),
+            );
             let o = na.len().cmp(&nb.len()).then_with(|| na.cmp(nb));
             if o != Ordering::Equal {
                 return o;
@@ -917,19 +956,50 @@ fn rational_pow(b: &Rational, r: &Rational) -> Option<Rational> {
 fn fold_call(f: Func, v: &Rational) -> Option<Rational> {
     let zero = v.is_zero();
     match f {
-        Func::Sin | Func::Tan | Func::Asin | Func::Atan | Func::Sinh | Func::Tanh if zero => Some(Rational::zero()),
+        Func::Sin | Func::Tan | Func::Asin | Func::Atan | Func::Sinh | Func::Tanh if zero => {
+            Some(Rational::zero())
+        }
         Func::Cos | Func::Cosh | Func::Exp if zero => Some(Rational::one()),
         Func::Log if v.is_one() => Some(Rational::zero()),
         Func::Acos if v.is_one() => Some(Rational::zero()),
         Func::Abs => Some(v.abs()),
-        Func::Sign => Some(if zero { Rational::zero() } else { rat(if v.is_positive() { 1 } else { -1 }) }),
+        Func::Sign => Some(if zero {
+            Rational::zero()
+        } else {
+            rat(if v.is_positive() { 1 } else { -1 })
+        }),
         _ => None,
     }
 }
 
 impl fmt::Debug for Pool {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Pool").field("nodes", &self.nodes.len()).field("symbols", &self.names).finish()
+        f.debug_struct("Pool")
+            .field("nodes", &self.nodes.len())
+            .field("symbols", &self.names)
+            .finish()
     }
 }
 
+impl Pool {
+    /// The size of `id` printed as a tree (shared nodes counted at every use), saturating at
+    /// `cap`: tells whether printing a DAG without sharing is reasonable.
+    pub fn tree_size(&self, id: ExprId, cap: usize) -> usize {
+        let order = self.reachable(&[id]);
+        let mut sizes: Vec<usize> = Vec::with_capacity(order.len());
+        for &n in &order {
+            let s = self.children(n).iter().fold(1usize, |acc, c| {
+                acc.saturating_add(sizes[order.binary_search(c).expect("reachable")])
+            });
+            sizes.push(s.min(cap));
+        }
+        sizes[sizes.len() - 1]
+    }
+}
+
+impl Pool {
+    /// The id of the expression `Sym(s)` if it was ever built.
+    pub fn lookup_sym_expr(&self, s: SymId) -> Option<ExprId> {
+        self.memo.get(&Node::Sym(s)).copied()
+    }
+}

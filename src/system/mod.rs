@@ -1,1 +1,281 @@
-//! system
+//! The validated system model.
+//!
+//! A system file (see `system-file.md`) is read in two steps: [`file`] deserializes it
+//! into raw structs that mirror the spec key for key, and validation checks every rule of
+//! the spec and builds a [`System`]. Nothing downstream of this module sees raw TOML.
+//!
+//! ```
+//! use std::path::Path;
+//! use baclns_codegen::system::{Reference, System};
+//!
+//! let src = r#"
+//! name = "integrator"
+//! states = ["x"]
+//! input = "u"
+//! [dynamics]
+//! x = "u"
+//! "#;
+//! let sys = System::from_str(src, Path::new("integrator.toml"))?;
+//! assert_eq!(sys.n(), 1);
+//! assert_eq!(sys.gains[0].name, "k1");
+//! assert!(matches!(sys.reference, Reference::Expr(_)));
+//! # Ok::<(), baclns_codegen::Error>(())
+//! ```
+
+pub mod file;
+mod validate;
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::{Error, Location, Result};
+use crate::expr::{ExprId, Pool, Rational, SymId};
+
+/// The largest number of states a system may have.
+pub const MAX_STATES: usize = 32;
+
+/// A named symbol of the system (a state or the input).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Symbol {
+    /// The name as written in the system file.
+    pub name: String,
+    /// The symbol interned in [`System::pool`].
+    pub sym: SymId,
+}
+
+/// A named constant with its nominal value: a parameter or a gain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parameter {
+    /// The name (`m`, or `k1` for a gain).
+    pub name: String,
+    /// The symbol interned in [`System::pool`].
+    pub sym: SymId,
+    /// The nominal value as written.
+    pub value: f64,
+    /// The nominal value as an exact rational: integers exactly, floats by their shortest
+    /// decimal representation (`0.1` is exactly `1/10`).
+    pub exact: Rational,
+}
+
+/// The design method of `[controller] method`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The textbook recursive design for strict-feedback systems, with `V = ½Σz_i²`.
+    #[default]
+    Backstepping,
+    /// The recursion of the BaCLNS paper and package.
+    Baclns,
+}
+
+impl Method {
+    /// Every method, in the order of the spec.
+    pub const ALL: [Method; 2] = [Method::Backstepping, Method::Baclns];
+
+    /// The name used in the system file (`"backstepping"`, `"baclns"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Backstepping => "backstepping",
+            Method::Baclns => "baclns",
+        }
+    }
+}
+
+/// What the first state tracks (`[controller] reference`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Reference {
+    /// An expression in `t` and parameters (`"0"` by default).
+    Expr(ExprId),
+    /// `"external"`: the reference and its first `n` derivatives are inputs of the
+    /// generated code; `yr[i]` is the symbol `yr{i}` standing for the `i`-th derivative,
+    /// for `i` in `0..=n`.
+    External {
+        /// The symbols `yr0..yrn` (`n + 1` of them).
+        yr: Vec<SymId>,
+    },
+}
+
+/// The integrator of `[simulation] integrator`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Classic fixed-step Runge–Kutta of order 4.
+    #[default]
+    Rk4,
+    /// Adaptive Dormand–Prince 5(4) with `rtol`/`atol`, output every `dt`.
+    Dopri5,
+    /// Explicit Euler, as in the BaCLNS package.
+    Euler,
+}
+
+impl Integrator {
+    /// The name used in the system file (`"rk4"`, `"dopri5"`, `"euler"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Rk4 => "rk4",
+            Integrator::Dopri5 => "dopri5",
+            Integrator::Euler => "euler",
+        }
+    }
+}
+
+/// The validated `[simulation]` table, with the spec's defaults filled in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Simulation {
+    /// End time (`> 0`); simulations start at `t = 0`.
+    pub t_final: f64,
+    /// Fixed step (rk4, euler) or output spacing (dopri5); `0 < dt <= t_final`.
+    pub dt: f64,
+    /// `x(0)`, one finite value per state.
+    pub initial_state: Vec<f64>,
+    /// The integrator.
+    pub integrator: Integrator,
+    /// Relative tolerance for dopri5 (`> 0`).
+    pub rtol: f64,
+    /// Absolute tolerance for dopri5 (`> 0`).
+    pub atol: f64,
+    /// Plant-only overrides of parameters, in file order; each names a declared parameter
+    /// and has a finite value.
+    pub plant_parameters: Vec<(String, f64)>,
+}
+
+/// A validated system: everything the design and code generation stages need.
+///
+/// Invariants (established by [`System::from_str`]):
+/// * `states`, `input`, `parameters` and `gains` have pairwise distinct names, none of
+///   them `t`, `pi`, `e` or a function name of the grammar;
+/// * `dynamics[i]` is `d(states[i])/dt` and mentions only states, the input, parameters
+///   and `t`;
+/// * `gains` are `k1..kn` with positive finite values, `parameters` are in file order with
+///   finite values;
+/// * a [`Reference::Expr`] mentions only `t` and parameters.
+#[derive(Debug, Clone)]
+pub struct System {
+    /// The system file as the user named it (used in messages and generated headers).
+    pub file: PathBuf,
+    /// The `name` of the system, an identifier.
+    pub name: String,
+    /// The one-line description, if any.
+    pub description: Option<String>,
+    /// The arena holding every expression and symbol of the system.
+    pub pool: Pool,
+    /// The states, in file order.
+    pub states: Vec<Symbol>,
+    /// The control input.
+    pub input: Symbol,
+    /// The time symbol `t` (always interned).
+    pub time: SymId,
+    /// The parameters, in file order.
+    pub parameters: Vec<Parameter>,
+    /// The gains `k1..kn` with their nominal values.
+    pub gains: Vec<Parameter>,
+    /// `dynamics[i]` is `d(states[i])/dt`.
+    pub dynamics: Vec<ExprId>,
+    /// `dynamics_source[i]` is the expression string of `dynamics[i]` as written.
+    pub dynamics_source: Vec<String>,
+    /// The design method.
+    pub method: Method,
+    /// What the first state tracks.
+    pub reference: Reference,
+    /// The simulation settings.
+    pub simulation: Simulation,
+}
+
+impl System {
+    /// Reads and validates the system file at `path`.
+    ///
+    /// # Errors
+    /// [`Error::Read`] when the file cannot be read; [`Error::Invalid`] when it is not
+    /// UTF-8, not TOML, or breaks a rule of the spec (the location names the file, the
+    /// dotted key and, for expressions, the column).
+    pub fn from_file(path: impl AsRef<Path>) -> Result<System> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|source| Error::Read {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let src = String::from_utf8(bytes).map_err(|e| {
+            Error::invalid(
+                Location::file(path),
+                format!(
+                    "the file is not valid UTF-8 (byte offset {})",
+                    e.utf8_error().valid_up_to()
+                ),
+            )
+        })?;
+        System::from_str(&src, path)
+    }
+
+    /// Validates the system file contents `src`; `file` is only used to name the file in
+    /// errors and in [`System::file`].
+    ///
+    /// (Not the [`std::str::FromStr`] trait, which cannot take the file name.)
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] when `src` is not TOML or breaks a rule of the spec.
+    #[allow(clippy::should_implement_trait)]
+    pub fn from_str(src: &str, file: &Path) -> Result<System> {
+        validate::validate(src, file)
+    }
+
+    /// The number of states `n`.
+    pub fn n(&self) -> usize {
+        self.states.len()
+    }
+
+    /// The position of the state `sym` in [`System::states`], if it is a state.
+    pub fn state_index(&self, sym: SymId) -> Option<usize> {
+        self.states.iter().position(|s| s.sym == sym)
+    }
+
+    /// The symbols of the states, in order.
+    pub fn state_syms(&self) -> Vec<SymId> {
+        self.states.iter().map(|s| s.sym).collect()
+    }
+
+    /// The parameter named `name`, if declared.
+    pub fn parameter(&self, name: &str) -> Option<&Parameter> {
+        self.parameters.iter().find(|p| p.name == name)
+    }
+
+    /// The nominal parameter values, in file order.
+    pub fn param_values(&self) -> Vec<f64> {
+        self.parameters.iter().map(|p| p.value).collect()
+    }
+
+    /// The nominal gain values `k1..kn`.
+    pub fn gain_values(&self) -> Vec<f64> {
+        self.gains.iter().map(|k| k.value).collect()
+    }
+
+    /// The parameter values of the simulated plant, in file order: the nominal values with
+    /// `[simulation.parameters]` applied.
+    pub fn plant_param_values(&self) -> Vec<f64> {
+        self.parameters
+            .iter()
+            .map(|p| {
+                self.simulation
+                    .plant_parameters
+                    .iter()
+                    .find(|(name, _)| *name == p.name)
+                    .map_or(p.value, |(_, v)| *v)
+            })
+            .collect()
+    }
+
+    /// Every `(symbol, nominal value)` of the constants, parameters then gains, in file
+    /// order (handy for [`expr::eval`](crate::expr::eval)).
+    pub fn constant_values(&self) -> Vec<(SymId, f64)> {
+        self.parameters
+            .iter()
+            .chain(&self.gains)
+            .map(|p| (p.sym, p.value))
+            .collect()
+    }
+
+    /// Whether the reference is `"external"`.
+    pub fn is_external_reference(&self) -> bool {
+        matches!(self.reference, Reference::External { .. })
+    }
+}

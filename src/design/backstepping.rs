@@ -1,0 +1,100 @@
+//! The textbook backstepping recursion for strict-feedback systems.
+//!
+//! With `z_1 = x_1 − y_r` and `z_i = x_i − α_{i−1}`:
+//!
+//! ```text
+//! α_1 = (−k_1 z_1 − f_1 + ẏ_r) / g_1
+//! α_i = (−k_i z_i − g_{i−1} z_{i−1} − f_i + α̇_{i−1}) / g_i      (i = 2..n)
+//! u   = α_n
+//! ```
+//!
+//! where `α̇_{i−1}` is the time derivative along the open-loop dynamics (it never involves `u`)
+//! including the reference's derivatives. Then `V = ½ Σ z_i²` has `V̇ = −Σ k_i z_i²` along the
+//! closed loop: the cross term `−g_{i−1} z_{i−1}` cancels the coupling `g_{i−1} z_{i−1} z_i`
+//! left by the previous step.
+
+use super::{not_smooth, open_loop_flow, reference_derivatives, Certificate, Chain, Law};
+use crate::expr::ExprId;
+use crate::system::{Method, System};
+use crate::Result;
+
+/// Runs the recursion on a detected chain.
+///
+/// # Errors
+/// When an `α̇_{i−1}` would differentiate a non-smooth function.
+pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
+    let n = sys.n();
+    let yr = reference_derivatives(sys)?;
+    let flow = open_loop_flow(sys);
+    let time = Some(sys.time);
+    let gains: Vec<ExprId> = sys
+        .gains
+        .iter()
+        .map(|g| g.sym)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|s| sys.pool.sym(s))
+        .collect();
+    let x: Vec<ExprId> = chain.x.iter().map(|&s| sys.pool.sym(s)).collect();
+    let mut errors: Vec<ExprId> = Vec::with_capacity(n);
+    let mut alphas: Vec<ExprId> = Vec::with_capacity(n);
+    for i in 0..n {
+        let dprev = if i == 0 {
+            yr[1]
+        } else {
+            sys.pool
+                .time_derivative(alphas[i - 1], time, &flow)
+                .map_err(|ns| {
+                    not_smooth(
+                        sys,
+                        ns,
+                        &format!("the virtual control α{i} is differentiated, so the design"),
+                    )
+                })?
+        };
+        let p = &mut sys.pool;
+        let z = if i == 0 {
+            p.sub(x[0], yr[0])
+        } else {
+            p.sub(x[i], alphas[i - 1])
+        };
+        errors.push(z);
+        let kz = p.mul2(gains[i], z);
+        let mut terms = vec![p.neg(kz), p.neg(chain.f[i]), dprev];
+        if i > 0 {
+            let cross = p.mul2(chain.g[i - 1], errors[i - 1]);
+            terms.push(p.neg(cross));
+        }
+        let num = p.add(&terms);
+        alphas.push(p.div(num, chain.g[i]));
+    }
+    let p = &mut sys.pool;
+    let z: Vec<_> = (1..=n).map(|i| p.symbol(&format!("z{i}"))).collect();
+    let half = p.frac(1, 2);
+    let mut v_terms = Vec::with_capacity(n);
+    let mut vdot_terms = Vec::with_capacity(n);
+    for i in 0..n {
+        let zi = p.sym(z[i]);
+        let z2 = p.powi(zi, 2);
+        v_terms.push(p.mul2(half, z2));
+        let kz2 = p.mul2(gains[i], z2);
+        vdot_terms.push(p.neg(kz2));
+    }
+    let lyapunov = p.add(&v_terms);
+    let lyapunov_derivative = p.add(&vdot_terms);
+    let control = alphas.pop().expect("n >= 1");
+    Ok(Law {
+        method: Method::Backstepping,
+        warnings: chain.warnings.clone(),
+        chain,
+        errors,
+        virtual_controls: alphas,
+        control,
+        control_normal: None,
+        z,
+        lyapunov,
+        lyapunov_derivative,
+        certificate: Certificate::default(),
+        reference_derivatives: yr,
+    })
+}

@@ -1,0 +1,106 @@
+//! The recursion of the BaCLNS paper and package, kept exact to reproduce that paper's laws.
+//!
+//! ```text
+//! φ_1 = −k_1 x_1,   z_i = x_{i+1} − φ_i,   φ_i = −k_i z_{i−1}   (i = 2..n−1)
+//! u solves ż_{n−1} + k_n z_{n−1} = 0, i.e. u = (−k_n z_{n−1} − f_n + φ̇_{n−1}) / g_n
+//! ```
+//!
+//! Writing `z_0 = x_1` makes `φ_1 = −k_1 z_0` the first case of the general rule, and extends
+//! the recursion to `n = 1` (`u = (−k_1 x_1 − f_1)/g_1`), where the BaCLNS package crashes.
+//! The recursion cancels only `f_n`, has no cross term and ignores `g_1..g_{n−1}`, so it can
+//! destabilise systems the textbook method stabilises; it is also regulation-only.
+
+use super::{not_smooth, open_loop_flow, Certificate, Chain, Law};
+use crate::expr::ExprId;
+use crate::system::{Method, Reference, System};
+use crate::{Error, Location, Result};
+
+/// Runs the paper's recursion on a detected chain.
+///
+/// # Errors
+/// When the system asks for tracking (the paper's recursion regulates to the origin only), or
+/// when `φ̇_{n−1}` would differentiate a non-smooth function.
+pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
+    let tracking = match &sys.reference {
+        Reference::Expr(r) => !sys.pool.is_zero(*r),
+        Reference::External { .. } => true,
+    };
+    if tracking {
+        return Err(Error::invalid_hint(
+            Location::key(&sys.file, "controller.reference"),
+            "method \"baclns\" reproduces the BaCLNS paper, whose recursion only regulates to the origin",
+            "use method = \"backstepping\" for tracking, or remove the reference",
+        ));
+    }
+    let n = sys.n();
+    let flow = open_loop_flow(sys);
+    let time = Some(sys.time);
+    let gains: Vec<ExprId> = sys
+        .gains
+        .iter()
+        .map(|g| g.sym)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|s| sys.pool.sym(s))
+        .collect();
+    let x: Vec<ExprId> = chain.x.iter().map(|&s| sys.pool.sym(s)).collect();
+
+    // errors[0] = z_0 = x_1, errors[i] = z_i; phis[i-1] = φ_i.
+    let mut errors: Vec<ExprId> = vec![x[0]];
+    let mut phis: Vec<ExprId> = Vec::with_capacity(n.saturating_sub(1));
+    for i in 1..n {
+        let p = &mut sys.pool;
+        let kz = p.mul2(gains[i - 1], errors[i - 1]);
+        let phi = p.neg(kz);
+        phis.push(phi);
+        errors.push(p.sub(x[i], phi));
+    }
+    let dphi = match phis.last() {
+        Some(&phi) => match sys.pool.time_derivative(phi, time, &flow) {
+            Ok(d) => d,
+            Err(ns) => {
+                return Err(not_smooth(
+                    sys,
+                    ns,
+                    &format!("φ{} is differentiated, so the design", n - 1),
+                ))
+            }
+        },
+        None => sys.pool.zero(),
+    };
+    let p = &mut sys.pool;
+    let last = errors[n - 1];
+    let kz = p.mul2(gains[n - 1], last);
+    let nkz = p.neg(kz);
+    let nf = p.neg(chain.f[n - 1]);
+    let num = p.add(&[nkz, nf, dphi]);
+    let control = p.div(num, chain.g[n - 1]);
+
+    let z: Vec<_> = (1..=n).map(|i| p.symbol(&format!("z{i}"))).collect();
+    let half = p.frac(1, 2);
+    let v_terms: Vec<ExprId> = z
+        .iter()
+        .map(|&s| {
+            let zi = p.sym(s);
+            let z2 = p.powi(zi, 2);
+            p.mul2(half, z2)
+        })
+        .collect();
+    let lyapunov = p.add(&v_terms);
+    let placeholder = p.zero();
+    Ok(Law {
+        method: Method::Baclns,
+        warnings: chain.warnings.clone(),
+        chain,
+        errors,
+        virtual_controls: phis,
+        control,
+        control_normal: None,
+        z,
+        lyapunov,
+        // Filled in by the certificate check, which computes the actual V̇.
+        lyapunov_derivative: placeholder,
+        certificate: Certificate::default(),
+        reference_derivatives: vec![p.zero()],
+    })
+}

@@ -1,0 +1,210 @@
+//! Checking a derived law: the exact identity and the same identity at random points.
+//!
+//! * backstepping: with `V = ½ Σ z_i²`, `V̇ + Σ k_i z_i² ≡ 0` along the closed loop, where
+//!   `V̇ = Σ z_i ż_i` and every `ż_i` is recomputed here from `z_i(x, t)` by differentiating
+//!   along the closed-loop vector field (so a slip in the recursion shows up);
+//! * baclns: the paper's recursion only imposes `ż_{n−1} + k_n z_{n−1} ≡ 0`; that is checked,
+//!   and the actual `V̇` of `V = ½(x_1² + Σ z_i²)` is reported without a sign claim.
+//!
+//! The exact test is [`Pool::is_identically_zero`](crate::expr::Pool::is_identically_zero)
+//! under a size bound; above it only the numeric check is reported, and the summary says so.
+
+use super::{not_smooth, Law};
+use crate::expr::{ExprId, SymId};
+use crate::system::{Method, Reference, System};
+use crate::Result;
+
+/// Bound on the expanded numerator of the exact test.
+pub const EXACT_MAX_TERMS: usize = 20_000;
+/// How many random points the numeric check needs where the law is defined.
+pub const NUMERIC_POINTS: usize = 100;
+/// Largest accepted relative residual at a random point.
+pub const NUMERIC_TOLERANCE: f64 = 1e-8;
+
+/// What was verified about a law.
+#[derive(Debug, Clone, Default)]
+pub struct Certificate {
+    /// The identity that was checked, in words.
+    pub statement: String,
+    /// `Some(true)`: proven by the exact zero test; `Some(false)`: refuted;
+    /// `None`: the exact test exceeded its size bound and was not decided.
+    pub exact: Option<bool>,
+    /// Random points (states, times, parameters within ±20 % of nominal) where it was checked.
+    pub points: usize,
+    /// The largest relative residual seen at those points.
+    pub max_residual: f64,
+}
+
+impl Certificate {
+    /// Whether nothing refuted the identity and the numeric check passed at enough points.
+    pub fn holds(&self) -> bool {
+        self.exact != Some(false)
+            && self.points >= NUMERIC_POINTS
+            && self.max_residual <= NUMERIC_TOLERANCE
+    }
+
+    /// One line saying what holds and how it was shown.
+    pub fn summary(&self) -> String {
+        let exact = match self.exact {
+            Some(true) => "proven by the exact zero test",
+            Some(false) => "REFUTED by the exact zero test",
+            None => "exact test skipped (expression above the size bound)",
+        };
+        format!(
+            "{}: {}; checked at {} random points (max relative residual {:.1e})",
+            self.statement, exact, self.points, self.max_residual
+        )
+    }
+}
+
+/// A small deterministic generator (SplitMix64) so certificates are reproducible.
+pub(crate) struct SplitMix(pub u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub(crate) fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// Random values for every symbol of the system: states in ±1.5, `t` in [0, 10], reference
+/// components in ±1, parameters and gains within ±20 % of nominal.
+pub(crate) fn random_env(sys: &System, rng: &mut SplitMix) -> Vec<f64> {
+    let mut env = vec![f64::NAN; sys.pool.symbol_count()];
+    for s in &sys.states {
+        env[s.sym.index()] = rng.uniform(-1.5, 1.5);
+    }
+    env[sys.time.index()] = rng.uniform(0.0, 10.0);
+    for p in sys.parameters.iter().chain(&sys.gains) {
+        env[p.sym.index()] = p.value * rng.uniform(0.8, 1.2);
+    }
+    if let Reference::External { yr } = &sys.reference {
+        for s in yr {
+            env[s.index()] = rng.uniform(-1.0, 1.0);
+        }
+    }
+    env
+}
+
+/// Checks `lhs + rhs ≡ 0` exactly (bounded) and at random points; `scale` expressions give
+/// the magnitude against which the residual is measured.
+fn check_identity(
+    sys: &mut System,
+    lhs: ExprId,
+    rhs: ExprId,
+    scale: &[ExprId],
+    statement: String,
+) -> Certificate {
+    let sum = sys.pool.add2(lhs, rhs);
+    let exact = sys.pool.is_identically_zero(sum, EXACT_MAX_TERMS);
+    let mut roots = vec![lhs, rhs];
+    roots.extend_from_slice(scale);
+    let tape = sys.pool.tape(&roots);
+    let mut rng = SplitMix(0x0bac_1a5c_0de5_eed5);
+    let mut slots = Vec::new();
+    let (mut points, mut max_residual) = (0usize, 0.0f64);
+    for _ in 0..NUMERIC_POINTS * 20 {
+        if points == NUMERIC_POINTS {
+            break;
+        }
+        let env = random_env(sys, &mut rng);
+        let v = tape.eval(&env, &mut slots);
+        if v.iter().any(|x| !x.is_finite()) {
+            continue; // outside the law's domain (a vanishing g_i, log of a negative, …)
+        }
+        let mag: f64 = v.iter().map(|x| x.abs()).sum::<f64>().max(1e-300);
+        max_residual = max_residual.max((v[0] + v[1]).abs() / mag);
+        points += 1;
+    }
+    Certificate {
+        statement,
+        exact,
+        points,
+        max_residual,
+    }
+}
+
+/// Checks `law` and, for `baclns`, fills in its actual `V̇`.
+///
+/// # Errors
+/// When the closed-loop derivative needs a non-smooth function.
+pub fn check(sys: &mut System, law: &mut Law) -> Result<Certificate> {
+    let n = sys.n();
+    let u = sys.input.sym;
+    let time = Some(sys.time);
+    // The closed-loop vector field: u replaced by the law.
+    let closed: Vec<ExprId> = sys
+        .pool
+        .substitute_many(&sys.dynamics.clone(), &[(u, law.control)]);
+    let mut flow: Vec<(SymId, ExprId)> = sys.states.iter().map(|s| s.sym).zip(closed).collect();
+    if let Reference::External { yr } = &sys.reference {
+        for k in 0..yr.len() - 1 {
+            let next = sys.pool.sym(yr[k + 1]);
+            flow.push((yr[k], next));
+        }
+    }
+    let mut zdots = Vec::with_capacity(n);
+    for &z in &law.errors {
+        let d = sys
+            .pool
+            .time_derivative(z, time, &flow)
+            .map_err(|ns| not_smooth(sys, ns, "the certificate (V̇ along the closed loop)"))?;
+        zdots.push(d);
+    }
+    let p = &mut sys.pool;
+    let zz: Vec<ExprId> = law
+        .errors
+        .iter()
+        .zip(&zdots)
+        .map(|(&z, &d)| p.mul2(z, d))
+        .collect();
+    let vdot = p.add(&zz);
+    let gains: Vec<ExprId> = sys
+        .gains
+        .iter()
+        .map(|g| g.sym)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|s| p.sym(s))
+        .collect();
+    match law.method {
+        Method::Backstepping => {
+            let kz2: Vec<ExprId> = law
+                .errors
+                .iter()
+                .zip(&gains)
+                .map(|(&z, &k)| {
+                    let z2 = p.powi(z, 2);
+                    p.mul2(k, z2)
+                })
+                .collect();
+            let sum_kz2 = p.add(&kz2);
+            Ok(check_identity(
+                sys,
+                vdot,
+                sum_kz2,
+                &zz,
+                "dV/dt + sum(k_i*z_i^2) = 0 along the closed loop".into(),
+            ))
+        }
+        Method::Baclns => {
+            law.lyapunov_derivative = p
+                .expand_bounded(vdot, super::NORMAL_FORM_MAX_TERMS)
+                .unwrap_or(vdot);
+            let last = law.errors[n - 1];
+            let kz = p.mul2(gains[n - 1], last);
+            let zn = law.z[n - 1];
+            let name = p.name(zn).to_string();
+            let stmt = format!("d{name}/dt + k{n}*{name} = 0 along the closed loop (the only identity the BaCLNS recursion imposes)");
+            Ok(check_identity(sys, zdots[n - 1], kz, &[], stmt))
+        }
+    }
+}

@@ -1,0 +1,261 @@
+//! Structure detection: input affinity and the strict-feedback chain.
+//!
+//! The chain is `ẋ_i = f_i(x_1..x_i, t) + g_i(x_1..x_i, t) x_{i+1}` for `i < n` and
+//! `ẋ_n = f_n(x, t) + g_n(x, t) u`. The order of `states` in the file need not be the chain
+//! order; if it is one, it is kept.
+
+use crate::expr::{ExprId, Node, Pool, SymId};
+use crate::system::System;
+use crate::{Error, Location, Result};
+
+use super::interval::Interval;
+
+/// The strict-feedback decomposition of a system, in chain order.
+#[derive(Debug, Clone)]
+pub struct Chain {
+    /// `order[i]` is the index in `System::states` of the i-th state of the chain.
+    pub order: Vec<usize>,
+    /// The chain's state symbols, `x_1..x_n`.
+    pub x: Vec<SymId>,
+    /// `f_i`: the drift of the i-th equation (the equation with `x_{i+1}` or `u` set to 0).
+    pub f: Vec<ExprId>,
+    /// `g_i`: the coefficient of `x_{i+1}` (of `u` for `i = n`).
+    pub g: Vec<ExprId>,
+    /// Warnings, e.g. a `g_i` that can vanish.
+    pub warnings: Vec<String>,
+}
+
+/// Names a list of chain states the way the spec's messages do (`x1..x3`, `x1 and x2`, `x1`).
+fn name_range(names: &[&str]) -> String {
+    match names {
+        [] => String::new(),
+        [a] => (*a).to_string(),
+        [a, b] => format!("{a} and {b}"),
+        [a, .., z] => format!("{a}..{z}"),
+    }
+}
+
+/// The smallest subexpression through which `s` enters `e` non-affinely: a function call or a
+/// power (other than `s^1`) with `s` inside, or a product of two factors depending on `s`.
+pub(crate) fn nonaffine_witness(pool: &Pool, e: ExprId, s: SymId) -> Option<ExprId> {
+    let nodes = pool.reachable(&[e]);
+    let mut dep = std::collections::HashSet::new();
+    for &id in &nodes {
+        let d = match &pool[id] {
+            Node::Sym(x) => *x == s,
+            _ => pool.children(id).iter().any(|c| dep.contains(c)),
+        };
+        if d {
+            dep.insert(id);
+        }
+    }
+    nodes.into_iter().find(|&id| match &pool[id] {
+        Node::Call(_, args) => args.iter().any(|a| dep.contains(a)),
+        Node::Pow(b, x) => dep.contains(b) || dep.contains(x),
+        Node::Mul(fs) => fs.iter().filter(|f| dep.contains(*f)).count() > 1,
+        _ => false,
+    })
+}
+
+impl Chain {
+    /// Finds the chain of `sys`, or explains which equation breaks which rule.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming the equation (`dynamics.<state>`) and the rule it breaks.
+    pub fn detect(sys: &mut System) -> Result<Chain> {
+        let n = sys.n();
+        let u = sys.input.sym;
+        let file = sys.file.clone();
+        let key = |sys: &System, j: usize| format!("dynamics.{}", sys.states[j].name);
+
+        // Which equations contain the input.
+        let with_u: Vec<usize> = (0..n)
+            .filter(|&j| sys.pool.depends_on(sys.dynamics[j], u))
+            .collect();
+        let last = match with_u.as_slice() {
+            [] => {
+                return Err(Error::invalid_hint(
+                    Location::key(&file, "dynamics"),
+                    format!("the input {} does not appear in any equation", sys.input.name),
+                    "in strict-feedback form the last equation of the chain is affine in the input, with a coefficient that is not identically zero",
+                ))
+            }
+            [j] => *j,
+            [a, b, ..] => {
+                return Err(Error::invalid_hint(
+                    Location::key(&file, key(sys, *b)),
+                    format!(
+                        "the input {u} appears in dynamics.{} and dynamics.{}, but only the last equation of a strict-feedback chain may depend on it",
+                        sys.states[*a].name,
+                        sys.states[*b].name,
+                        u = sys.input.name
+                    ),
+                    "backstepping needs ẋ_i = f_i(x_1..x_i) + g_i(x_1..x_i)·x_{i+1} for i < n and ẋ_n = f_n(x) + g_n(x)·u",
+                ))
+            }
+        };
+
+        // Build the chain backwards from the equation with the input; keep the file order when
+        // it is itself a chain.
+        let file_order: Vec<usize> = (0..n).collect();
+        let order = if last == n - 1 && Self::violation(sys, &file_order).is_none() {
+            file_order
+        } else {
+            Self::search(sys, last).unwrap_or(file_order)
+        };
+        if let Some((pos, bad)) = Self::violation(sys, &order) {
+            let allowed: Vec<&str> = order[..(pos + 2).min(n)]
+                .iter()
+                .map(|&j| sys.states[j].name.as_str())
+                .collect();
+            let j = order[pos];
+            let msg = if bad == u {
+                format!(
+                    "dynamics.{} depends on the input {}, but only the last equation of the chain may",
+                    sys.states[j].name, sys.input.name
+                )
+            } else {
+                format!(
+                    "dynamics.{} depends on {}, but only {} may appear in it",
+                    sys.states[j].name,
+                    sys.pool.name(bad),
+                    name_range(&allowed)
+                )
+            };
+            return Err(Error::invalid_hint(
+                Location::key(&file, key(sys, j)),
+                msg,
+                format!(
+                    "backstepping needs a strict-feedback chain; the chain tried was {}",
+                    order
+                        .iter()
+                        .map(|&j| sys.states[j].name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(" -> ")
+                ),
+            ));
+        }
+
+        let x: Vec<SymId> = order.iter().map(|&j| sys.states[j].sym).collect();
+        let mut f = Vec::with_capacity(n);
+        let mut g = Vec::with_capacity(n);
+        let mut warnings = Vec::new();
+        for (i, &j) in order.iter().enumerate() {
+            let e = sys.dynamics[j];
+            let next = if i + 1 < n { x[i + 1] } else { u };
+            let next_name = sys.pool.name(next).to_string();
+            let what = if i + 1 < n {
+                format!("state {next_name}")
+            } else {
+                format!("input {next_name}")
+            };
+            let gi = sys.pool.diff(e, next).map_err(|ns| {
+                Error::invalid(
+                    Location::key(&file, key(sys, j)),
+                    format!(
+                        "the {what} enters nonlinearly in dynamics.{} (through {})",
+                        sys.states[j].name,
+                        sys.pool.display(ns.call)
+                    ),
+                )
+            })?;
+            if sys.pool.depends_on(gi, next) {
+                let w = nonaffine_witness(&sys.pool, e, next).unwrap_or(e);
+                return Err(Error::invalid_hint(
+                    Location::key(&file, key(sys, j)),
+                    format!(
+                        "the {what} enters nonlinearly in dynamics.{} (through {})",
+                        sys.states[j].name,
+                        sys.pool.display(w)
+                    ),
+                    "backstepping needs each equation to be affine in the next state of the chain (the last one in the input)",
+                ));
+            }
+            let zero = sys.pool.zero();
+            let fi = sys.pool.substitute(e, &[(next, zero)]);
+            // g_i ≡ 0 cannot pass the chain search (the equation would not depend on `next`),
+            // but a coefficient that cancels only after expansion can.
+            if sys.pool.is_identically_zero(gi, 20_000) == Some(true) {
+                return Err(Error::invalid(
+                    Location::key(&file, key(sys, j)),
+                    format!(
+                        "the coefficient of {next_name} in dynamics.{} is identically zero, so the chain is broken there",
+                        sys.states[j].name
+                    ),
+                ));
+            }
+            let values = sys.constant_values();
+            if Interval::of(&sys.pool, gi, &values).contains_zero() {
+                warnings.push(format!(
+                    "the coefficient of {next_name} in dynamics.{} (g_{} = {}) can vanish; the law is singular where {} = 0",
+                    sys.states[j].name,
+                    i + 1,
+                    sys.pool.display(gi),
+                    sys.pool.display(gi)
+                ));
+            }
+            f.push(fi);
+            g.push(gi);
+        }
+        Ok(Chain {
+            order,
+            x,
+            f,
+            g,
+            warnings,
+        })
+    }
+
+    /// The first rule `order` breaks: `(chain position, offending symbol)`.
+    fn violation(sys: &System, order: &[usize]) -> Option<(usize, SymId)> {
+        let n = order.len();
+        let u = sys.input.sym;
+        for (i, &j) in order.iter().enumerate() {
+            let free = sys.pool.free_symbols(sys.dynamics[j]);
+            for s in free {
+                if s == u {
+                    if i + 1 < n {
+                        return Some((i, s));
+                    }
+                    continue;
+                }
+                if let Some(pos) = order.iter().position(|&k| sys.states[k].sym == s) {
+                    if pos > i + 1 {
+                        return Some((i, s));
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// Builds a chain backwards from the equation `last`: the state before `x_{i+1}` is the one
+    /// unplaced state whose equation depends on `x_{i+1}` and on no placed state after it.
+    fn search(sys: &System, last: usize) -> Option<Vec<usize>> {
+        let n = sys.n();
+        let deps: Vec<Vec<usize>> = (0..n)
+            .map(|j| {
+                sys.pool
+                    .free_symbols(sys.dynamics[j])
+                    .into_iter()
+                    .filter_map(|s| sys.state_index(s))
+                    .collect()
+            })
+            .collect();
+        let mut rev = vec![last];
+        let mut placed = vec![false; n];
+        placed[last] = true;
+        while rev.len() < n {
+            let next = *rev.last().expect("the chain is never empty");
+            let cands: Vec<usize> = (0..n)
+                .filter(|&j| !placed[j] && deps[j].contains(&next))
+                .filter(|&j| deps[j].iter().all(|&d| d == next || !placed[d]))
+                .collect();
+            let [j] = cands.as_slice() else { return None };
+            placed[*j] = true;
+            rev.push(*j);
+        }
+        rev.reverse();
+        Some(rev)
+    }
+}

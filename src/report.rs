@@ -1,0 +1,284 @@
+//! Rendering a derived law for people and tools: `law --format text|latex|json` and `check`.
+
+use serde_json::{json, Map, Value};
+
+use crate::design::{Law, NORMAL_FORM_MAX_TERMS};
+use crate::expr::print::{to_latex, to_string};
+use crate::expr::ExprId;
+use crate::system::{Method, Reference, System};
+
+/// Output formats of the `law` command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum Format {
+    /// Plain text in the system-file grammar.
+    #[default]
+    Text,
+    /// A LaTeX `align*` environment.
+    Latex,
+    /// The JSON object of interfaces.md.
+    Json,
+}
+
+/// Largest tree size (nodes counted at every use) printed as one expression.
+pub const PRINT_MAX_TREE: usize = 200_000;
+
+/// The law printed as one expression: the normal form when it was computed, else the
+/// factored DAG written out as a tree when that stays below [`PRINT_MAX_TREE`] nodes.
+pub fn control_text(sys: &System, law: &Law) -> Option<String> {
+    expr_text(sys, law.control_normal.unwrap_or(law.control))
+}
+
+fn expr_text(sys: &System, id: ExprId) -> Option<String> {
+    (sys.pool.tree_size(id, PRINT_MAX_TREE + 1) <= PRINT_MAX_TREE).then(|| to_string(&sys.pool, id))
+}
+
+fn expr_latex(sys: &System, id: ExprId) -> Option<String> {
+    (sys.pool.tree_size(id, PRINT_MAX_TREE + 1) <= PRINT_MAX_TREE).then(|| to_latex(&sys.pool, id))
+}
+
+/// Why a law is not printed in full.
+fn omitted(sys: &System, law: &Law) -> String {
+    format!(
+        "the law is too large to print as one expression ({} DAG nodes; its normal form has more than {} terms); generate code with --target instead",
+        sys.pool.dag_size(&[law.control]),
+        NORMAL_FORM_MAX_TERMS
+    )
+}
+
+/// The error coordinates as `x_i - (α_{i-1})` (or `x_1 - (y_r)`), keeping the recursion visible.
+fn error_texts(sys: &System, law: &Law) -> Vec<Option<String>> {
+    let n = sys.n();
+    let names: Vec<&str> = law
+        .chain
+        .order
+        .iter()
+        .map(|&j| sys.states[j].name.as_str())
+        .collect();
+    (0..n)
+        .map(|i| match (law.method, i) {
+            (Method::Backstepping, 0) => {
+                let r = law.reference_derivatives[0];
+                if sys.pool.is_zero(r) {
+                    Some(names[0].to_string())
+                } else {
+                    expr_text(sys, r).map(|r| format!("{} - ({r})", names[0]))
+                }
+            }
+            (Method::Baclns, 0) => Some(names[0].to_string()),
+            (_, _) => {
+                let a = law.virtual_controls[i - 1];
+                expr_text(sys, a).map(|a| format!("{} - ({a})", names[i]))
+            }
+        })
+        .collect()
+}
+
+fn num(v: f64) -> Value {
+    serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
+}
+
+/// The `law --format json` object of interfaces.md, extended with `reference`,
+/// `certificate`, `warnings` and `description`.
+pub fn law_json(sys: &System, law: &Law) -> Value {
+    let mut params = Map::new();
+    for p in &sys.parameters {
+        params.insert(p.name.clone(), num(p.value));
+    }
+    let mut gains = Map::new();
+    for g in &sys.gains {
+        gains.insert(g.name.clone(), num(g.value));
+    }
+    let chain: Vec<&str> = law
+        .chain
+        .order
+        .iter()
+        .map(|&j| sys.states[j].name.as_str())
+        .collect();
+    let opt = |s: Option<String>| s.map_or(Value::Null, Value::String);
+    let mut obj = Map::new();
+    obj.insert("name".into(), json!(sys.name));
+    if let Some(d) = &sys.description {
+        obj.insert("description".into(), json!(d));
+    }
+    obj.insert("method".into(), json!(law.method.name()));
+    obj.insert(
+        "states".into(),
+        json!(sys
+            .states
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>()),
+    );
+    obj.insert("input".into(), json!(sys.input.name));
+    obj.insert("parameters".into(), Value::Object(params));
+    obj.insert("gains".into(), Value::Object(gains));
+    obj.insert("chain".into(), json!(chain));
+    obj.insert(
+        "reference".into(),
+        match &sys.reference {
+            Reference::External { .. } => json!("external"),
+            Reference::Expr(r) => opt(expr_text(sys, *r)),
+        },
+    );
+    obj.insert(
+        "errors".into(),
+        Value::Array(error_texts(sys, law).into_iter().map(opt).collect()),
+    );
+    obj.insert(
+        "virtual_controls".into(),
+        Value::Array(
+            law.virtual_controls
+                .iter()
+                .map(|&a| opt(expr_text(sys, a)))
+                .collect(),
+        ),
+    );
+    match control_text(sys, law) {
+        Some(t) => obj.insert("law".into(), json!(format!("{} = {t}", sys.input.name))),
+        None => {
+            obj.insert("law_omitted".into(), json!(omitted(sys, law)));
+            obj.insert("law".into(), Value::Null)
+        }
+    };
+    obj.insert("lyapunov".into(), opt(expr_text(sys, law.lyapunov)));
+    obj.insert(
+        "lyapunov_derivative".into(),
+        opt(expr_text(sys, law.lyapunov_derivative)),
+    );
+    let c = &law.certificate;
+    obj.insert(
+        "certificate".into(),
+        json!({
+            "statement": c.statement,
+            "holds": c.holds(),
+            "exact": c.exact,
+            "points": c.points,
+            "max_residual": num(c.max_residual),
+        }),
+    );
+    obj.insert("warnings".into(), json!(law.warnings));
+    Value::Object(obj)
+}
+
+/// `law --format text`.
+pub fn law_text(sys: &System, law: &Law) -> String {
+    let mut out = String::new();
+    let chain: Vec<&str> = law
+        .chain
+        .order
+        .iter()
+        .map(|&j| sys.states[j].name.as_str())
+        .collect();
+    out.push_str(&format!(
+        "# {}: {} law, chain {}\n",
+        sys.name,
+        law.method.name(),
+        chain.join(" -> ")
+    ));
+    let or_omitted = |s: Option<String>| s.unwrap_or_else(|| "(too large to print)".into());
+    for (i, e) in error_texts(sys, law).into_iter().enumerate() {
+        out.push_str(&format!(
+            "{} = {}\n",
+            sys.pool.name(law.z[i]),
+            or_omitted(e)
+        ));
+    }
+    let vname = if law.method == Method::Baclns {
+        "phi"
+    } else {
+        "alpha"
+    };
+    for (i, &a) in law.virtual_controls.iter().enumerate() {
+        out.push_str(&format!(
+            "{vname}{} = {}\n",
+            i + 1,
+            or_omitted(expr_text(sys, a))
+        ));
+    }
+    match control_text(sys, law) {
+        Some(t) => out.push_str(&format!("{} = {t}\n", sys.input.name)),
+        None => out.push_str(&format!("# {}\n", omitted(sys, law))),
+    }
+    out.push_str(&format!(
+        "V = {}\n",
+        or_omitted(expr_text(sys, law.lyapunov))
+    ));
+    out.push_str(&format!(
+        "dV/dt = {}\n",
+        or_omitted(expr_text(sys, law.lyapunov_derivative))
+    ));
+    out.push_str(&format!("# certificate: {}\n", law.certificate.summary()));
+    out
+}
+
+/// `law --format latex`: one `align*` environment.
+pub fn law_latex(sys: &System, law: &Law) -> String {
+    let mut rows: Vec<String> = Vec::new();
+    let n = sys.n();
+    let too_large = "\\text{(too large to print)}".to_string();
+    for i in 0..n {
+        let lhs = format!("z_{{{}}}", i + 1);
+        let rhs = expr_latex(sys, law.errors[i]).unwrap_or_else(|| too_large.clone());
+        rows.push(format!("{lhs} &= {rhs}"));
+    }
+    let vname = if law.method == Method::Baclns {
+        "\\varphi"
+    } else {
+        "\\alpha"
+    };
+    for (i, &a) in law.virtual_controls.iter().enumerate() {
+        rows.push(format!(
+            "{vname}_{{{}}} &= {}",
+            i + 1,
+            expr_latex(sys, a).unwrap_or_else(|| too_large.clone())
+        ));
+    }
+    let u = sys
+        .pool
+        .lookup_symbol(&sys.input.name)
+        .expect("the input is interned");
+    let uid = sys.pool.lookup_sym_expr(u);
+    let ulatex = uid.map_or_else(|| sys.input.name.clone(), |id| to_latex(&sys.pool, id));
+    rows.push(format!(
+        "{ulatex} &= {}",
+        expr_latex(sys, law.control_normal.unwrap_or(law.control))
+            .unwrap_or_else(|| too_large.clone())
+    ));
+    rows.push(format!(
+        "V &= {}",
+        expr_latex(sys, law.lyapunov).unwrap_or_else(|| too_large.clone())
+    ));
+    rows.push(format!(
+        "\\dot{{V}} &= {}",
+        expr_latex(sys, law.lyapunov_derivative).unwrap_or(too_large)
+    ));
+    format!(
+        "\\begin{{align*}}\n{}\n\\end{{align*}}\n",
+        rows.join(" \\\\\n")
+    )
+}
+
+/// The one-line result of `check`.
+pub fn check_summary(sys: &System, law: &Law) -> String {
+    let chain: Vec<&str> = law
+        .chain
+        .order
+        .iter()
+        .map(|&j| sys.states[j].name.as_str())
+        .collect();
+    let verdict = match (law.method, law.certificate.holds()) {
+        (Method::Backstepping, true) => "certified".to_string(),
+        (Method::Backstepping, false) => "NOT certified".to_string(),
+        (Method::Baclns, true) => "derived; the BaCLNS recursion gives no Lyapunov guarantee, only its last error identity".to_string(),
+        (Method::Baclns, false) => "derived, but its last error identity does not hold".to_string(),
+    };
+    format!(
+        "{}: ok: {} law for the chain {} ({} states), {verdict}\n  {}\n",
+        sys.file.display(),
+        law.method.name(),
+        chain.join(" -> "),
+        sys.n(),
+        law.certificate.summary()
+    )
+}

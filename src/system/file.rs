@@ -1,0 +1,185 @@
+//! The raw system file: serde structs that mirror `system-file.md` key for key.
+//!
+//! Every table denies unknown keys, and `#[serde(default)]` appears only where the spec
+//! gives a default. Values that the spec's defaults make depend on `n` (the gains, the
+//! initial state) stay `Option`s here and are filled in by validation. Tables keyed by
+//! user names (`[parameters]`, `[dynamics]`, `[simulation.parameters]`) are [`IndexMap`]s,
+//! so they keep the order of the file. Nothing outside [`crate::system`] sees these types;
+//! everything downstream uses the validated [`System`](super::System).
+
+use std::fmt;
+
+use indexmap::IndexMap;
+use serde::de::{self, Deserializer, Visitor};
+use serde::Deserialize;
+
+use super::{Integrator, Method};
+
+/// A whole system file, as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSystem {
+    /// `name`: the identifier of the system.
+    pub name: String,
+    /// `description`: one line for the header comment of generated code.
+    pub description: Option<String>,
+    /// `states`: the state vector, in order.
+    pub states: Vec<String>,
+    /// `input`: the control input.
+    pub input: String,
+    /// `[parameters]`: named constants with their nominal values, in file order.
+    pub parameters: Option<IndexMap<String, Number>>,
+    /// `[dynamics]`: state → right-hand side of `d(state)/dt`, in file order.
+    pub dynamics: IndexMap<String, String>,
+    /// `[controller]`; all of its keys have defaults.
+    #[serde(default)]
+    pub controller: RawController,
+    /// `[simulation]`; all of its keys have defaults.
+    #[serde(default)]
+    pub simulation: RawSimulation,
+}
+
+/// The `[controller]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawController {
+    /// `method`, default `"backstepping"`.
+    #[serde(default)]
+    pub method: Method,
+    /// `gains`, default `[1.0; n]` (filled in by validation, which knows `n`).
+    pub gains: Option<Vec<Number>>,
+    /// `reference`: an expression in `t` and parameters, or `"external"`; default `"0"`.
+    #[serde(default = "default_reference")]
+    pub reference: String,
+}
+
+impl Default for RawController {
+    fn default() -> RawController {
+        RawController {
+            method: Method::default(),
+            gains: None,
+            reference: default_reference(),
+        }
+    }
+}
+
+fn default_reference() -> String {
+    "0".to_string()
+}
+
+/// The `[simulation]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSimulation {
+    /// `t_final`, default `10.0`.
+    #[serde(default = "default_t_final")]
+    pub t_final: f64,
+    /// `dt`, default `0.001`.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// `initial_state`, default all zero (filled in by validation, which knows `n`).
+    pub initial_state: Option<Vec<f64>>,
+    /// `integrator`, default `"rk4"`.
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// `rtol`, default `1e-9`.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    /// `atol`, default `1e-12`.
+    #[serde(default = "default_atol")]
+    pub atol: f64,
+    /// `[simulation.parameters]`: plant-only overrides of `[parameters]`, in file order.
+    pub parameters: Option<IndexMap<String, Number>>,
+}
+
+impl Default for RawSimulation {
+    fn default() -> RawSimulation {
+        RawSimulation {
+            t_final: default_t_final(),
+            dt: default_dt(),
+            initial_state: None,
+            integrator: Integrator::default(),
+            rtol: default_rtol(),
+            atol: default_atol(),
+            parameters: None,
+        }
+    }
+}
+
+fn default_t_final() -> f64 {
+    10.0
+}
+
+fn default_dt() -> f64 {
+    0.001
+}
+
+fn default_rtol() -> f64 {
+    1e-9
+}
+
+fn default_atol() -> f64 {
+    1e-12
+}
+
+/// A TOML number as written: integers stay integers so that their exact value survives.
+///
+/// Deserializes from a TOML integer or float (so `gains = [2, 3]` works) and from nothing
+/// else; the error then says "expected a number".
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Number {
+    /// A TOML integer.
+    Int(i64),
+    /// A TOML float (possibly `nan` or `inf`: validation rejects those).
+    Float(f64),
+}
+
+impl Number {
+    /// The value as an `f64`.
+    pub fn to_f64(self) -> f64 {
+        match self {
+            // Integers beyond 2^53 round; the exact value is kept by `Number::Int` itself.
+            Number::Int(i) => i as f64,
+            Number::Float(x) => x,
+        }
+    }
+}
+
+impl fmt::Display for Number {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Number::Int(i) => write!(f, "{i}"),
+            Number::Float(x) => write!(f, "{x}"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Number {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Number, D::Error> {
+        struct NumberVisitor;
+
+        impl Visitor<'_> for NumberVisitor {
+            type Value = Number;
+
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number")
+            }
+
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Number, E> {
+                Ok(Number::Int(v))
+            }
+
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Number, E> {
+                i64::try_from(v)
+                    .map(Number::Int)
+                    .map_err(|_| E::invalid_value(de::Unexpected::Unsigned(v), &self))
+            }
+
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Number, E> {
+                Ok(Number::Float(v))
+            }
+        }
+
+        d.deserialize_any(NumberVisitor)
+    }
+}

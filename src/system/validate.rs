@@ -1,0 +1,838 @@
+//! Raw system file → [`System`]: every rule of `system-file.md`, each broken rule an
+//! [`Error::Invalid`] naming the file, the dotted key and, for expressions, the column.
+
+use std::path::Path;
+
+use indexmap::IndexMap;
+use num_bigint::BigInt;
+use num_traits::Zero;
+use serde_path_to_error::Segment;
+
+use super::file::{Number, RawSystem};
+use super::{Parameter, Reference, Simulation, Symbol, System, MAX_STATES};
+use crate::error::{Error, Location, Result};
+use crate::expr::parse::{parse_spanned, Parsed};
+use crate::expr::{ExprId, Func, Pool, Rational};
+
+/// The hint for every name that is not an identifier.
+const IDENT_HINT: &str = "an identifier is a letter or '_' followed by letters, digits and '_'";
+
+/// Parses and validates a whole system file.
+pub(super) fn validate(src: &str, file: &Path) -> Result<System> {
+    let raw = deserialize(src, file)?;
+    Validator {
+        file,
+        pool: Pool::new(),
+    }
+    .run(raw)
+}
+
+// ----- TOML and serde errors -------------------------------------------------------------
+
+/// Deserializes `src` into the raw structs, mapping TOML syntax errors to a line and column
+/// and data errors (unknown keys, wrong types, missing keys) to their dotted key.
+fn deserialize(src: &str, file: &Path) -> Result<RawSystem> {
+    let de = toml::Deserializer::parse(src).map_err(|e| syntax_error(src, file, &e))?;
+    serde_path_to_error::deserialize(de).map_err(|e| data_error(src, file, e))
+}
+
+/// The 1-based line and character column of byte `offset` in `src`.
+fn line_column(src: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(src.len());
+    let before = src.get(..offset).unwrap_or(src);
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let column = before[line_start..].chars().count() + 1;
+    (line, column)
+}
+
+/// `message` on one line.
+fn one_line(message: &str) -> String {
+    message
+        .split('\n')
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// A TOML syntax error: `line L, column C: <toml's message>`.
+fn syntax_error(src: &str, file: &Path, e: &toml::de::Error) -> Error {
+    let message = one_line(e.message());
+    let Some(span) = e.span() else {
+        return Error::invalid(Location::file(file), message);
+    };
+    let (line, column) = line_column(src, span.start);
+    if message == "duplicate key" {
+        // The span is the repeated key: name it.
+        if let Some(key) = src.get(span.clone()) {
+            let key = key.trim().trim_matches(['"', '\'']);
+            return Error::invalid_hint(
+                Location::file(file),
+                format!("line {line}, column {column}: duplicate key '{key}'"),
+                "a key or table may appear only once; [dynamics] has one equation per state",
+            );
+        }
+    }
+    Error::invalid(
+        Location::file(file),
+        format!("line {line}, column {column}: {message}"),
+    )
+}
+
+/// A TOML key as written in a dotted path: bare when it can be, quoted otherwise.
+fn key_segment(key: &str) -> String {
+    if !key.is_empty()
+        && key
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        key.to_string()
+    } else {
+        format!("{key:?}")
+    }
+}
+
+/// Joins a table path and a key into a dotted key.
+fn join_key(table: &str, key: &str) -> String {
+    if table.is_empty() {
+        key_segment(key)
+    } else {
+        format!("{table}.{}", key_segment(key))
+    }
+}
+
+/// How a table is named in messages: `[controller]`, or "the top level".
+fn table_name(table: &str) -> String {
+    if table.is_empty() {
+        "the top level".to_string()
+    } else {
+        format!("[{table}]")
+    }
+}
+
+/// The names between backticks in a serde message, in order.
+fn backticked(message: &str) -> Vec<&str> {
+    message.split('`').skip(1).step_by(2).collect()
+}
+
+/// Levenshtein distance, for "did you mean" hints.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = if ca == *cb {
+                prev
+            } else {
+                1 + prev.min(cur).min(row[j])
+            };
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+/// A data error found while deserializing: the key comes from the serde path.
+fn data_error(src: &str, file: &Path, e: serde_path_to_error::Error<toml::de::Error>) -> Error {
+    let mut table = String::new();
+    for segment in e.path() {
+        match segment {
+            Segment::Map { key } => table = join_key(&table, key),
+            Segment::Seq { index } => table.push_str(&format!("[{index}]")),
+            Segment::Enum { variant } => table = join_key(&table, variant),
+            Segment::Unknown => table = join_key(&table, "?"),
+        }
+    }
+    let inner = e.into_inner();
+    let message = one_line(inner.message());
+
+    if let Some(rest) = message.strip_prefix("unknown field ") {
+        let names = backticked(rest);
+        let unknown = names.first().copied().unwrap_or_default();
+        let expected = &names[1.min(names.len())..];
+        // The path may or may not already end with the unknown key.
+        let table = table
+            .strip_suffix(&format!(".{}", key_segment(unknown)))
+            .map_or(table.clone(), str::to_string);
+        let table = if table == key_segment(unknown) {
+            String::new()
+        } else {
+            table
+        };
+        let mut hint = String::new();
+        if let Some(best) = expected.iter().min_by_key(|k| edit_distance(unknown, k)) {
+            if edit_distance(unknown, best) <= 2 {
+                hint = format!("did you mean '{best}'? ");
+            }
+        }
+        hint.push_str(&format!(
+            "{} accepts {}",
+            table_name(&table),
+            expected.join(", ")
+        ));
+        let message = if table.is_empty() {
+            format!("unknown top-level key '{unknown}'")
+        } else {
+            format!("unknown key '{unknown}' in [{table}]")
+        };
+        return Error::invalid_hint(
+            Location::key(file, join_key(&table, unknown)),
+            message,
+            hint,
+        );
+    }
+    if let Some(rest) = message.strip_prefix("missing field ") {
+        let missing = backticked(rest)
+            .first()
+            .copied()
+            .unwrap_or_default()
+            .to_string();
+        return Error::invalid(
+            Location::key(file, join_key(&table, &missing)),
+            format!(
+                "required key '{missing}' is missing from {}",
+                table_name(&table)
+            ),
+        );
+    }
+    let message = if message.starts_with("unknown variant ") {
+        message
+            .replacen("unknown variant", "unknown value", 1)
+            .replace('`', "\"")
+    } else {
+        // serde's type words → TOML's.
+        let mut m = message
+            .replace("expected a sequence", "expected an array")
+            .replace("expected a map", "expected a table")
+            .replace("expected f64", "expected a number")
+            .replace("invalid type: sequence", "invalid type: array")
+            .replace("invalid type: map", "invalid type: table");
+        if let Some(i) = m.find("expected struct Raw") {
+            m.truncate(i);
+            m.push_str("expected a table");
+        }
+        m
+    };
+    if table.is_empty() {
+        let message = match inner.span() {
+            Some(span) => {
+                let (line, column) = line_column(src, span.start);
+                format!("line {line}, column {column}: {message}")
+            }
+            None => message,
+        };
+        Error::invalid(Location::file(file), message)
+    } else {
+        Error::invalid(Location::key(file, table), message)
+    }
+}
+
+// ----- numbers -----------------------------------------------------------------------------
+
+/// A number as TOML spells it (`nan`, `inf`, `-inf`, `0.1`, `3`).
+fn toml_number(x: f64) -> String {
+    if x.is_nan() {
+        "nan".to_string()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else {
+        format!("{x}")
+    }
+}
+
+/// The exact rational of a finite decimal string `[-]digits[.digits]`.
+fn decimal_to_rational(s: &str) -> Option<Rational> {
+    let (negative, digits) = match s.strip_prefix('-') {
+        Some(rest) => (true, rest),
+        None => (false, s),
+    };
+    let (int_part, frac_part) = digits.split_once('.').unwrap_or((digits, ""));
+    let mantissa: BigInt = format!("{int_part}{frac_part}").parse().ok()?;
+    let denom = num_traits::pow::Pow::pow(BigInt::from(10), frac_part.len());
+    let r = Rational::new(mantissa, denom);
+    Some(if negative { -r } else { r })
+}
+
+/// The exact value of a finite TOML number: integers exactly, floats by their shortest
+/// decimal representation (so `0.1` is `1/10`).
+fn exact(n: Number) -> Rational {
+    match n {
+        Number::Int(i) => Rational::from_integer(BigInt::from(i)),
+        // Rust prints finite floats in positional notation with the fewest digits that
+        // round-trip, so the decimal string is the number the user wrote.
+        Number::Float(x) => decimal_to_rational(&format!("{x}")).unwrap_or_else(Rational::zero),
+    }
+}
+
+// ----- names -------------------------------------------------------------------------------
+
+/// Whether `s` is an identifier `[A-Za-z_][A-Za-z0-9_]*`.
+fn is_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// Whether `s` is a function name of the expression grammar.
+fn is_function_name(s: &str) -> bool {
+    Func::from_name(s).is_some() || s == "sqrt" || s == "pow"
+}
+
+/// What a declared or reserved name is, for clash messages.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Role {
+    State,
+    Input,
+    Parameter,
+}
+
+impl Role {
+    fn word(self) -> &'static str {
+        match self {
+            Role::State => "state",
+            Role::Input => "input",
+            Role::Parameter => "parameter",
+        }
+    }
+}
+
+/// Lists names for hints: `a, b, c`, or "none".
+fn list(names: &[&str]) -> String {
+    if names.is_empty() {
+        "none".to_string()
+    } else {
+        names.join(", ")
+    }
+}
+
+// ----- the validator -----------------------------------------------------------------------
+
+struct Validator<'a> {
+    file: &'a Path,
+    pool: Pool,
+}
+
+/// The names an expression may use, for the identifier check.
+struct Scope<'s> {
+    states: &'s [&'s str],
+    input: Option<&'s str>,
+    parameters: &'s [&'s str],
+}
+
+impl Scope<'_> {
+    fn allows(&self, name: &str) -> bool {
+        name == "t"
+            || self.states.contains(&name)
+            || self.input == Some(name)
+            || self.parameters.contains(&name)
+    }
+}
+
+impl Validator<'_> {
+    fn at(&self, key: impl Into<String>) -> Location {
+        Location::key(self.file, key)
+    }
+
+    fn run(mut self, raw: RawSystem) -> Result<System> {
+        // name, description
+        self.check_identifier("name", "system name", &raw.name)?;
+        if let Some(d) = &raw.description {
+            if d.contains(['\n', '\r']) {
+                return Err(Error::invalid_hint(
+                    self.at("description"),
+                    "the description must be a single line",
+                    "it is copied into a one-line header comment of the generated code",
+                ));
+            }
+        }
+
+        // states and input
+        let n = raw.states.len();
+        if n == 0 {
+            return Err(Error::invalid_hint(
+                self.at("states"),
+                "at least one state is required",
+                "list the state vector, e.g. states = [\"x1\", \"x2\"]",
+            ));
+        }
+        if n > MAX_STATES {
+            return Err(Error::invalid(
+                self.at("states"),
+                format!("{n} states exceed the limit of {MAX_STATES}"),
+            ));
+        }
+        let mut declared: Vec<(&str, Role)> = Vec::new();
+        for s in &raw.states {
+            self.check_identifier("states", "state name", s)?;
+            self.check_name(
+                "states",
+                s,
+                Role::State,
+                &declared,
+                n,
+                &raw.controller.reference,
+            )?;
+            declared.push((s, Role::State));
+        }
+        self.check_identifier("input", "input name", &raw.input)?;
+        self.check_name(
+            "input",
+            &raw.input,
+            Role::Input,
+            &declared,
+            n,
+            &raw.controller.reference,
+        )?;
+        declared.push((&raw.input, Role::Input));
+
+        // parameters
+        let raw_params = raw.parameters.clone().unwrap_or_default();
+        for (name, value) in &raw_params {
+            let key = join_key("parameters", name);
+            self.check_identifier(&key, "parameter name", name)?;
+            self.check_name(
+                &key,
+                name,
+                Role::Parameter,
+                &declared,
+                n,
+                &raw.controller.reference,
+            )?;
+            declared.push((name, Role::Parameter));
+            self.check_finite(&key, &format!("parameter '{name}'"), value.to_f64())?;
+        }
+
+        // symbols
+        let states: Vec<Symbol> = raw
+            .states
+            .iter()
+            .map(|s| Symbol {
+                name: s.clone(),
+                sym: self.pool.symbol(s),
+            })
+            .collect();
+        let input = Symbol {
+            name: raw.input.clone(),
+            sym: self.pool.symbol(&raw.input),
+        };
+        let time = self.pool.symbol("t");
+        let parameters: Vec<Parameter> = raw_params
+            .iter()
+            .map(|(name, v)| Parameter {
+                name: name.clone(),
+                sym: self.pool.symbol(name),
+                value: v.to_f64(),
+                exact: exact(*v),
+            })
+            .collect();
+
+        // dynamics
+        let state_names: Vec<&str> = raw.states.iter().map(String::as_str).collect();
+        let param_names: Vec<&str> = raw_params.keys().map(String::as_str).collect();
+        let (dynamics, dynamics_source) =
+            self.dynamics(&raw.dynamics, &raw.input, &state_names, &param_names)?;
+
+        // controller
+        let gains = self.gains(raw.controller.gains.as_deref(), n)?;
+        let reference = self.reference(&raw.controller.reference, n, &param_names)?;
+
+        // simulation
+        let simulation = self.simulation(raw.simulation, &state_names, &param_names)?;
+
+        Ok(System {
+            file: self.file.to_path_buf(),
+            name: raw.name,
+            description: raw.description,
+            pool: self.pool,
+            states,
+            input,
+            time,
+            parameters,
+            gains,
+            dynamics,
+            dynamics_source,
+            method: raw.controller.method,
+            reference,
+            simulation,
+        })
+    }
+
+    /// `name`, a `what` (e.g. "state name") at `key`, must be an identifier.
+    fn check_identifier(&self, key: &str, what: &str, name: &str) -> Result<()> {
+        if name.is_empty() {
+            return Err(Error::invalid_hint(
+                self.at(key),
+                format!("{what} is empty"),
+                IDENT_HINT,
+            ));
+        }
+        if !is_identifier(name) {
+            return Err(Error::invalid_hint(
+                self.at(key),
+                format!("{what} '{name}' is not an identifier"),
+                IDENT_HINT,
+            ));
+        }
+        Ok(())
+    }
+
+    /// A new name of `role` must not be reserved nor already declared.
+    fn check_name(
+        &self,
+        key: &str,
+        name: &str,
+        role: Role,
+        declared: &[(&str, Role)],
+        n: usize,
+        reference: &str,
+    ) -> Result<()> {
+        let what = format!("{} '{name}'", role.word());
+        let clash = |other: String, hint: String| {
+            Err(Error::invalid_hint(
+                self.at(key),
+                format!("{what} clashes with {other}"),
+                hint,
+            ))
+        };
+        if name == "t" {
+            return clash(
+                "the time variable t".into(),
+                "t is reserved for time; rename it".into(),
+            );
+        }
+        if name == "pi" || name == "e" {
+            return clash(
+                format!("the built-in constant {name}"),
+                "pi and e are reserved for the constants; rename it".into(),
+            );
+        }
+        if is_function_name(name) {
+            return clash(
+                format!("the function {name}"),
+                "function names of the expression grammar cannot name symbols; rename it".into(),
+            );
+        }
+        if numbered(name, "k").is_some_and(|i| (1..=n).contains(&i)) {
+            return clash(
+                format!("the gain {name}"),
+                format!("the gains are named k1..k{n}; rename the {}", role.word()),
+            );
+        }
+        if reference.trim() == "external" && numbered(name, "yr").is_some_and(|i| i <= n) {
+            return clash(
+                format!("the reference component {name}"),
+                format!(
+                    "with reference = \"external\", yr0..yr{n} name the reference and its derivatives; rename the {}",
+                    role.word()
+                ),
+            );
+        }
+        if let Some((_, other)) = declared.iter().find(|(d, _)| *d == name) {
+            if *other == role {
+                return Err(Error::invalid(
+                    self.at(key),
+                    format!("{what} is listed twice"),
+                ));
+            }
+            return clash(
+                format!("the {} '{name}'", other.word()),
+                "names must be unique; rename one of them".into(),
+            );
+        }
+        Ok(())
+    }
+
+    /// `value` must be finite.
+    fn check_finite(&self, key: &str, what: &str, value: f64) -> Result<()> {
+        if value.is_finite() {
+            Ok(())
+        } else {
+            Err(Error::invalid(
+                self.at(key),
+                format!(
+                    "{what} must be a finite number, found {}",
+                    toml_number(value)
+                ),
+            ))
+        }
+    }
+
+    /// `value` must be positive and finite.
+    fn check_positive(&self, key: &str, what: &str, value: f64) -> Result<()> {
+        if value.is_finite() && value > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::invalid(
+                self.at(key),
+                format!(
+                    "{what} must be a positive finite number, found {}",
+                    toml_number(value)
+                ),
+            ))
+        }
+    }
+
+    /// Parses the expression at `key`, mapping syntax errors to the key and column.
+    fn parse(&mut self, key: &str, src: &str, empty: &str, empty_hint: &str) -> Result<Parsed> {
+        if src.trim().is_empty() {
+            return Err(Error::invalid_hint(self.at(key), empty, empty_hint));
+        }
+        parse_spanned(&mut self.pool, src)
+            .map_err(|e| Error::invalid(self.at(key).at_column(e.column), e.message))
+    }
+
+    /// The `[dynamics]` table: one equation per state, nothing else, each mentioning only
+    /// states, the input, parameters and `t`. Returned in state order.
+    fn dynamics(
+        &mut self,
+        table: &IndexMap<String, String>,
+        input: &str,
+        states: &[&str],
+        params: &[&str],
+    ) -> Result<(Vec<ExprId>, Vec<String>)> {
+        if let Some(extra) = table.keys().find(|k| !states.contains(&k.as_str())) {
+            return Err(Error::invalid_hint(
+                self.at(join_key("dynamics", extra)),
+                format!("'{extra}' is not a state, so it cannot have an equation"),
+                format!(
+                    "[dynamics] has one equation per state: {}",
+                    states.join(", ")
+                ),
+            ));
+        }
+        let scope = Scope {
+            states,
+            input: Some(input),
+            parameters: params,
+        };
+        let mut exprs = Vec::with_capacity(states.len());
+        let mut sources = Vec::with_capacity(states.len());
+        for s in states {
+            let Some(src) = table.get(*s) else {
+                return Err(Error::invalid_hint(
+                    self.at("dynamics"),
+                    format!("the equation of state '{s}' is missing"),
+                    format!("add {s} = \"...\" (the right-hand side of d({s})/dt) to [dynamics]"),
+                ));
+            };
+            let key = join_key("dynamics", s);
+            let parsed = self.parse(
+                &key,
+                src,
+                &format!("the equation of {s} is empty"),
+                &format!("write the right-hand side of d({s})/dt, e.g. {s} = \"0\""),
+            )?;
+            if let Some(bad) = parsed.idents.iter().find(|i| !scope.allows(&i.name)) {
+                let name = &bad.name;
+                let (message, hint) = if numbered(name, "k")
+                    .is_some_and(|i| (1..=states.len()).contains(&i))
+                {
+                    (
+                        format!("the equation of {s} uses the gain '{name}'"),
+                        "gains k1..kn belong to the control law; declare plant constants in [parameters] under other names"
+                            .to_string(),
+                    )
+                } else if is_function_name(name) {
+                    (
+                        format!("the equation of {s} uses the function '{name}' without arguments"),
+                        format!("call it as {name}(...)"),
+                    )
+                } else {
+                    (
+                        format!("the equation of {s} uses the unknown identifier '{name}'"),
+                        format!(
+                            "dynamics may use the states ({}), the input {input}, the parameters ({}) and t",
+                            states.join(", "),
+                            list(params)
+                        ),
+                    )
+                };
+                return Err(Error::invalid_hint(
+                    self.at(&key).at_column(bad.column),
+                    message,
+                    hint,
+                ));
+            }
+            exprs.push(parsed.id);
+            sources.push(src.clone());
+        }
+        Ok((exprs, sources))
+    }
+
+    /// `[controller] gains`: `n` positive finite numbers, `[1.0; n]` by default; interned as
+    /// `k1..kn`.
+    fn gains(&mut self, raw: Option<&[Number]>, n: usize) -> Result<Vec<Parameter>> {
+        let key = "controller.gains";
+        let values: Vec<Number> = match raw {
+            None => vec![Number::Float(1.0); n],
+            Some(g) if g.len() != n => {
+                return Err(Error::invalid_hint(
+                    self.at(key),
+                    format!("expected {n} gains (one per state), found {}", g.len()),
+                    "write one positive number per state, or leave gains out to use 1.0 for each",
+                ));
+            }
+            Some(g) => g.to_vec(),
+        };
+        let mut gains = Vec::with_capacity(n);
+        for (i, v) in values.into_iter().enumerate() {
+            let name = format!("k{}", i + 1);
+            self.check_positive(key, &format!("gain {name} (entry {})", i + 1), v.to_f64())?;
+            let sym = self.pool.symbol(&name);
+            gains.push(Parameter {
+                name,
+                sym,
+                value: v.to_f64(),
+                exact: exact(v),
+            });
+        }
+        Ok(gains)
+    }
+
+    /// `[controller] reference`: `"external"` or an expression in `t` and parameters.
+    fn reference(&mut self, src: &str, n: usize, params: &[&str]) -> Result<Reference> {
+        let key = "controller.reference";
+        if src.trim() == "external" {
+            let yr = (0..=n)
+                .map(|i| self.pool.symbol(&format!("yr{i}")))
+                .collect();
+            return Ok(Reference::External { yr });
+        }
+        let parsed = self.parse(
+            key,
+            src,
+            "the reference is empty",
+            "use \"0\" to regulate the first state to zero, or \"external\" to feed the reference at run time",
+        )?;
+        let scope = Scope {
+            states: &[],
+            input: None,
+            parameters: params,
+        };
+        if let Some(bad) = parsed.idents.iter().find(|i| !scope.allows(&i.name)) {
+            let name = &bad.name;
+            let hint = if name.eq_ignore_ascii_case("external") {
+                "did you mean \"external\"?".to_string()
+            } else {
+                format!("the parameters are: {}; use \"external\" for a reference known only at run time", list(params))
+            };
+            return Err(Error::invalid_hint(
+                self.at(key).at_column(bad.column),
+                format!("the reference uses '{name}', but it may depend only on t and parameters"),
+                hint,
+            ));
+        }
+        Ok(Reference::Expr(parsed.id))
+    }
+
+    /// The `[simulation]` table, with the defaults that depend on `n` filled in.
+    fn simulation(
+        &self,
+        raw: super::file::RawSimulation,
+        states: &[&str],
+        params: &[&str],
+    ) -> Result<Simulation> {
+        let n = states.len();
+        self.check_positive("simulation.t_final", "t_final", raw.t_final)?;
+        self.check_positive("simulation.dt", "dt", raw.dt)?;
+        if raw.dt > raw.t_final {
+            return Err(Error::invalid(
+                self.at("simulation.dt"),
+                format!(
+                    "dt = {} is larger than t_final = {}",
+                    toml_number(raw.dt),
+                    toml_number(raw.t_final)
+                ),
+            ));
+        }
+        let initial_state = match raw.initial_state {
+            None => vec![0.0; n],
+            Some(x0) => {
+                let key = "simulation.initial_state";
+                if x0.len() != n {
+                    return Err(Error::invalid(
+                        self.at(key),
+                        format!("expected {n} values (one per state), found {}", x0.len()),
+                    ));
+                }
+                for (i, v) in x0.iter().enumerate() {
+                    self.check_finite(key, &format!("entry {} ({})", i + 1, states[i]), *v)?;
+                }
+                x0
+            }
+        };
+        self.check_positive("simulation.rtol", "rtol", raw.rtol)?;
+        self.check_positive("simulation.atol", "atol", raw.atol)?;
+        let mut plant_parameters = Vec::new();
+        for (name, value) in raw.parameters.unwrap_or_default() {
+            let key = join_key("simulation.parameters", &name);
+            if !params.contains(&name.as_str()) {
+                return Err(Error::invalid_hint(
+                    self.at(key),
+                    format!("'{name}' is not a declared parameter"),
+                    format!(
+                        "overrides must name parameters of [parameters]: {}",
+                        list(params)
+                    ),
+                ));
+            }
+            self.check_finite(&key, &format!("override of '{name}'"), value.to_f64())?;
+            plant_parameters.push((name, value.to_f64()));
+        }
+        Ok(Simulation {
+            t_final: raw.t_final,
+            dt: raw.dt,
+            initial_state,
+            integrator: raw.integrator,
+            rtol: raw.rtol,
+            atol: raw.atol,
+            plant_parameters,
+        })
+    }
+}
+
+/// `i` when `name` is `prefix` followed by the decimal `i` without leading zeros (`k3`).
+fn numbered(name: &str, prefix: &str) -> Option<usize> {
+    let digits = name.strip_prefix(prefix)?;
+    let i: usize = digits.parse().ok()?;
+    (digits == i.to_string()).then_some(i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exact_values_are_the_shortest_decimals() {
+        let r = |p: i64, q: i64| Rational::new(BigInt::from(p), BigInt::from(q));
+        assert_eq!(exact(Number::Float(0.1)), r(1, 10));
+        assert_eq!(exact(Number::Float(-2.5)), r(-5, 2));
+        assert_eq!(exact(Number::Float(1e-3)), r(1, 1000));
+        assert_eq!(exact(Number::Float(9.81)), r(981, 100));
+        assert_eq!(exact(Number::Int(3)), r(3, 1));
+        assert_eq!(
+            exact(Number::Float(6.02e23)),
+            Rational::from_integer("602000000000000000000000".parse().unwrap())
+        );
+    }
+
+    #[test]
+    fn line_columns_count_characters() {
+        assert_eq!(line_column("a = 1\nbé = x", 10), (2, 4));
+        assert_eq!(line_column("abc", 0), (1, 1));
+    }
+
+    #[test]
+    fn identifiers() {
+        assert!(is_identifier("_x1"));
+        assert!(!is_identifier("1x"));
+        assert!(!is_identifier("a-b"));
+        assert!(!is_identifier(""));
+    }
+}
