@@ -4,6 +4,7 @@ use serde_json::{json, Map, Value};
 
 use crate::design::{Law, NORMAL_FORM_MAX_TERMS};
 use crate::expr::print::{to_latex, to_string};
+use crate::expr::identity::Decision;
 use crate::expr::ExprId;
 use crate::system::{Method, Reference, System};
 
@@ -152,7 +153,12 @@ pub fn law_json(sys: &System, law: &Law) -> Value {
         json!({
             "statement": c.statement,
             "holds": c.holds(),
-            "exact": c.exact,
+            "exact": c.exact(),
+            "exact_method": match c.decision {
+                Decision::Expansion | Decision::Refuted => json!("expansion"),
+                Decision::Modular => json!("modular"),
+                Decision::Undecided => Value::Null,
+            },
             "points": c.points,
             "max_residual": num(c.max_residual),
         }),

@@ -73,7 +73,7 @@ fn non_utf8_file() {
     assert_eq!(
         e,
         format!(
-            "{}: the file is not valid UTF-8 (byte offset 8)",
+            "{}: the file is not valid UTF-8 (byte offset 9)",
             path.display()
         )
     );
@@ -427,7 +427,7 @@ fn missing_equation() {
 fn equation_of_a_non_state() {
     assert_eq!(
         err(&with("[dynamics]\n")),
-        "sys.toml: line 13, column 2: duplicate key 'dynamics'\n  \
+        "sys.toml: line 12, column 2: duplicate key 'dynamics'\n  \
          hint: a key or table may appear only once; [dynamics] has one equation per state"
     );
     assert_eq!(
@@ -452,10 +452,18 @@ fn empty_equation() {
 
 #[test]
 fn equation_syntax_error_has_column() {
-    let e = err(&edit("a*x1 + u", "a*x1 + * u"));
-    assert!(e.starts_with("sys.toml: dynamics.x2, column 8: "), "{e}");
-    let e = err(&edit("a*x1 + u", "(a*x1 + u"));
-    assert!(e.starts_with("sys.toml: dynamics.x2, column "), "{e}");
+    assert_eq!(
+        err(&edit("a*x1 + u", "a*x1 + * u")),
+        "sys.toml: dynamics.x2, column 8: expected an expression, found '*'"
+    );
+    assert_eq!(
+        err(&edit("a*x1 + u", "a*(x1 + u")),
+        "sys.toml: dynamics.x2, column 3: unbalanced parenthesis: '(' at column 3 is never closed"
+    );
+    assert_eq!(
+        err(&edit("a*x1 + u", "a*x1 + foo(u)")),
+        "sys.toml: dynamics.x2, column 8: unknown function 'foo'"
+    );
 }
 
 #[test]
@@ -563,14 +571,11 @@ fn misspelt_external_reference() {
 
 #[test]
 fn reference_syntax_error_has_column() {
-    let e = err(&with("[controller]\nreference = \"sin(t\"\n"));
-    assert!(
-        e.starts_with("sys.toml: controller.reference, column "),
-        "{e}"
+    assert_eq!(
+        err(&with("[controller]\nreference = \"0.5*sin(t\"\n")),
+        "sys.toml: controller.reference, column 8: unbalanced parenthesis: '(' at column 8 is never closed"
     );
 }
-
-// ----- simulation -------------------------------------------------------------------------------
 
 #[test]
 fn times_are_positive() {
@@ -820,10 +825,8 @@ fn external_reference() {
 
 #[test]
 fn plant_overrides() {
-    let sys = load(
-        &edit("a = 1.0", "a = 1.0\nb = 2").replace("a*x1", "a*x1 + b")
-            + "\n[simulation.parameters]\nb = 2.5\n",
-    );
+    let src = edit("a = 1.0", "a = 1.0\nb = 2").replace("a*x1", "a*x1 + b");
+    let sys = load(&format!("{src}\n[simulation.parameters]\nb = 2.5\n"));
     assert_eq!(sys.simulation.plant_parameters, [("b".to_string(), 2.5)]);
     assert_eq!(sys.param_values(), [1.0, 2.0]);
     assert_eq!(sys.plant_param_values(), [1.0, 2.5]);

@@ -69,7 +69,8 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         alphas.push(p.div(num, chain.g[i]));
     }
     let p = &mut sys.pool;
-    let z: Vec<_> = (1..=n).map(|i| p.symbol(&format!("z{i}"))).collect();
+    let z = super::error_symbols(sys);
+    let p = &mut sys.pool;
     let half = p.frac(1, 2);
     let mut v_terms = Vec::with_capacity(n);
     let mut vdot_terms = Vec::with_capacity(n);
@@ -95,6 +96,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         lyapunov,
         lyapunov_derivative,
         certificate: Certificate::default(),
+        certificate_ms: 0.0,
         reference_derivatives: yr,
     })
 }

@@ -76,7 +76,8 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
     let num = p.add(&[nkz, nf, dphi]);
     let control = p.div(num, chain.g[n - 1]);
 
-    let z: Vec<_> = (1..=n).map(|i| p.symbol(&format!("z{i}"))).collect();
+    let z = super::error_symbols(sys);
+    let p = &mut sys.pool;
     let half = p.frac(1, 2);
     let v_terms: Vec<ExprId> = z
         .iter()
@@ -101,6 +102,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         // Filled in by the certificate check, which computes the actual V̇.
         lyapunov_derivative: placeholder,
         certificate: Certificate::default(),
+        certificate_ms: 0.0,
         reference_derivatives: vec![p.zero()],
     })
 }

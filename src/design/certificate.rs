@@ -6,10 +6,12 @@
 //! * baclns: the paper's recursion only imposes `ż_{n−1} + k_n z_{n−1} ≡ 0`; that is checked,
 //!   and the actual `V̇` of `V = ½(x_1² + Σ z_i²)` is reported without a sign claim.
 //!
-//! The exact test is [`Pool::is_identically_zero`](crate::expr::Pool::is_identically_zero)
-//! under a size bound; above it only the numeric check is reported, and the summary says so.
+//! The exact test is [`Pool::decide_zero`](crate::expr::Pool::decide_zero): the expanded
+//! normal form when it is small, else a randomized identity test over a prime field whose
+//! error probability is negligible; the summary says which one decided.
 
 use super::{not_smooth, Law};
+use crate::expr::identity::Decision;
 use crate::expr::{ExprId, SymId};
 use crate::system::{Method, Reference, System};
 use crate::Result;
@@ -22,33 +24,44 @@ pub const NUMERIC_POINTS: usize = 100;
 pub const NUMERIC_TOLERANCE: f64 = 1e-8;
 
 /// What was verified about a law.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Certificate {
     /// The identity that was checked, in words.
     pub statement: String,
-    /// `Some(true)`: proven by the exact zero test; `Some(false)`: refuted;
-    /// `None`: the exact test exceeded its size bound and was not decided.
-    pub exact: Option<bool>,
+    /// How the exact identity test ended (see [`Decision`]).
+    pub decision: Decision,
     /// Random points (states, times, parameters within ±20 % of nominal) where it was checked.
     pub points: usize,
     /// The largest relative residual seen at those points.
     pub max_residual: f64,
 }
 
+impl Default for Certificate {
+    fn default() -> Certificate {
+        Certificate { statement: String::new(), decision: Decision::Undecided, points: 0, max_residual: 0.0 }
+    }
+}
+
 impl Certificate {
+    /// `Some(true)`: proven exactly; `Some(false)`: refuted; `None`: not decided exactly.
+    pub fn exact(&self) -> Option<bool> {
+        self.decision.as_bool()
+    }
+
     /// Whether nothing refuted the identity and the numeric check passed at enough points.
     pub fn holds(&self) -> bool {
-        self.exact != Some(false)
+        self.exact() != Some(false)
             && self.points >= NUMERIC_POINTS
             && self.max_residual <= NUMERIC_TOLERANCE
     }
 
     /// One line saying what holds and how it was shown.
     pub fn summary(&self) -> String {
-        let exact = match self.exact {
-            Some(true) => "proven by the exact zero test",
-            Some(false) => "REFUTED by the exact zero test",
-            None => "exact test skipped (expression above the size bound)",
+        let exact = match self.decision {
+            Decision::Expansion => "proven exactly (expanded normal form is zero)",
+            Decision::Modular => "proven exactly with probability > 1 - 1e-60 (randomized identity test over GF(2^61-1))",
+            Decision::Refuted => "REFUTED (the expanded normal form is not zero)",
+            Decision::Undecided => "not decided exactly (expansion above its size bound)",
         };
         format!(
             "{}: {}; checked at {} random points (max relative residual {:.1e})",
@@ -104,7 +117,7 @@ fn check_identity(
     statement: String,
 ) -> Certificate {
     let sum = sys.pool.add2(lhs, rhs);
-    let exact = sys.pool.is_identically_zero(sum, EXACT_MAX_TERMS);
+    let decision = sys.pool.decide_zero(sum, EXACT_MAX_TERMS);
     let mut roots = vec![lhs, rhs];
     roots.extend_from_slice(scale);
     let tape = sys.pool.tape(&roots);
@@ -126,7 +139,7 @@ fn check_identity(
     }
     Certificate {
         statement,
-        exact,
+        decision,
         points,
         max_residual,
     }

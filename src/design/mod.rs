@@ -51,6 +51,8 @@ pub struct Law {
     pub reference_derivatives: Vec<ExprId>,
     /// Non-fatal findings (a coefficient that can vanish, …).
     pub warnings: Vec<String>,
+    /// Wall-clock milliseconds spent on the certificate (reported by the benchmark).
+    pub certificate_ms: f64,
 }
 
 /// The flow used for time derivatives along the dynamics: every chain state with its
@@ -91,6 +93,23 @@ pub(crate) fn not_smooth(sys: &System, ns: NotSmooth, what: &str) -> Error {
         ),
         "abs, min, max and sign may appear only where the design does not differentiate them: in the last equation's drift, or replace them by smooth approximations such as sqrt(x^2 + eps)",
     )
+}
+
+/// The names of the error symbols `z1..zn`, with another prefix when a name of the system
+/// would clash with them (so `V = ½Σz_i²` never aliases a state called `z1`).
+pub(crate) fn error_symbols(sys: &mut System) -> Vec<SymId> {
+    let n = sys.n();
+    let taken = |name: &str, sys: &System| {
+        sys.states.iter().any(|s| s.name == name)
+            || sys.input.name == name
+            || sys.parameters.iter().any(|p| p.name == name)
+            || matches!(&sys.reference, Reference::External { yr } if yr.iter().any(|s| sys.pool.name(*s) == name))
+    };
+    let prefix = ["z", "zeta", "err", "z_err"]
+        .into_iter()
+        .find(|p| (1..=n).all(|i| !taken(&format!("{p}{i}"), sys)))
+        .unwrap_or("z_backstepping_error");
+    (1..=n).map(|i| sys.pool.symbol(&format!("{prefix}{i}"))).collect()
 }
 
 /// The reference and its first `n` time derivatives.
@@ -140,11 +159,13 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
         Method::Backstepping => backstepping::derive(sys, chain)?,
         Method::Baclns => baclns::derive(sys, chain)?,
     };
-    law.control_normal = sys
-        .pool
-        .expand_bounded(law.control, NORMAL_FORM_MAX_TERMS)
-        .ok();
+    // The bound skips expansions that cannot fit without trying them (they cost most of the
+    // derivation time of long chains); 50x leaves room for cancellation.
+    let fits = sys.pool.expanded_terms_bound(law.control) <= NORMAL_FORM_MAX_TERMS.saturating_mul(50);
+    law.control_normal = if fits { sys.pool.expand_bounded(law.control, NORMAL_FORM_MAX_TERMS).ok() } else { None };
+    let start = std::time::Instant::now();
     law.certificate = certificate::check(sys, &mut law)?;
+    law.certificate_ms = start.elapsed().as_secs_f64() * 1e3;
     if method == Method::Backstepping && !law.certificate.holds() {
         return Err(Error::Internal(format!(
             "the backstepping law of {} failed its Lyapunov certificate: {}",

@@ -367,3 +367,27 @@ impl Pool {
         Ok(f)
     }
 }
+
+impl Pool {
+    /// An upper bound (saturating) on the number of terms of `expand(id)`, computed on the DAG
+    /// in linear time: sums add, products multiply, positive integer powers raise. Cancellation
+    /// can make the true count much smaller, never larger.
+    pub fn expanded_terms_bound(&self, id: ExprId) -> usize {
+        let order = self.reachable(&[id]);
+        let mut est: Vec<usize> = Vec::with_capacity(order.len());
+        let get = |est: &Vec<usize>, c: ExprId| est[order.binary_search(&c).expect("reachable")];
+        for &n in &order {
+            let e = match &self[n] {
+                Node::Add(ts) => ts.iter().fold(0usize, |a, t| a.saturating_add(get(&est, *t))),
+                Node::Mul(fs) => fs.iter().fold(1usize, |a, f| a.saturating_mul(get(&est, *f))),
+                Node::Pow(b, x) => match self.as_num(*x).filter(|r| r.is_integer() && r.is_positive()).and_then(|r| r.to_integer().to_u32()) {
+                    Some(k) => get(&est, *b).saturating_pow(k),
+                    None => 1,
+                },
+                _ => 1,
+            };
+            est.push(e);
+        }
+        est[est.len() - 1]
+    }
+}

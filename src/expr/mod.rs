@@ -20,6 +20,7 @@
 pub mod diff;
 pub mod eval;
 pub mod expand;
+pub mod identity;
 pub mod parse;
 pub mod print;
 

@@ -26,6 +26,7 @@
 //! deeply nested expressions cannot overflow the call stack; the output is built in one
 //! buffer in time linear in its length.
 
+use std::cmp::Ordering;
 use std::fmt;
 
 use num_bigint::BigInt;
@@ -403,14 +404,43 @@ impl<'a> Printer<'a> {
         }
     }
 
+    /// A term of a sum without its numeric coefficient, as a factor list.
+    fn term_rest(&self, t: &'a ExprId) -> &'a [ExprId] {
+        match &self.pool[*t] {
+            Node::Mul(fs) => self.split_mul(fs).1,
+            _ => std::slice::from_ref(t),
+        }
+    }
+
+    /// The structural order of two coefficient-free terms given as factor lists: a single
+    /// factor compares as that node, a longer list as the product of its factors (the
+    /// order [`Pool::cmp_structural`] gives the corresponding nodes).
+    fn cmp_rest(&self, a: &[ExprId], b: &[ExprId]) -> Ordering {
+        match (a, b) {
+            ([x], [y]) => self.pool.cmp_structural(*x, *y),
+            ([x], _) => node_rank(&self.pool[*x]).cmp(&MUL_RANK),
+            (_, [y]) => MUL_RANK.cmp(&node_rank(&self.pool[*y])),
+            _ => a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| self.pool.cmp_structural(*x, *y))
+                .find(|o| o.is_ne())
+                .unwrap_or_else(|| a.len().cmp(&b.len())),
+        }
+    }
+
     fn sum(&self, terms: &'a [ExprId]) -> Vec<Piece<'a>> {
-        // The numeric term (stored first) is written last; a leading positive term is
-        // preferred to a leading minus.
-        let mut order: Vec<ExprId> = terms
+        // Terms are ordered by what follows their coefficient, so that a term's place does
+        // not depend on its sign or coefficient (`u - x1^2 + a*x1 - b*x2`); the numeric
+        // term is written last, and a leading positive term is preferred to a leading minus.
+        let mut order: Vec<ExprId> = Vec::with_capacity(terms.len());
+        let mut rests: Vec<(&'a [ExprId], ExprId)> = terms
             .iter()
-            .copied()
-            .filter(|t| self.num(*t).is_none())
+            .filter(|t| self.num(**t).is_none())
+            .map(|t| (self.term_rest(t), *t))
             .collect();
+        rests.sort_by(|(a, _), (b, _)| self.cmp_rest(a, b));
+        order.extend(rests.into_iter().map(|(_, t)| t));
         order.extend(terms.iter().copied().filter(|t| self.num(*t).is_some()));
         if let Some(i) = order.iter().position(|t| !self.negative_term(*t)) {
             let t = order.remove(i);
@@ -444,42 +474,69 @@ impl<'a> Printer<'a> {
         }
     }
 
-    /// The factors joined by `*` (text) or juxtaposition (LaTeX). `after_number` says the
-    /// first factor follows a printed number.
-    fn factors(&self, out: &mut Vec<Piece<'a>>, fs: &[ExprId], after_number: bool) {
-        for (i, &f) in fs.iter().enumerate() {
+    /// Whether an item's LaTeX starts with a digit (then juxtaposition needs `\cdot`).
+    fn latex_item_starts_with_digit(&self, item: &Item<'a>) -> bool {
+        match item {
+            Item::Num(_) => true,
+            Item::Expr(id) => self.latex_starts_with_digit(*id),
+            Item::PowNeg(b, e) => {
+                let half = matches!(self.negated_exponent(*e), Item::Num(r) if is_half(&r));
+                !half && self.num(*b).is_some_and(|r| !r.is_negative())
+            }
+            Item::Product(..) => false,
+        }
+    }
+
+    /// Pushes the items joined by `*` (text) or juxtaposition (LaTeX), each parenthesised
+    /// unless it binds at least like a unary minus; a single item only needs `alone`.
+    /// `after_number` says the first item follows a printed number.
+    fn join(
+        &self,
+        out: &mut Vec<Piece<'a>>,
+        items: Vec<Item<'a>>,
+        after_number: bool,
+        alone: Prec,
+    ) {
+        let single = items.len() == 1 && !after_number;
+        for (i, item) in items.into_iter().enumerate() {
             if i > 0 || after_number {
                 out.push(Str(match self.syntax {
                     Syntax::Text => "*",
-                    Syntax::Latex if self.latex_starts_with_digit(f) => r" \cdot ",
+                    Syntax::Latex if self.latex_item_starts_with_digit(&item) => r" \cdot ",
                     Syntax::Latex => " ",
                 }));
             }
-            out.push(Sub(Item::Expr(f), Prec::Unary));
+            out.push(Sub(item, if single { alone } else { Prec::Unary }));
         }
     }
 
     fn product(&self, c: &Rational, factors: &'a [ExprId]) -> Vec<Piece<'a>> {
         let (num, den) = self.split_factors(factors);
+        let ups = |fs: &[ExprId]| -> Vec<Item<'a>> { fs.iter().map(|f| Item::Expr(*f)).collect() };
         let mut out = Vec::with_capacity(2 * factors.len() + 4);
         if den.is_empty() {
             if num.is_empty() {
                 return self.number(c);
             }
             if c.is_one() {
+                if num.len() == 1 {
+                    return self.expand(&Item::Expr(num[0]));
+                }
+                self.join(&mut out, ups(&num), false, Prec::Unary);
             } else if int_is(c, -1) {
                 out.push(Str("-"));
+                self.join(&mut out, ups(&num), false, Prec::Unary);
             } else {
                 out.push(Sub(Item::Num(c.clone()), Prec::Product));
-                self.factors(&mut out, &num, true);
-                return out;
+                self.join(&mut out, ups(&num), true, Prec::Unary);
             }
-            self.factors(&mut out, &num, false);
             return out;
         }
-        // A quotient: the coefficient's numerator goes up, its denominator down.
+        // A quotient: the coefficient's numerator goes up, its denominator down. Inside a
+        // LaTeX \frac a lone numerator or denominator needs no parentheses.
         let (p, q) = (c.numer(), c.denom());
         let latex = self.syntax == Syntax::Latex;
+        let alone = if latex { Prec::Sum } else { Prec::Unary };
         let p_shown = if latex { p.abs() } else { p.clone() };
         if latex {
             if p.is_negative() {
@@ -490,13 +547,13 @@ impl<'a> Printer<'a> {
         if num.is_empty() {
             out.push(Owned(p_shown.to_string()));
         } else if p_shown.is_one() {
-            self.factors(&mut out, &num, false);
+            self.join(&mut out, ups(&num), false, alone);
         } else if p_shown == BigInt::from(-1) {
             out.push(Str("-"));
-            self.factors(&mut out, &num, false);
+            self.join(&mut out, ups(&num), false, Prec::Unary);
         } else {
             out.push(Owned(p_shown.to_string()));
-            self.factors(&mut out, &num, true);
+            self.join(&mut out, ups(&num), true, Prec::Unary);
         }
         out.push(Str(if latex { "}{" } else { "/" }));
         let mut downs: Vec<Item<'a>> = Vec::with_capacity(den.len() + 1);
@@ -511,12 +568,7 @@ impl<'a> Printer<'a> {
         if grouped {
             out.push(Str("("));
         }
-        for (i, d) in downs.into_iter().enumerate() {
-            if i > 0 {
-                out.push(Str(if latex { " " } else { "*" }));
-            }
-            out.push(Sub(d, Prec::Unary));
-        }
+        self.join(&mut out, downs, false, alone);
         if grouped {
             out.push(Str(")"));
         }
@@ -604,6 +656,21 @@ impl<'a> Printer<'a> {
         out
     }
 }
+
+/// The rank of a node kind in [`Pool::cmp_structural`] (kept in step with `Pool::rank`).
+fn node_rank(node: &Node) -> u8 {
+    match node {
+        Node::Num(_) => 0,
+        Node::Pi => 1,
+        Node::Sym(_) => 2,
+        Node::Call(..) => 3,
+        Node::Pow(..) => 4,
+        Node::Mul(_) => MUL_RANK,
+        Node::Add(_) => 6,
+    }
+}
+
+const MUL_RANK: u8 = 5;
 
 // ----- LaTeX names ----------------------------------------------------------------------------
 

@@ -1,8 +1,9 @@
 //! The validated system model.
 //!
-//! A system file (see `system-file.md`) is read in two steps: [`file`] deserializes it
-//! into raw structs that mirror the spec key for key, and validation checks every rule of
-//! the spec and builds a [`System`]. Nothing downstream of this module sees raw TOML.
+//! A system file (see `system-file.md`) is read in two steps: the private `file` module
+//! deserializes it into raw structs that mirror the spec key for key, and validation
+//! checks every rule of the spec and builds a [`System`]. Nothing downstream of this
+//! module sees raw TOML.
 //!
 //! ```
 //! use std::path::Path;
@@ -22,7 +23,7 @@
 //! # Ok::<(), baclns_codegen::Error>(())
 //! ```
 
-pub mod file;
+mod file;
 mod validate;
 
 use std::path::{Path, PathBuf};
@@ -214,7 +215,6 @@ impl System {
     ///
     /// # Errors
     /// [`Error::Invalid`] when `src` is not TOML or breaks a rule of the spec.
-    #[allow(clippy::should_implement_trait)]
     pub fn from_str(src: &str, file: &Path) -> Result<System> {
         validate::validate(src, file)
     }

@@ -23,6 +23,8 @@ pub(super) fn validate(src: &str, file: &Path) -> Result<System> {
     Validator {
         file,
         pool: Pool::new(),
+        n: raw.states.len(),
+        external: raw.controller.reference.trim() == "external",
     }
     .run(raw)
 }
@@ -136,44 +138,45 @@ fn edit_distance(a: &str, b: &str) -> usize {
     row[b.len()]
 }
 
-/// A data error found while deserializing: the key comes from the serde path.
-fn data_error(src: &str, file: &Path, e: serde_path_to_error::Error<toml::de::Error>) -> Error {
-    let mut table = String::new();
-    for segment in e.path() {
+/// The dotted key of a serde path (`controller.gains[1]`).
+fn dotted(path: &[Segment]) -> String {
+    let mut key = String::new();
+    for segment in path {
         match segment {
-            Segment::Map { key } => table = join_key(&table, key),
-            Segment::Seq { index } => table.push_str(&format!("[{index}]")),
-            Segment::Enum { variant } => table = join_key(&table, variant),
-            Segment::Unknown => table = join_key(&table, "?"),
+            Segment::Map { key: k } => key = join_key(&key, k),
+            Segment::Seq { index } => key = format!("{key}[{index}]"),
+            Segment::Enum { variant } => key = join_key(&key, variant),
+            Segment::Unknown => key = join_key(&key, "?"),
         }
     }
+    key
+}
+
+/// A data error found while deserializing: the key comes from the serde path.
+fn data_error(src: &str, file: &Path, e: serde_path_to_error::Error<toml::de::Error>) -> Error {
+    let path: Vec<Segment> = e.path().iter().cloned().collect();
+    let table = dotted(&path);
     let inner = e.into_inner();
     let message = one_line(inner.message());
 
     if let Some(rest) = message.strip_prefix("unknown field ") {
         let names = backticked(rest);
         let unknown = names.first().copied().unwrap_or_default();
-        let expected = &names[1.min(names.len())..];
-        // The path may or may not already end with the unknown key.
-        let table = table
-            .strip_suffix(&format!(".{}", key_segment(unknown)))
-            .map_or(table.clone(), str::to_string);
-        let table = if table == key_segment(unknown) {
-            String::new()
-        } else {
-            table
-        };
+        let expected = names.get(1..).unwrap_or_default();
+        // The path ends with the unknown key (serde_path_to_error captures a key before
+        // its field visitor rejects it).
+        let table = dotted(&path[..path.len().saturating_sub(1)]);
         let mut hint = String::new();
         if let Some(best) = expected.iter().min_by_key(|k| edit_distance(unknown, k)) {
             if edit_distance(unknown, best) <= 2 {
                 hint = format!("did you mean '{best}'? ");
             }
         }
-        hint.push_str(&format!(
-            "{} accepts {}",
+        hint = format!(
+            "{hint}{} accepts {}",
             table_name(&table),
             expected.join(", ")
-        ));
+        );
         let message = if table.is_empty() {
             format!("unknown top-level key '{unknown}'")
         } else {
@@ -316,6 +319,10 @@ fn list(names: &[&str]) -> String {
 struct Validator<'a> {
     file: &'a Path,
     pool: Pool,
+    /// The number of states (once they are checked).
+    n: usize,
+    /// Whether the reference is `"external"`, which reserves `yr0..yrn`.
+    external: bool,
 }
 
 /// The names an expression may use, for the identifier check.
@@ -369,42 +376,15 @@ impl Validator<'_> {
         }
         let mut declared: Vec<(&str, Role)> = Vec::new();
         for s in &raw.states {
-            self.check_identifier("states", "state name", s)?;
-            self.check_name(
-                "states",
-                s,
-                Role::State,
-                &declared,
-                n,
-                &raw.controller.reference,
-            )?;
-            declared.push((s, Role::State));
+            self.declare("states", s, Role::State, &mut declared)?;
         }
-        self.check_identifier("input", "input name", &raw.input)?;
-        self.check_name(
-            "input",
-            &raw.input,
-            Role::Input,
-            &declared,
-            n,
-            &raw.controller.reference,
-        )?;
-        declared.push((&raw.input, Role::Input));
+        self.declare("input", &raw.input, Role::Input, &mut declared)?;
 
         // parameters
         let raw_params = raw.parameters.clone().unwrap_or_default();
         for (name, value) in &raw_params {
             let key = join_key("parameters", name);
-            self.check_identifier(&key, "parameter name", name)?;
-            self.check_name(
-                &key,
-                name,
-                Role::Parameter,
-                &declared,
-                n,
-                &raw.controller.reference,
-            )?;
-            declared.push((name, Role::Parameter));
+            self.declare(&key, name, Role::Parameter, &mut declared)?;
             self.check_finite(&key, &format!("parameter '{name}'"), value.to_f64())?;
         }
 
@@ -439,8 +419,8 @@ impl Validator<'_> {
             self.dynamics(&raw.dynamics, &raw.input, &state_names, &param_names)?;
 
         // controller
-        let gains = self.gains(raw.controller.gains.as_deref(), n)?;
-        let reference = self.reference(&raw.controller.reference, n, &param_names)?;
+        let gains = self.gains(raw.controller.gains.as_deref())?;
+        let reference = self.reference(&raw.controller.reference, &param_names)?;
 
         // simulation
         let simulation = self.simulation(raw.simulation, &state_names, &param_names)?;
@@ -482,16 +462,17 @@ impl Validator<'_> {
         Ok(())
     }
 
-    /// A new name of `role` must not be reserved nor already declared.
-    fn check_name(
+    /// Declares `name` as a `role` written at `key`: it must be an identifier, not
+    /// reserved, and not declared before.
+    fn declare<'n>(
         &self,
         key: &str,
-        name: &str,
+        name: &'n str,
         role: Role,
-        declared: &[(&str, Role)],
-        n: usize,
-        reference: &str,
+        declared: &mut Vec<(&'n str, Role)>,
     ) -> Result<()> {
+        self.check_identifier(key, &format!("{} name", role.word()), name)?;
+        let n = self.n;
         let what = format!("{} '{name}'", role.word());
         let clash = |other: String, hint: String| {
             Err(Error::invalid_hint(
@@ -524,7 +505,7 @@ impl Validator<'_> {
                 format!("the gains are named k1..k{n}; rename the {}", role.word()),
             );
         }
-        if reference.trim() == "external" && numbered(name, "yr").is_some_and(|i| i <= n) {
+        if self.external && numbered(name, "yr").is_some_and(|i| i <= n) {
             return clash(
                 format!("the reference component {name}"),
                 format!(
@@ -545,6 +526,7 @@ impl Validator<'_> {
                 "names must be unique; rename one of them".into(),
             );
         }
+        declared.push((name, role));
         Ok(())
     }
 
@@ -638,11 +620,6 @@ impl Validator<'_> {
                         "gains k1..kn belong to the control law; declare plant constants in [parameters] under other names"
                             .to_string(),
                     )
-                } else if is_function_name(name) {
-                    (
-                        format!("the equation of {s} uses the function '{name}' without arguments"),
-                        format!("call it as {name}(...)"),
-                    )
                 } else {
                     (
                         format!("the equation of {s} uses the unknown identifier '{name}'"),
@@ -667,7 +644,8 @@ impl Validator<'_> {
 
     /// `[controller] gains`: `n` positive finite numbers, `[1.0; n]` by default; interned as
     /// `k1..kn`.
-    fn gains(&mut self, raw: Option<&[Number]>, n: usize) -> Result<Vec<Parameter>> {
+    fn gains(&mut self, raw: Option<&[Number]>) -> Result<Vec<Parameter>> {
+        let n = self.n;
         let key = "controller.gains";
         let values: Vec<Number> = match raw {
             None => vec![Number::Float(1.0); n],
@@ -696,10 +674,10 @@ impl Validator<'_> {
     }
 
     /// `[controller] reference`: `"external"` or an expression in `t` and parameters.
-    fn reference(&mut self, src: &str, n: usize, params: &[&str]) -> Result<Reference> {
+    fn reference(&mut self, src: &str, params: &[&str]) -> Result<Reference> {
         let key = "controller.reference";
-        if src.trim() == "external" {
-            let yr = (0..=n)
+        if self.external {
+            let yr = (0..=self.n)
                 .map(|i| self.pool.symbol(&format!("yr{i}")))
                 .collect();
             return Ok(Reference::External { yr });

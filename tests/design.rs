@@ -1,0 +1,285 @@
+//! Derivations: the paper's laws, hand-derived textbook laws, tracking, certificates,
+//! structure detection and the JSON output's round trip.
+
+use std::path::{Path, PathBuf};
+
+use baclns_codegen::design::{self, Law};
+use baclns_codegen::expr::ExprId;
+use baclns_codegen::report;
+use baclns_codegen::system::{Method, System};
+
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples").join(format!("{name}.toml"))
+}
+
+fn derive(name: &str) -> (System, Law) {
+    let mut sys = System::from_file(example(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let law = design::derive(&mut sys).unwrap_or_else(|e| panic!("{name}: {e}"));
+    (sys, law)
+}
+
+fn derive_src(src: &str) -> (System, Law) {
+    let mut sys = System::from_str(src, Path::new("test.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let law = design::derive(&mut sys).unwrap_or_else(|e| panic!("{e}"));
+    (sys, law)
+}
+
+fn parse(sys: &mut System, text: &str) -> ExprId {
+    sys.pool.parse(text).unwrap_or_else(|e| panic!("{text}: {e:?}"))
+}
+
+/// The canonical-form test: both sides expanded to the sum-of-products normal form, which is
+/// one node exactly when the two are equal polynomials in their atoms.
+fn assert_same_normal_form(sys: &mut System, derived: ExprId, expected_text: &str) {
+    let expected = parse(sys, expected_text);
+    let (a, b) = (sys.pool.expand(derived), sys.pool.expand(expected));
+    assert_eq!(
+        a,
+        b,
+        "\n derived:  {}\n expected: {}",
+        sys.pool.display(a),
+        sys.pool.display(b)
+    );
+}
+
+// ----- the BaCLNS paper's laws, as printed in the paper (section "Illustrative Examples") -----
+
+macro_rules! paper_law {
+    ($test:ident, $file:literal, $law:literal) => {
+        #[test]
+        fn $test() {
+            let (mut sys, law) = derive($file);
+            assert_eq!(law.method, Method::Baclns);
+            assert_same_normal_form(&mut sys, law.control, $law);
+            assert!(law.certificate.holds(), "{}", law.certificate.summary());
+        }
+    };
+}
+
+paper_law!(paper_2d_linear, "paper_linear_2d", "-a*k1*x1 - k1*k2*x1 - k1*x2 - k2*x2");
+paper_law!(
+    paper_3d_linear,
+    "paper_linear_3d",
+    "-a*k1*k2*x1 - b*k2*x3 - k1*k2*k3*x1 - k1*k2*x2 - k2*k3*x2 - k3*x3"
+);
+paper_law!(
+    paper_2d_nonlinear,
+    "paper_nonlinear_2d",
+    "-a*k1*x1^2 - k1*k2*x1 - k1*x1^3 - k1*x2 - k2*x2"
+);
+paper_law!(
+    paper_vaidyanathan_jerk,
+    "paper_jerk",
+    "-a*x1 + b*x2 + c*x3 - k1*k2*k3*x1 - k1*k2*x2 - k2*k3*x2 - k2*x3 - k3*x3 + x1^2 + x2^2"
+);
+paper_law!(
+    paper_pendulum,
+    "paper_pendulum",
+    "b*x2 + g*l*m*sin(x1) - k1*k2*l^2*m*x1 - k1*l^2*m*x2 - k2*l^2*m*x2"
+);
+paper_law!(
+    paper_van_der_pol,
+    "paper_vanderpol",
+    "-k1*k2*x1 - k1*x2 - k2*x2 + mu*x1^2*x2 - mu*x2 + x1"
+);
+// The BaCLNS README system, by the same recursion worked by hand:
+// φ1 = -k1 x1, z1 = x2 + k1 x1, φ2 = -k2 z1, z2 = x3 + k2 z1,
+// u = -k3 z2 - c x3 + φ̇2 with φ̇2 = -k2 (ẋ2 + k1 ẋ1) = -k2 (b x2 + x3 + k1 (a x1 + x2)).
+paper_law!(
+    baclns_readme_system,
+    "baclns_readme",
+    "-k3*(x3 + k2*x2 + k1*k2*x1) - c*x3 - k2*(b*x2 + x3 + k1*(a*x1 + x2))"
+);
+
+// ----- textbook laws derived by hand -----
+
+#[test]
+fn double_integrator_textbook_law() {
+    // z1 = x1, α1 = -k1 x1, z2 = x2 + k1 x1; ż2 = u + k1 x2 must equal -k2 z2 - z1, so
+    // u = -k2 (x2 + k1 x1) - x1 - k1 x2 = -(1 + k1 k2) x1 - (k1 + k2) x2.
+    let (mut sys, law) = derive("double_integrator");
+    assert_same_normal_form(&mut sys, law.control, "-(1 + k1*k2)*x1 - (k1 + k2)*x2");
+    assert_eq!(law.certificate.exact(), Some(true));
+}
+
+#[test]
+fn pendulum_textbook_law() {
+    // z1 = θ, α1 = -k1 θ, z2 = ω + k1 θ.
+    // ż2 = (τ - b ω - m g l sin θ)/(m l²) + k1 ω, and V̇ = z1 ż1 + z2 ż2 = -k1 z1² + z2 (z1 + ż2).
+    // Choosing ż2 = -k2 z2 - z1 gives V̇ = -k1 z1² - k2 z2²:
+    // τ = b ω + m g l sin θ + m l² (-k2 (ω + k1 θ) - θ - k1 ω)
+    //   = b ω + m g l sin θ - m l² ((1 + k1 k2) θ + (k1 + k2) ω).
+    let (mut sys, law) = derive("pendulum");
+    assert_same_normal_form(
+        &mut sys,
+        law.control,
+        "b*omega + m*g*l*sin(theta) - m*l^2*((1 + k1*k2)*theta + (k1 + k2)*omega)",
+    );
+    assert_eq!(law.certificate.exact(), Some(true));
+}
+
+#[test]
+fn scalar_system_both_methods() {
+    let src = |m: &str| {
+        format!(
+            "name = \"s\"\nstates = [\"x\"]\ninput = \"u\"\n[parameters]\na = 2.0\n[dynamics]\nx = \"a*x + 3*u\"\n[controller]\nmethod = \"{m}\"\n"
+        )
+    };
+    for m in ["backstepping", "baclns"] {
+        let (mut sys, law) = derive_src(&src(m));
+        assert_same_normal_form(&mut sys, law.control, "(-k1*x - a*x)/3");
+        assert!(law.certificate.holds(), "{m}: {}", law.certificate.summary());
+    }
+}
+
+#[test]
+fn every_backstepping_example_certifies_exactly() {
+    let mut seen = 0;
+    for entry in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let mut sys = System::from_file(&path).unwrap();
+        // Every example, including the paper's, through the textbook method.
+        let law = design::derive_with(&mut sys, Method::Backstepping)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(law.certificate.holds(), "{}: {}", path.display(), law.certificate.summary());
+        assert_eq!(law.certificate.exact(), Some(true), "{}", path.display());
+        assert!(law.certificate.points >= 100);
+        seen += 1;
+    }
+    assert!(seen >= 10, "expected the example systems, found {seen}");
+}
+
+// ----- tracking -----
+
+#[test]
+fn jerk_tracking_certifies_in_error_coordinates() {
+    let (mut sys, law) = derive("jerk_tracking");
+    assert_eq!(law.certificate.exact(), Some(true), "{}", law.certificate.summary());
+    assert_same_normal_form(&mut sys, law.errors[0], "x1 - 0.5*sin(t)");
+    let t = sys.time;
+    assert!(sys.pool.depends_on(law.control, t));
+}
+
+#[test]
+fn external_reference_law_is_in_yr0_to_yr3_and_matches_the_expression_reference() {
+    let (mut ext, law) = derive("jerk_external");
+    let free: Vec<String> = ext.pool.free_symbols(law.control).iter().map(|s| ext.pool.name(*s).to_string()).collect();
+    for k in 0..=3 {
+        assert!(free.contains(&format!("yr{k}")), "law lacks yr{k}: {free:?}");
+    }
+    assert!(!free.contains(&"t".to_string()));
+    assert!(!free.contains(&"yr4".to_string()));
+    // Substituting y_r = 0.5 sin t and its derivatives gives the law of jerk_tracking.
+    let (tsys, tlaw) = derive("jerk_tracking");
+    let tracking_text = baclns_codegen::expr::print::to_string(&tsys.pool, tlaw.control);
+    let derivs = ["0.5*sin(t)", "0.5*cos(t)", "-0.5*sin(t)", "-0.5*cos(t)"];
+    let map: Vec<_> = derivs
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            let s = ext.pool.lookup_symbol(&format!("yr{k}")).unwrap();
+            (s, parse(&mut ext, d))
+        })
+        .collect();
+    let substituted = ext.pool.substitute(law.control, &map);
+    assert_same_normal_form(&mut ext, substituted, &tracking_text);
+}
+
+// ----- structure -----
+
+#[test]
+fn chain_is_found_when_states_are_out_of_order() {
+    let src = "name = \"c\"\nstates = [\"x3\", \"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"x1^2 + x2\"\nx2 = \"sin(x1) + x3\"\nx3 = \"x1*x2 + u\"\n";
+    let (sys, law) = derive_src(src);
+    let chain: Vec<&str> = law.chain.order.iter().map(|&j| sys.states[j].name.as_str()).collect();
+    assert_eq!(chain, ["x1", "x2", "x3"]);
+    let in_order = src.replace("[\"x3\", \"x1\", \"x2\"]", "[\"x1\", \"x2\", \"x3\"]");
+    let (osys, olaw) = derive_src(&in_order);
+    let other = baclns_codegen::expr::print::to_string(&osys.pool, olaw.control);
+    let mut sys = sys;
+    assert_same_normal_form(&mut sys, law.control, &other);
+}
+
+#[test]
+fn vanishing_coefficient_is_a_warning_and_a_bounded_one_is_not() {
+    let (_, law) = derive_src("name = \"w\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"x1*x2\"\nx2 = \"u\"\n");
+    assert_eq!(law.warnings.len(), 1, "{:?}", law.warnings);
+    assert!(law.warnings[0].contains("can vanish"), "{}", law.warnings[0]);
+    let (_, law) = derive("varying_gain");
+    assert!(law.warnings.is_empty(), "{:?}", law.warnings);
+    let (_, law) = derive("pendulum");
+    assert!(law.warnings.is_empty(), "{:?}", law.warnings);
+}
+
+#[test]
+fn state_dependent_g1_certifies() {
+    let (_, law) = derive("varying_gain");
+    assert_eq!(law.certificate.exact(), Some(true), "{}", law.certificate.summary());
+}
+
+#[test]
+fn non_smooth_function_is_allowed_where_it_is_not_differentiated() {
+    // abs appears only in the last equation's drift, which the law cancels but never differentiates.
+    let (_, law) = derive_src(
+        "name = \"a\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"x2\"\nx2 = \"abs(x1) + u\"\n",
+    );
+    assert!(law.certificate.holds());
+}
+
+#[test]
+fn non_smooth_function_that_must_be_differentiated_is_rejected_by_name() {
+    let mut sys = System::from_str(
+        "name = \"a\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"abs(x1) + x2\"\nx2 = \"u\"\n",
+        Path::new("a.toml"),
+    )
+    .unwrap();
+    let err = design::derive(&mut sys).unwrap_err().to_string();
+    assert!(err.starts_with("a.toml: dynamics.x1: "), "{err}");
+    assert!(err.contains("abs is not smooth"), "{err}");
+}
+
+#[test]
+fn baclns_rejects_tracking() {
+    let src = std::fs::read_to_string(example("jerk_tracking")).unwrap().replace("gains =", "method = \"baclns\"\ngains =");
+    let mut sys = System::from_str(&src, Path::new("j.toml")).unwrap();
+    let err = design::derive(&mut sys).unwrap_err().to_string();
+    assert!(err.starts_with("j.toml: controller.reference: "), "{err}");
+}
+
+#[test]
+fn error_symbols_do_not_alias_states_named_z() {
+    let (sys, law) = derive_src("name = \"zz\"\nstates = [\"z1\", \"z2\"]\ninput = \"u\"\n[dynamics]\nz1 = \"z2\"\nz2 = \"u\"\n");
+    let names: Vec<&str> = law.z.iter().map(|s| sys.pool.name(*s)).collect();
+    assert!(!names.contains(&"z1") && !names.contains(&"z2"), "{names:?}");
+    assert!(law.certificate.holds());
+}
+
+// ----- JSON output -----
+
+#[test]
+fn law_json_expressions_parse_back_to_the_same_expressions() {
+    for name in ["pendulum", "jerk_tracking", "jerk_external", "paper_vanderpol", "varying_gain", "baclns_readme"] {
+        let (mut sys, law) = derive(name);
+        let json = report::law_json(&sys, &law);
+        let text = |v: &serde_json::Value| v.as_str().unwrap_or_else(|| panic!("{name}: {v}")).to_string();
+        for (i, e) in json["errors"].as_array().unwrap().iter().enumerate() {
+            let id = parse(&mut sys, &text(e));
+            assert_eq!(id, law.errors[i], "{name}: errors[{i}] = {e}");
+        }
+        for (i, e) in json["virtual_controls"].as_array().unwrap().iter().enumerate() {
+            let id = parse(&mut sys, &text(e));
+            assert_eq!(id, law.virtual_controls[i], "{name}: virtual_controls[{i}]");
+        }
+        let law_text = text(&json["law"]);
+        let (lhs, rhs) = law_text.split_once(" = ").unwrap();
+        assert_eq!(lhs, sys.input.name);
+        let id = parse(&mut sys, rhs);
+        assert_eq!(Some(id), law.control_normal, "{name}: law");
+        assert_eq!(parse(&mut sys, &text(&json["lyapunov"])), law.lyapunov, "{name}");
+        assert_eq!(parse(&mut sys, &text(&json["lyapunov_derivative"])), law.lyapunov_derivative, "{name}");
+        assert_eq!(json["certificate"]["holds"], true, "{name}");
+    }
+}
