@@ -188,6 +188,9 @@ same_case!(same_e, "e", "exp(1)");
 same_case!(same_pow_call, "pow(x, y)", "x^y");
 same_case!(same_sqrt_call, "sqrt(x)", "x^0.5");
 same_case!(same_exp_power, "exp(x)^2", "exp(2*x)");
+// Merging factors can change the base, which must then merge with the other factors.
+same_case!(same_merge_changes_base, "sqrt(x^2)*sqrt(x^2)*x", "x^3");
+same_case!(same_merge_changes_base_exp, "exp(2)*exp(2)*exp(4)", "exp(8)");
 same_case!(same_nested_parens, "((((x))))", "x");
 same_case!(same_whitespace, " \tx\n*  y ", "x*y");
 same_case!(same_call_space, "sin (x)", "sin(x)");
@@ -531,6 +534,27 @@ mod random {
             prop_assert_eq!(back, id, "{} printed as {}", src, printed);
             prop_assert_eq!(to_string(&pool, back), printed);
             let _ = to_latex(&pool, id);
+        }
+
+        /// Derivatives and expanded forms are built by other constructors than the parser's;
+        /// they must round-trip too.
+        #[test]
+        fn derived_forms_round_trip(src in expr()) {
+            let mut pool = Pool::new();
+            let id = pool.parse(&src).unwrap();
+            let x = pool.symbol("x");
+            let mut forms = vec![];
+            if let Ok(d) = pool.diff(id, x) {
+                forms.push(d);
+            }
+            if let Ok(e) = pool.expand_bounded(id, 200) {
+                forms.push(e);
+            }
+            for f in forms {
+                let printed = to_string(&pool, f);
+                let back = pool.parse(&printed).unwrap();
+                prop_assert_eq!(back, f, "{} printed as {}", src, printed);
+            }
         }
     }
 }

@@ -59,7 +59,7 @@ impl Certificate {
     pub fn summary(&self) -> String {
         let exact = match self.decision {
             Decision::Expansion => "proven exactly (expanded normal form is zero)",
-            Decision::Modular => "proven exactly with probability > 1 - 1e-60 (randomized identity test over GF(2^61-1))",
+            Decision::Modular => "proven by the randomized identity test over GF(2^61-1) (error probability at most (degree/2^61)^4)",
             Decision::Refuted => "REFUTED (the expanded normal form is not zero)",
             Decision::Undecided => "not decided exactly (expansion above its size bound)",
         };

@@ -1,0 +1,30 @@
+//! Snapshots of `law --format text|latex|json` for every example system, produced by the real
+//! binary. Review changes with `cargo insta review`; CI runs with `INSTA_UPDATE=no`.
+
+use std::process::Command;
+
+fn run_law(path: &str, format: &str) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_baclns-codegen"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["law", path, "--format", format])
+        .output()
+        .expect("the binary runs");
+    assert!(out.status.success(), "{path}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).expect("utf-8 output")
+}
+
+#[test]
+fn law_outputs() {
+    let mut settings = insta::Settings::clone_current();
+    settings.set_snapshot_path("../snapshots");
+    settings.set_prepend_module_to_snapshot(false);
+    settings.bind(|| {
+        insta::glob!("../examples", "*.toml", |path| {
+            let name = path.file_stem().unwrap().to_string_lossy().to_string();
+            let rel = format!("examples/{name}.toml");
+            for format in ["text", "latex", "json"] {
+                insta::assert_snapshot!(format!("law__{name}.{format}"), run_law(&rel, format));
+            }
+        });
+    });
+}
