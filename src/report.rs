@@ -163,6 +163,16 @@ pub fn law_json(sys: &System, law: &Law) -> Value {
             "max_residual": num(c.max_residual),
         }),
     );
+    if let Some(lin) = &law.linearization {
+        obj.insert(
+            "origin_linearization".into(),
+            json!({
+                "jacobian": lin.jacobian.iter().map(|r| r.iter().map(|v| num(*v)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+                "eigenvalues": lin.eigenvalues.iter().map(|(re, im)| json!([num(*re), num(*im)])).collect::<Vec<_>>(),
+                "stable": lin.is_stable(),
+            }),
+        );
+    }
     obj.insert("warnings".into(), json!(law.warnings));
     Value::Object(obj)
 }
@@ -215,7 +225,21 @@ pub fn law_text(sys: &System, law: &Law) -> String {
         or_omitted(expr_text(sys, law.lyapunov_derivative))
     ));
     out.push_str(&format!("# certificate: {}\n", law.certificate.summary()));
+    if let Some(lin) = &law.linearization {
+        out.push_str(&format!("# {}\n", linearization_line(lin)));
+    }
     out
+}
+
+fn linearization_line(lin: &crate::design::linearization::Linearization) -> String {
+    let verdict = if lin.is_stable() {
+        "locally exponentially stable".to_string()
+    } else if lin.unstable_count() > 0 {
+        format!("UNSTABLE ({} eigenvalue(s) with positive real part)", lin.unstable_count())
+    } else {
+        "not decided by the linearization (eigenvalues on the imaginary axis)".to_string()
+    };
+    format!("linearization at the origin: eigenvalues {}, {verdict}", lin.eigenvalues_text())
 }
 
 /// `law --format latex`: one `align*` environment.
@@ -279,12 +303,16 @@ pub fn check_summary(sys: &System, law: &Law) -> String {
         (Method::Baclns, true) => "derived; the BaCLNS recursion gives no Lyapunov guarantee, only its last error identity".to_string(),
         (Method::Baclns, false) => "derived, but its last error identity does not hold".to_string(),
     };
-    format!(
+    let mut out = format!(
         "{}: ok: {} law for the chain {} ({} states), {verdict}\n  {}\n",
         sys.file.display(),
         law.method.name(),
         chain.join(" -> "),
         sys.n(),
         law.certificate.summary()
-    )
+    );
+    if let Some(lin) = &law.linearization {
+        out.push_str(&format!("  {}\n", linearization_line(lin)));
+    }
+    out
 }

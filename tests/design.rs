@@ -283,3 +283,27 @@ fn law_json_expressions_parse_back_to_the_same_expressions() {
         assert_eq!(json["certificate"]["holds"], true, "{name}");
     }
 }
+
+// ----- where the paper's recursion fails (README "What the two methods guarantee") -----
+
+#[test]
+fn baclns_failures_are_unstable_at_the_origin_and_the_textbook_law_is_not() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/baclns_failures");
+    let expect_unstable = ["negative_g", "readme_low_gains", "unstable_drift", "varying_g_small_k1"];
+    for name in expect_unstable {
+        let path = dir.join(format!("{name}.toml"));
+        let mut sys = System::from_file(&path).unwrap();
+        let law = design::derive(&mut sys).unwrap();
+        let lin = law.linearization.as_ref().unwrap_or_else(|| panic!("{name}: no linearization"));
+        assert!(lin.unstable_count() > 0, "{name}: {}", lin.eigenvalues_text());
+        assert!(law.warnings.iter().any(|w| w.contains("unstable at the origin")), "{name}");
+        let good = design::derive_with(&mut sys, Method::Backstepping).unwrap();
+        let lin = good.linearization.unwrap();
+        assert!(lin.is_stable(), "{name} (backstepping): {}", lin.eigenvalues_text());
+        assert!(good.warnings.is_empty(), "{name}: {:?}", good.warnings);
+    }
+    // The first fact of the issue: x1' = 3 x1 + x2, x2' = u, k = [2, 3] gives {1, -3}.
+    let mut sys = System::from_file(dir.join("unstable_drift.toml")).unwrap();
+    let law = design::derive(&mut sys).unwrap();
+    assert_eq!(law.linearization.unwrap().eigenvalues_text(), "{-3, 1}");
+}

@@ -532,8 +532,12 @@ mod random {
             let printed = to_string(&pool, id);
             let back = pool.parse(&printed).unwrap();
             prop_assert_eq!(back, id, "{} printed as {}", src, printed);
-            prop_assert_eq!(to_string(&pool, back), printed);
-            let _ = to_latex(&pool, id);
+            // A fresh pool (other ids, other symbol order) prints the same text.
+            let mut fresh = Pool::new();
+            fresh.var("y");
+            let again = fresh.parse(&printed).unwrap();
+            prop_assert_eq!(to_string(&fresh, again), printed);
+            prop_assert_eq!(to_latex(&fresh, again), to_latex(&pool, id));
         }
 
         /// Derivatives and expanded forms are built by other constructors than the parser's;

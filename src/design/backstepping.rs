@@ -68,7 +68,6 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         let num = p.add(&terms);
         alphas.push(p.div(num, chain.g[i]));
     }
-    let p = &mut sys.pool;
     let z = super::error_symbols(sys);
     let p = &mut sys.pool;
     let half = p.frac(1, 2);
@@ -97,6 +96,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         lyapunov_derivative,
         certificate: Certificate::default(),
         certificate_ms: 0.0,
+        linearization: None,
         reference_derivatives: yr,
     })
 }

@@ -103,6 +103,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         lyapunov_derivative: placeholder,
         certificate: Certificate::default(),
         certificate_ms: 0.0,
+        linearization: None,
         reference_derivatives: vec![p.zero()],
     })
 }

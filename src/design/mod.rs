@@ -9,6 +9,7 @@ pub mod backstepping;
 pub mod baclns;
 pub mod certificate;
 pub mod interval;
+pub mod linearization;
 pub mod structure;
 
 use crate::expr::{diff::NotSmooth, ExprId, SymId};
@@ -51,6 +52,8 @@ pub struct Law {
     pub reference_derivatives: Vec<ExprId>,
     /// Non-fatal findings (a coefficient that can vanish, …).
     pub warnings: Vec<String>,
+    /// The closed loop linearized at the origin, for time-invariant regulation laws.
+    pub linearization: Option<linearization::Linearization>,
     /// Wall-clock milliseconds spent on the certificate (reported by the benchmark).
     pub certificate_ms: f64,
 }
@@ -166,6 +169,19 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     let start = std::time::Instant::now();
     law.certificate = certificate::check(sys, &mut law)?;
     law.certificate_ms = start.elapsed().as_secs_f64() * 1e3;
+    law.linearization = linearization::at_origin(sys, &law);
+    if let Some(lin) = &law.linearization {
+        if lin.unstable_count() > 0 {
+            let hint = match method {
+                Method::Baclns => " (the BaCLNS recursion does not guarantee stability; method = \"backstepping\" does)",
+                Method::Backstepping => "",
+            };
+            law.warnings.push(format!(
+                "the closed loop is unstable at the origin: its linearization has eigenvalues {}{hint}",
+                lin.eigenvalues_text()
+            ));
+        }
+    }
     if method == Method::Backstepping && !law.certificate.holds() {
         return Err(Error::Internal(format!(
             "the backstepping law of {} failed its Lyapunov certificate: {}",

@@ -525,7 +525,9 @@ impl Pool {
             } else {
                 let e = self.add(&es);
                 let f = self.pow(b, e);
-                if matches!(self[f], Node::Num(_) | Node::Mul(_)) {
+                // A merge can also change the base ((x^2)^(1/2) * (x^2)^(1/2) = x^2, and
+                // exp(a)^2 = exp(2*a)), and the new base may be another factor's: fold again.
+                if matches!(self[f], Node::Num(_) | Node::Mul(_)) || self.split_pow(f).0 != b {
                     needs_refold = true;
                 }
                 f
