@@ -190,7 +190,11 @@ same_case!(same_sqrt_call, "sqrt(x)", "x^0.5");
 same_case!(same_exp_power, "exp(x)^2", "exp(2*x)");
 // Merging factors can change the base, which must then merge with the other factors.
 same_case!(same_merge_changes_base, "sqrt(x^2)*sqrt(x^2)*x", "x^3");
-same_case!(same_merge_changes_base_exp, "exp(2)*exp(2)*exp(4)", "exp(8)");
+same_case!(
+    same_merge_changes_base_exp,
+    "exp(2)*exp(2)*exp(4)",
+    "exp(8)"
+);
 same_case!(same_nested_parens, "((((x))))", "x");
 same_case!(same_whitespace, " \tx\n*  y ", "x*y");
 same_case!(same_call_space, "sin (x)", "sin(x)");

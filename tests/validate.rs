@@ -73,7 +73,7 @@ fn non_utf8_file() {
     assert_eq!(
         e,
         format!(
-            "{}: the file is not valid UTF-8 (byte offset 9)",
+            "{}: line 1, column 10: the file is not valid UTF-8 (byte 0xff at offset 9)",
             path.display()
         )
     );
@@ -91,8 +91,8 @@ fn toml_syntax_error_has_line_and_column() {
 fn duplicate_key() {
     assert_eq!(
         err(&edit("x2 = \"a*x1 + u\"", "x2 = \"a*x1 + u\"\nx1 = \"0\"")),
-        "sys.toml: line 11, column 1: duplicate key 'x1'\n  \
-         hint: a key or table may appear only once; [dynamics] has one equation per state"
+        "sys.toml: dynamics.x1: line 11, column 1: duplicate key 'x1'\n  \
+         hint: a key may appear only once in a table; [dynamics] has one equation per state"
     );
 }
 
@@ -427,8 +427,8 @@ fn missing_equation() {
 fn equation_of_a_non_state() {
     assert_eq!(
         err(&with("[dynamics]\n")),
-        "sys.toml: line 12, column 2: duplicate key 'dynamics'\n  \
-         hint: a key or table may appear only once; [dynamics] has one equation per state"
+        "sys.toml: dynamics: line 12, column 2: duplicate key 'dynamics'\n  \
+         hint: a table may appear only once; merge the two [dynamics] sections"
     );
     assert_eq!(
         err(&edit("x1 = \"x2\"", "x1 = \"x2\"\nx3 = \"0\"")),
@@ -621,7 +621,7 @@ fn tolerances_are_positive() {
     );
     assert_eq!(
         err(&with("[simulation]\natol = -1e-12\n")),
-        "sys.toml: simulation.atol: atol must be a positive finite number, found -0.000000000001"
+        "sys.toml: simulation.atol: atol must be a positive finite number, found -1e-12"
     );
 }
 

@@ -88,11 +88,15 @@ pub fn at_origin(sys: &mut System, law: &Law) -> Option<Linearization> {
     if at0.iter().any(|v| !v.is_finite() || v.abs() > 1e-9) {
         return None; // the origin is not an equilibrium of the closed loop
     }
+    // Forward-mode derivatives on the flattened DAG: n cheap passes instead of n² symbolic
+    // derivatives of a law that can have tens of thousands of nodes.
+    let tape = sys.pool.tape(&closed);
     let mut jac = vec![vec![0.0; n]; n];
-    for (i, &f) in closed.iter().enumerate() {
-        for (j, s) in sys.states.clone().iter().enumerate() {
-            let d = sys.pool.diff(f, s.sym).ok()?;
-            jac[i][j] = sys.pool.eval(d, &env);
+    for (j, s) in sys.states.iter().enumerate() {
+        let mut tangent = vec![0.0; env.len()];
+        tangent[s.sym.index()] = 1.0;
+        for (i, (_, d)) in tape.eval_with_tangent(&env, &tangent).into_iter().enumerate() {
+            jac[i][j] = d;
         }
     }
     if jac.iter().flatten().any(|v| !v.is_finite()) {

@@ -163,3 +163,71 @@ impl Pool {
         }
     }
 }
+
+impl DagTape {
+    /// Evaluates the roots and their directional derivatives (forward mode): every symbol
+    /// `s` has value `env[s]` and tangent `tangent[s]` (missing tangents are 0).
+    pub fn eval_with_tangent(&self, env: &[f64], tangent: &[f64]) -> Vec<(f64, f64)> {
+        let mut v: Vec<(f64, f64)> = Vec::with_capacity(self.ops.len());
+        for op in &self.ops {
+            let r = match op {
+                Op::Const(c) => (*c, 0.0),
+                Op::Sym(s) => (env.get(*s).copied().unwrap_or(f64::NAN), tangent.get(*s).copied().unwrap_or(0.0)),
+                Op::Add(xs) => xs.iter().fold((0.0, 0.0), |a, &i| (a.0 + v[i as usize].0, a.1 + v[i as usize].1)),
+                Op::Mul(xs) => xs.iter().fold((1.0, 0.0), |a, &i| {
+                    let (b, db) = v[i as usize];
+                    (a.0 * b, a.1 * b + a.0 * db)
+                }),
+                Op::Pow(b, e) => {
+                    let ((x, dx), (y, dy)) = (v[*b as usize], v[*e as usize]);
+                    let p = pow_f64(x, y);
+                    let mut d = 0.0;
+                    if dx != 0.0 {
+                        d += y * pow_f64(x, y - 1.0) * dx;
+                    }
+                    if dy != 0.0 {
+                        d += p * x.ln() * dy;
+                    }
+                    (p, d)
+                }
+                Op::Call(f, a, b) => {
+                    let ((x, dx), (y, dy)) = (v[*a as usize], v[*b as usize]);
+                    let val = apply(*f, x, y);
+                    let d = match f {
+                        Func::Sin => x.cos() * dx,
+                        Func::Cos => -x.sin() * dx,
+                        Func::Tan => (1.0 + val * val) * dx,
+                        Func::Asin => dx / (1.0 - x * x).sqrt(),
+                        Func::Acos => -dx / (1.0 - x * x).sqrt(),
+                        Func::Atan => dx / (1.0 + x * x),
+                        Func::Sinh => x.cosh() * dx,
+                        Func::Cosh => x.sinh() * dx,
+                        Func::Tanh => (1.0 - val * val) * dx,
+                        Func::Exp => val * dx,
+                        Func::Log => dx / x,
+                        Func::Atan2 => (y * dx - x * dy) / (x * x + y * y),
+                        Func::Abs => x.signum() * dx,
+                        Func::Sign => 0.0,
+                        Func::Min => {
+                            if x <= y {
+                                dx
+                            } else {
+                                dy
+                            }
+                        }
+                        Func::Max => {
+                            if x >= y {
+                                dx
+                            } else {
+                                dy
+                            }
+                        }
+                    };
+                    (val, d)
+                }
+            };
+            v.push(r);
+        }
+        self.roots.iter().map(|&r| v[r as usize]).collect()
+    }
+}

@@ -182,7 +182,11 @@ impl Pool {
         }
         match self.is_zero_modular(e) {
             Some(true) => {
-                // Confirm deterministically when it is cheap.
+                // Confirm deterministically when it is cheap (the bound is linear to compute,
+                // a failed expansion is not).
+                if self.expanded_terms_bound(e) > CONFIRM_MAX_TERMS.saturating_mul(20) {
+                    return Decision::Modular;
+                }
                 match self.is_identically_zero(e, max_terms.min(CONFIRM_MAX_TERMS)) {
                     Some(true) => Decision::Expansion,
                     None => Decision::Modular,

@@ -26,6 +26,8 @@ pub mod print;
 
 use std::cmp::Ordering;
 use std::collections::HashMap;
+
+use rustc_hash::FxHashMap;
 use std::fmt;
 use std::ops::Index;
 
@@ -191,15 +193,28 @@ pub enum Node {
 ///   the pool, so structural equality of canonical expressions is id equality;
 /// * topological order: every child id is smaller than its parent's id (checked with
 ///   `debug_assert!` when a node is added).
-#[derive(Default, Clone)]
+#[derive(Clone)]
 pub struct Pool {
     nodes: Vec<Node>,
-    memo: HashMap<Node, ExprId>,
+    memo: FxHashMap<Node, ExprId>,
     names: Vec<String>,
-    by_name: HashMap<String, SymId>,
-    diff_memo: HashMap<(ExprId, SymId), ExprId>,
-    expand_memo: HashMap<ExprId, ExprId>,
+    by_name: FxHashMap<String, SymId>,
+    diff_memo: FxHashMap<(ExprId, SymId), ExprId>,
+    expand_memo: FxHashMap<ExprId, ExprId>,
 }
+
+impl Default for Pool {
+    fn default() -> Pool {
+        Pool::new()
+    }
+}
+
+/// The id of the constant 0 in every pool.
+const ZERO: ExprId = ExprId(0);
+/// The id of the constant 1 in every pool.
+const ONE: ExprId = ExprId(1);
+/// The id of the constant −1 in every pool.
+const MINUS_ONE: ExprId = ExprId(2);
 
 impl Index<ExprId> for Pool {
     type Output = Node;
@@ -215,7 +230,21 @@ fn rat(n: i64) -> Rational {
 impl Pool {
     /// An empty pool.
     pub fn new() -> Pool {
-        Pool::default()
+        let mut pool = Pool {
+            nodes: Vec::new(),
+            memo: FxHashMap::default(),
+            names: Vec::new(),
+            by_name: FxHashMap::default(),
+            diff_memo: FxHashMap::default(),
+            expand_memo: FxHashMap::default(),
+        };
+        // The constants every construction step asks for get fixed ids, so `zero()`,
+        // `one()` and `is_zero()` need no hashing.
+        for (v, id) in [(0, ZERO), (1, ONE), (-1, MINUS_ONE)] {
+            let got = pool.add_node(Node::Num(rat(v)));
+            debug_assert_eq!(got, id);
+        }
+        pool
     }
 
     /// How many distinct nodes the pool holds.
@@ -304,12 +333,12 @@ impl Pool {
 
     /// The constant 0.
     pub fn zero(&mut self) -> ExprId {
-        self.int(0)
+        ZERO
     }
 
     /// The constant 1.
     pub fn one(&mut self) -> ExprId {
-        self.int(1)
+        ONE
     }
 
     /// The constant π.
@@ -333,12 +362,13 @@ impl Pool {
 
     /// Whether `id` is the constant 0.
     pub fn is_zero(&self, id: ExprId) -> bool {
-        self.as_num(id).is_some_and(|r| r.is_zero())
+        // Hash-consing makes the constant 0 a single node.
+        id == ZERO
     }
 
     /// Whether `id` is the constant 1.
     pub fn is_one(&self, id: ExprId) -> bool {
-        self.as_num(id).is_some_and(|r| r.is_one())
+        id == ONE
     }
 
     // ----- arithmetic ---------------------------------------------------------------
@@ -356,8 +386,7 @@ impl Pool {
 
     /// `-a`.
     pub fn neg(&mut self, a: ExprId) -> ExprId {
-        let m1 = self.int(-1);
-        self.mul(&[m1, a])
+        self.mul(&[MINUS_ONE, a])
     }
 
     /// `a * b`.
@@ -373,8 +402,7 @@ impl Pool {
 
     /// `1 / a`, as `a^-1`.
     pub fn recip(&mut self, a: ExprId) -> ExprId {
-        let m1 = self.int(-1);
-        self.pow(a, m1)
+        self.pow(a, MINUS_ONE)
     }
 
     /// `a^k` for an integer `k`.

@@ -163,7 +163,19 @@ impl<'de> Deserialize<'de> for Number {
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<Number, E> {
                 i64::try_from(v)
                     .map(Number::Int)
-                    .map_err(|_| E::invalid_value(de::Unexpected::Unsigned(v), &self))
+                    .map_err(|_| out_of_range(v))
+            }
+
+            fn visit_i128<E: de::Error>(self, v: i128) -> Result<Number, E> {
+                i64::try_from(v)
+                    .map(Number::Int)
+                    .map_err(|_| out_of_range(v))
+            }
+
+            fn visit_u128<E: de::Error>(self, v: u128) -> Result<Number, E> {
+                i64::try_from(v)
+                    .map(Number::Int)
+                    .map_err(|_| out_of_range(v))
             }
 
             fn visit_f64<E: de::Error>(self, v: f64) -> Result<Number, E> {
@@ -173,4 +185,11 @@ impl<'de> Deserialize<'de> for Number {
 
         d.deserialize_any(NumberVisitor)
     }
+}
+
+/// The error for an integer beyond the 64 bits of a TOML integer.
+fn out_of_range<E: de::Error>(v: impl fmt::Display) -> E {
+    E::custom(format_args!(
+        "integer {v} is out of range (TOML integers have 64 bits); write it as a float, {v}.0"
+    ))
 }

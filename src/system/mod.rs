@@ -197,11 +197,15 @@ impl System {
             source,
         })?;
         let src = String::from_utf8(bytes).map_err(|e| {
+            let offset = e.utf8_error().valid_up_to();
+            let bytes = e.as_bytes();
+            let valid = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
+            let (line, column) = validate::line_column(valid, offset);
             Error::invalid(
                 Location::file(path),
                 format!(
-                    "the file is not valid UTF-8 (byte offset {})",
-                    e.utf8_error().valid_up_to()
+                    "line {line}, column {column}: the file is not valid UTF-8 (byte 0x{:02x} at offset {offset})",
+                    bytes.get(offset).copied().unwrap_or_default()
                 ),
             )
         })?;

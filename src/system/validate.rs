@@ -39,7 +39,7 @@ fn deserialize(src: &str, file: &Path) -> Result<RawSystem> {
 }
 
 /// The 1-based line and character column of byte `offset` in `src`.
-fn line_column(src: &str, offset: usize) -> (usize, usize) {
+pub(super) fn line_column(src: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(src.len());
     let before = src.get(..offset).unwrap_or(src);
     let line = before.matches('\n').count() + 1;
@@ -66,14 +66,36 @@ fn syntax_error(src: &str, file: &Path, e: &toml::de::Error) -> Error {
     };
     let (line, column) = line_column(src, span.start);
     if message == "duplicate key" {
-        // The span is the repeated key: name it.
-        if let Some(key) = src.get(span.clone()) {
+        // The span is the repeated key: name it, with the table it is repeated in.
+        if let (Some(key), Some(before)) = (src.get(span.clone()), src.get(..span.start)) {
             let key = key.trim().trim_matches(['"', '\'']);
-            return Error::invalid_hint(
-                Location::file(file),
-                format!("line {line}, column {column}: duplicate key '{key}'"),
-                "a key or table may appear only once; [dynamics] has one equation per state",
-            );
+            let message = format!("line {line}, column {column}: duplicate key '{key}'");
+            if before.trim_end_matches([' ', '\t']).ends_with('[') {
+                return Error::invalid_hint(
+                    Location::key(file, key),
+                    message,
+                    format!("a table may appear only once; merge the two [{key}] sections"),
+                );
+            }
+            // The innermost table header before the key (none: the top level).
+            let table = before
+                .lines()
+                .rev()
+                .map(str::trim)
+                .find(|l| l.starts_with('['))
+                .and_then(|l| l.trim_start_matches('[').split(']').next())
+                .map_or(String::new(), |t| t.trim().to_string());
+            let hint = if table == "dynamics" {
+                "a key may appear only once in a table; [dynamics] has one equation per state"
+            } else {
+                "a key may appear only once in a table"
+            };
+            let dotted = if table.is_empty() {
+                key.to_string()
+            } else {
+                format!("{table}.{key}")
+            };
+            return Error::invalid_hint(Location::key(file, dotted), message, hint);
         }
     }
     Error::invalid(
@@ -242,6 +264,9 @@ fn toml_number(x: f64) -> String {
         "nan".to_string()
     } else if x.is_infinite() {
         if x > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else if x != 0.0 && !(1e-4..1e15).contains(&x.abs()) {
+        // Positional notation would spell out every zero (`1e-12`, `1e300`).
+        format!("{x:e}")
     } else {
         format!("{x}")
     }
