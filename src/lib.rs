@@ -11,6 +11,8 @@
 pub mod design;
 pub mod error;
 pub mod expr;
+#[cfg(feature = "sim")]
+pub mod sim;
 pub mod system;
 
 pub use error::{Error, Location, Result};

@@ -1,0 +1,424 @@
+//! The integrators: fixed-step RK4 and explicit Euler, and adaptive Dormand–Prince 5(4)
+//! with dense output.
+//!
+//! All three work on plain `f64` slices with buffers allocated once per run, and are
+//! generic over the [`ClosedLoop`] so that its calls inline.
+
+use super::{check_state, finite, ClosedLoop, Grid, Recorder, SimError, MAX_STEPS};
+
+/// Evaluation counters, folded into [`super::SimStats`] at the end of a run.
+#[derive(Default)]
+struct Evals {
+    dynamics: usize,
+    control: usize,
+}
+
+/// `dx = f(t, x, u(t, x))` (or `u = 0` in open loop); returns the `u` used.
+#[inline(always)]
+fn rhs<C: ClosedLoop + ?Sized>(
+    sys: &C,
+    open_loop: bool,
+    t: f64,
+    x: &[f64],
+    dx: &mut [f64],
+    ev: &mut Evals,
+) -> f64 {
+    let u = if open_loop {
+        0.0
+    } else {
+        ev.control += 1;
+        sys.control(t, x)
+    };
+    ev.dynamics += 1;
+    sys.dynamics(t, x, u, dx);
+    u
+}
+
+/// The control alone (for samples that need no derivative).
+#[inline(always)]
+fn control<C: ClosedLoop + ?Sized>(
+    sys: &C,
+    open_loop: bool,
+    t: f64,
+    x: &[f64],
+    ev: &mut Evals,
+) -> f64 {
+    if open_loop {
+        0.0
+    } else {
+        ev.control += 1;
+        sys.control(t, x)
+    }
+}
+
+/// `out = x + a · k`.
+#[inline(always)]
+fn axpy(out: &mut [f64], x: &[f64], a: f64, k: &[f64]) {
+    for ((o, &xi), &ki) in out.iter_mut().zip(x).zip(k) {
+        *o = xi + a * ki;
+    }
+}
+
+/// Fixed-step RK4 (`rk4 = true`) or explicit Euler over the grid.
+///
+/// Step `k` goes from `t_k = k · dt` to `t_{k+1}` with step `dt` (the last one possibly
+/// shorter). The sample at `t_k` stores `u(t_k, x_k)`, which is also the control of the
+/// Euler step and of RK4's first stage, so it is evaluated once.
+pub(crate) fn fixed_step<C: ClosedLoop + ?Sized>(
+    sys: &C,
+    g: &Grid,
+    x0: &[f64],
+    rk4: bool,
+    rec: &mut Recorder,
+) -> Result<(), SimError> {
+    let n = x0.len();
+    let mut x = x0.to_vec();
+    let mut k1 = vec![0.0; n];
+    let (mut k2, mut k3, mut k4, mut tmp) = if rk4 {
+        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n])
+    } else {
+        Default::default()
+    };
+    let mut ev = Evals::default();
+    let open = g.open_loop;
+    for k in 0..g.steps {
+        let t = g.time(k);
+        let h = if k + 1 == g.steps { g.last_dt } else { g.dt };
+        let u = rhs(sys, open, t, &x, &mut k1, &mut ev);
+        if g.stored(k) {
+            rec.push(sys, t, &x, u)?;
+        } else {
+            finite(t, "u", u)?;
+        }
+        // The first later RK4 stage whose control was not finite at a finite stage state:
+        // the better explanation of a state that turns NaN.
+        let mut culprit: Option<(f64, f64)> = None;
+        let mut blame = |ts: f64, us: f64, xs: &[f64]| {
+            if !us.is_finite() && culprit.is_none() && xs.iter().all(|v| v.is_finite()) {
+                culprit = Some((ts, us));
+            }
+        };
+        if rk4 {
+            let th = t + 0.5 * h;
+            axpy(&mut tmp, &x, 0.5 * h, &k1);
+            let u2 = rhs(sys, open, th, &tmp, &mut k2, &mut ev);
+            blame(th, u2, &tmp);
+            axpy(&mut tmp, &x, 0.5 * h, &k2);
+            let u3 = rhs(sys, open, th, &tmp, &mut k3, &mut ev);
+            blame(th, u3, &tmp);
+            axpy(&mut tmp, &x, h, &k3);
+            let u4 = rhs(sys, open, t + h, &tmp, &mut k4, &mut ev);
+            blame(t + h, u4, &tmp);
+            let h6 = h / 6.0;
+            for i in 0..n {
+                x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+            }
+        } else {
+            for (xi, &ki) in x.iter_mut().zip(&k1) {
+                *xi += h * ki;
+            }
+        }
+        if let Err(e) = check_state(sys, g.time(k + 1), &x, g.limit) {
+            if let Some((ts, us)) = culprit {
+                return Err(SimError::NonFinite {
+                    t: ts,
+                    quantity: "u".into(),
+                    value: us,
+                });
+            }
+            return Err(e);
+        }
+    }
+    let t = g.time(g.steps);
+    let u = control(sys, open, t, &x, &mut ev);
+    rec.push(sys, t, &x, u)?;
+    let stats = rec.stats();
+    stats.steps = g.steps;
+    stats.dynamics_evals = ev.dynamics;
+    stats.control_evals = ev.control;
+    Ok(())
+}
+
+// Dormand–Prince 5(4) coefficients (Dormand & Prince 1980; Hairer, Nørsett & Wanner,
+// "Solving Ordinary Differential Equations I", section II.5).
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+// The error estimate: fifth-order minus embedded fourth-order weights.
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Dense output (Hairer's contd5).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+// Step-size control (Hairer's PI controller).
+const SAFE: f64 = 0.9;
+const BETA: f64 = 0.04;
+const EXPO1: f64 = 0.2 - BETA * 0.75;
+/// 1 / (smallest step ratio 0.2).
+const FACC1: f64 = 5.0;
+/// 1 / (largest step ratio 10).
+const FACC2: f64 = 0.1;
+
+/// The RMS norm of `e` weighted by `atol + rtol · max(|y0|, |y1|)`.
+#[inline]
+fn weighted_rms(e: impl Iterator<Item = (f64, f64, f64)>, n: usize, rtol: f64, atol: f64) -> f64 {
+    let mut s = 0.0;
+    for (ei, y0, y1) in e {
+        let sk = atol + rtol * y0.abs().max(y1.abs());
+        let r = ei / sk;
+        s += r * r;
+    }
+    (s / n as f64).sqrt()
+}
+
+/// Adaptive Dormand–Prince 5(4), sampled on the grid by dense output.
+pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
+    sys: &C,
+    g: &Grid,
+    x0: &[f64],
+    rec: &mut Recorder,
+) -> Result<(), SimError> {
+    let n = x0.len();
+    let open = g.open_loop;
+    let (rtol, atol) = (g.rtol, g.atol);
+    let mut ev = Evals::default();
+    let mut y = x0.to_vec();
+    let mut y1 = vec![0.0; n];
+    let mut tmp = vec![0.0; n];
+    let mut k1 = vec![0.0; n];
+    let mut k2 = vec![0.0; n];
+    let mut k3 = vec![0.0; n];
+    let mut k4 = vec![0.0; n];
+    let mut k5 = vec![0.0; n];
+    let mut k6 = vec![0.0; n];
+    let mut k7 = vec![0.0; n];
+    let mut r5 = vec![0.0; n];
+
+    let mut t = 0.0;
+    let u0 = rhs(sys, open, t, &y, &mut k1, &mut ev);
+    rec.push(sys, t, &y, u0)?;
+    // The next grid point to store.
+    let next_stored = |k: usize| {
+        let mut k = k + 1;
+        while !g.stored(k) {
+            k += 1;
+        }
+        k
+    };
+    let mut next = next_stored(0);
+
+    let hmax = g.t_final;
+    let mut h = initial_step(sys, g, &y, &k1, &mut tmp, &mut k2, hmax, &mut ev);
+    let mut facold: f64 = 1e-4;
+    let mut last_rejected = false;
+    let (mut steps, mut rejected) = (0usize, 0usize);
+
+    while t < g.t_final {
+        if steps + rejected >= MAX_STEPS {
+            return Err(SimError::TooManySteps {
+                t,
+                steps: MAX_STEPS,
+            });
+        }
+        // Land exactly on t_final; avoid a sliver of a last step.
+        let last = t + 1.01 * h >= g.t_final;
+        if last {
+            h = g.t_final - t;
+        }
+        for i in 0..n {
+            tmp[i] = y[i] + h * A21 * k1[i];
+        }
+        rhs(sys, open, t + C2 * h, &tmp, &mut k2, &mut ev);
+        for i in 0..n {
+            tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
+        }
+        rhs(sys, open, t + C3 * h, &tmp, &mut k3, &mut ev);
+        for i in 0..n {
+            tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+        }
+        rhs(sys, open, t + C4 * h, &tmp, &mut k4, &mut ev);
+        for i in 0..n {
+            tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+        }
+        rhs(sys, open, t + C5 * h, &tmp, &mut k5, &mut ev);
+        for i in 0..n {
+            tmp[i] =
+                y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+        }
+        let t_new = if last { g.t_final } else { t + h };
+        rhs(sys, open, t_new, &tmp, &mut k6, &mut ev);
+        for i in 0..n {
+            y1[i] =
+                y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+        }
+        rhs(sys, open, t_new, &y1, &mut k7, &mut ev);
+        let err = weighted_rms(
+            (0..n).map(|i| {
+                let e = h
+                    * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+                (e, y[i], y1[i])
+            }),
+            n,
+            rtol,
+            atol,
+        );
+
+        let h_new;
+        if err <= 1.0 {
+            // Accepted (a NaN error fails the test above and is rejected).
+            steps += 1;
+            check_state(sys, t_new, &y1, g.limit)?;
+            let fac11 = err.powf(EXPO1);
+            let fac = (fac11 / facold.powf(BETA) / SAFE).clamp(FACC2, FACC1);
+            facold = err.max(1e-4);
+            let mut hn = h / fac;
+            if last_rejected {
+                hn = hn.min(h);
+            }
+            last_rejected = false;
+            h_new = hn;
+
+            // Samples inside (t, t_new].
+            if next <= g.steps && g.time(next) <= t_new {
+                for i in 0..n {
+                    r5[i] = h
+                        * (D1 * k1[i]
+                            + D3 * k3[i]
+                            + D4 * k4[i]
+                            + D5 * k5[i]
+                            + D6 * k6[i]
+                            + D7 * k7[i]);
+                }
+                while next <= g.steps && g.time(next) <= t_new {
+                    let tk = g.time(next);
+                    if tk == t_new {
+                        tmp.copy_from_slice(&y1);
+                    } else {
+                        let th = (tk - t) / h;
+                        let th1 = 1.0 - th;
+                        for i in 0..n {
+                            let ydiff = y1[i] - y[i];
+                            let bspl = h * k1[i] - ydiff;
+                            let r4 = ydiff - h * k7[i] - bspl;
+                            tmp[i] = y[i] + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5[i])));
+                        }
+                    }
+                    let u = control(sys, open, tk, &tmp, &mut ev);
+                    rec.push(sys, tk, &tmp, u)?;
+                    next = if next == g.steps {
+                        g.steps + 1
+                    } else {
+                        next_stored(next)
+                    };
+                }
+            }
+            t = t_new;
+            std::mem::swap(&mut y, &mut y1);
+            std::mem::swap(&mut k1, &mut k7);
+        } else {
+            rejected += 1;
+            last_rejected = true;
+            h_new = if err.is_finite() {
+                h / FACC1.min(err.powf(EXPO1) / SAFE)
+            } else {
+                0.2 * h
+            };
+        }
+        if t < g.t_final && !(h_new > 16.0 * f64::EPSILON * t.abs() && h_new > 0.0) {
+            if !err.is_finite() {
+                // The trial state itself blew up: name it.
+                check_state(sys, t, &y1, g.limit)?;
+            }
+            return Err(SimError::StepSizeTooSmall { t, h: h_new });
+        }
+        h = h_new.min(hmax);
+    }
+    let stats = rec.stats();
+    stats.steps = steps;
+    stats.rejected = rejected;
+    stats.dynamics_evals = ev.dynamics;
+    stats.control_evals = ev.control;
+    Ok(())
+}
+
+/// Hairer's starting step (`hinit` of DOPRI5) for a fifth-order method.
+#[allow(clippy::too_many_arguments)]
+fn initial_step<C: ClosedLoop + ?Sized>(
+    sys: &C,
+    g: &Grid,
+    y0: &[f64],
+    f0: &[f64],
+    y1: &mut [f64],
+    f1: &mut [f64],
+    hmax: f64,
+    ev: &mut Evals,
+) -> f64 {
+    let n = y0.len();
+    let norm = |v: &mut dyn Iterator<Item = (f64, f64)>| {
+        let mut s = 0.0;
+        for (vi, yi) in v {
+            let r = vi / (g.atol + g.rtol * yi.abs());
+            s += r * r;
+        }
+        (s / n as f64).sqrt()
+    };
+    let dnf = norm(&mut f0.iter().copied().zip(y0.iter().copied()));
+    let dny = norm(&mut y0.iter().copied().zip(y0.iter().copied()));
+    let mut h = if dnf <= 1e-5 || dny <= 1e-5 {
+        1e-6
+    } else {
+        0.01 * dny / dnf
+    };
+    h = h.min(hmax);
+    axpy(y1, y0, h, f0);
+    rhs(sys, g.open_loop, h, y1, f1, ev);
+    let der2 = norm(
+        &mut f1
+            .iter()
+            .zip(f0)
+            .map(|(a, b)| a - b)
+            .zip(y0.iter().copied()),
+    ) / h;
+    let der12 = der2.abs().max(dnf);
+    let h1 = if der12 <= 1e-15 {
+        (h * 1e-3).max(1e-6)
+    } else {
+        (0.01 / der12).powf(0.2)
+    };
+    let h = (100.0 * h).min(h1).min(hmax);
+    if h.is_finite() && h > 0.0 {
+        h
+    } else {
+        1e-6_f64.min(hmax)
+    }
+}
