@@ -14,7 +14,9 @@
 //! | `trajectory3d.svg` | `n >= 3` only: the first three states in a projected 3D box |
 
 use plotters::coord::types::RangedCoordf64;
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{LyapunovMetrics, RunInfo, SimError, Trajectory};
 
@@ -139,6 +141,22 @@ fn tick(v: &f64) -> String {
     }
 }
 
+/// [`tick`] for an axis spanning `lo..hi`: values that are zero up to the rounding of the
+/// axis's own tick arithmetic print as `0` (not `-1.1e-16`).
+fn ticker(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    let eps = 1e-9 * lo.abs().max(hi.abs());
+    move |v: &f64| if v.abs() <= eps { "0".into() } else { tick(v) }
+}
+
+/// The label of `10^v` on a log axis: `1e-3` at whole decades, `3.2e-1` between them.
+fn decade(v: &f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("1e{}", v.round() as i64)
+    } else {
+        format!("{:.1e}", 10f64.powf(*v))
+    }
+}
+
 impl<'a> Plotter<'a> {
     fn new(traj: &'a Trajectory, info: &'a RunInfo) -> Plotter<'a> {
         let len = traj.len();
@@ -218,6 +236,7 @@ impl<'a> Plotter<'a> {
             .t_final
             .max(*self.traj.t.last().unwrap_or(&1.0));
         let (lo, hi) = padded(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+        let (fx, fy) = (ticker(0.0, t1), ticker(lo, hi));
         let mut svg = String::new();
         {
             let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -233,8 +252,8 @@ impl<'a> Plotter<'a> {
                 .configure_mesh()
                 .x_desc("t")
                 .y_desc(y_desc)
-                .x_label_formatter(&tick)
-                .y_label_formatter(&tick)
+                .x_label_formatter(&fx)
+                .y_label_formatter(&fy)
                 .label_style((FONT, 15))
                 .axis_desc_style((FONT, 17))
                 .light_line_style(RGBColor(238, 238, 238))
@@ -251,10 +270,21 @@ impl<'a> Plotter<'a> {
                         .draw_series(LineSeries::new(s.points.iter().copied(), style))
                         .map_err(&e)?
                 };
-                anno.label(s.label.as_str())
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], style));
+                if s.dashed {
+                    anno.label(s.label.as_str()).legend(move |(x, y)| {
+                        DashedPathElement::new([(x, y), (x + 24, y)], 7, 4, style)
+                    });
+                } else {
+                    anno.label(s.label.as_str())
+                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], style));
+                }
             }
-            legend(&mut chart).map_err(&e)?;
+            let corner = quiet_corner(
+                series.iter().flat_map(|s| s.points.iter()),
+                (0.0, t1),
+                (lo, hi),
+            );
+            legend(&mut chart, corner).map_err(&e)?;
             root.present().map_err(&e)?;
         }
         Ok(svg)
@@ -265,13 +295,14 @@ impl<'a> Plotter<'a> {
         let tr = self.traj;
         let t1 = tr.options.t_final.max(*tr.t.last().unwrap_or(&1.0));
         let lm = LyapunovMetrics::compute(&tr.t, &tr.v);
-        // Contiguous runs of positive samples; non-positive ones cannot be drawn on a log
-        // axis and are left out.
+        // Drawn as log10 V on a linear axis labelled in powers of ten (plotters' own log
+        // axis drops its tick labels below 1e-14). Contiguous runs of positive samples;
+        // non-positive ones have no logarithm and are left out.
         let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
         let mut cur = Vec::new();
         for &k in &self.idx {
             if tr.v[k] > 0.0 {
-                cur.push((tr.t[k], tr.v[k]));
+                cur.push((tr.t[k], tr.v[k].log10()));
             } else if !cur.is_empty() {
                 runs.push(std::mem::take(&mut cur));
             }
@@ -283,17 +314,17 @@ impl<'a> Plotter<'a> {
         let (mut lo, mut hi) = runs
             .iter()
             .flatten()
-            .fold((f64::INFINITY, 0.0_f64), |(a, b), p| {
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
                 (a.min(p.1), b.max(p.1))
             });
         if runs.is_empty() {
-            (lo, hi) = (1e-3, 1.0);
+            (lo, hi) = (-3.0, 0.0);
         }
         // Whole decades, at least one.
-        lo = 10f64.powf(lo.log10().floor());
-        hi = 10f64.powf(hi.log10().ceil());
+        lo = lo.floor();
+        hi = hi.ceil();
         if hi <= lo {
-            hi = lo * 10.0;
+            hi = lo + 1.0;
         }
         let mut label = match lm.first_increase {
             None => "V(t) = ½ Σ z_i², non-increasing".to_string(),
@@ -302,6 +333,7 @@ impl<'a> Plotter<'a> {
         if skipped > 0 {
             label.push_str(&format!(" ({skipped} samples with V ≤ 0 not drawn)"));
         }
+        let decades = (hi - lo) as usize;
         let mut svg = String::new();
         {
             let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
@@ -311,14 +343,15 @@ impl<'a> Plotter<'a> {
                 .margin(16)
                 .x_label_area_size(50)
                 .y_label_area_size(80)
-                .build_cartesian_2d(0.0..t1, (lo..hi).log_scale())
+                .build_cartesian_2d(0.0..t1, lo..hi)
                 .map_err(&e)?;
             chart
                 .configure_mesh()
                 .x_desc("t")
                 .y_desc("V (log scale)")
-                .x_label_formatter(&tick)
-                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .x_label_formatter(&ticker(0.0, t1))
+                .y_labels(decades.clamp(2, 12) + 1)
+                .y_label_formatter(&decade)
                 .label_style((FONT, 15))
                 .axis_desc_style((FONT, 17))
                 .light_line_style(RGBColor(238, 238, 238))
@@ -329,11 +362,12 @@ impl<'a> Plotter<'a> {
                 chart
                     .draw_series(std::iter::once(Text::new(
                         "V(t) <= 0 at every sample: nothing to draw on a log axis",
-                        (0.05 * t1, (lo * hi).sqrt()),
+                        (0.05 * t1, 0.5 * (lo + hi)),
                         (FONT, 18),
                     )))
                     .map_err(&e)?;
             }
+            let corner = quiet_corner(runs.iter().flatten(), (0.0, t1), (lo, hi));
             for (j, run) in runs.into_iter().enumerate() {
                 let anno = chart.draw_series(LineSeries::new(run, style)).map_err(&e)?;
                 if j == 0 {
@@ -341,7 +375,7 @@ impl<'a> Plotter<'a> {
                         .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], style));
                 }
             }
-            legend(&mut chart).map_err(&e)?;
+            legend(&mut chart, corner).map_err(&e)?;
             root.present().map_err(&e)?;
         }
         Ok(svg)
@@ -358,6 +392,7 @@ impl<'a> Plotter<'a> {
         let (x0, x1) = padded(pts.iter().map(|p| p.0));
         let (y0, y1) = padded(pts.iter().map(|p| p.1));
         let names = &self.info.states;
+        let (fx, fy) = (ticker(x0, x1), ticker(y0, y1));
         let mut svg = String::new();
         {
             let root = SVGBackend::with_string(&mut svg, SQUARE).into_drawing_area();
@@ -373,8 +408,8 @@ impl<'a> Plotter<'a> {
                 .configure_mesh()
                 .x_desc(names[0].as_str())
                 .y_desc(names[1].as_str())
-                .x_label_formatter(&tick)
-                .y_label_formatter(&tick)
+                .x_label_formatter(&fx)
+                .y_label_formatter(&fy)
                 .label_style((FONT, 15))
                 .axis_desc_style((FONT, 17))
                 .light_line_style(RGBColor(238, 238, 238))
@@ -387,7 +422,8 @@ impl<'a> Plotter<'a> {
                 .label("trajectory")
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], style));
             markers(&mut chart, pts[0], pts[pts.len() - 1]).map_err(&e)?;
-            legend(&mut chart).map_err(&e)?;
+            let corner = quiet_corner(pts.iter(), (x0, x1), (y0, y1));
+            legend(&mut chart, corner).map_err(&e)?;
             root.present().map_err(&e)?;
         }
         Ok(svg)
@@ -408,6 +444,7 @@ impl<'a> Plotter<'a> {
         let (ax, bx) = padded(pts.iter().map(|p| p.0));
         let (ay, by) = padded(pts.iter().map(|p| p.1));
         let (az, bz) = padded(pts.iter().map(|p| p.2));
+        let (fx, fy, fz) = (ticker(ax, bx), ticker(ay, by), ticker(az, bz));
         let what = if n == 3 {
             "3D trajectory".to_string()
         } else {
@@ -434,9 +471,9 @@ impl<'a> Plotter<'a> {
             chart
                 .configure_axes()
                 .label_style((FONT, 13))
-                .x_formatter(&tick)
-                .y_formatter(&tick)
-                .z_formatter(&tick)
+                .x_formatter(&fx)
+                .y_formatter(&fy)
+                .z_formatter(&fz)
                 .light_grid_style(RGBColor(235, 235, 235))
                 .max_light_lines(3)
                 .draw()
@@ -458,23 +495,33 @@ impl<'a> Plotter<'a> {
                 .map_err(&e)?
                 .label("end x(t_final)")
                 .legend(|(x, y)| Cross::new((x + 12, y), 5, color(3).stroke_width(3)));
-            // Axis names at the far end of each axis (plotters' 3D axes have no titles).
-            let font = (FONT, 18).into_font().color(&BLACK);
+            // plotters' 3D axes have no titles: write each name beside the middle of the
+            // box edge that carries the axis's tick labels, pushed outward from the box
+            // centre past those labels. For this projection plotters puts the ticks of X
+            // on (y min, z max), of Y on (x min, z max) and of Z on (x max, y min).
+            let (mx, my, mz) = (0.5 * (ax + bx), 0.5 * (ay + by), 0.5 * (az + bz));
+            let spec = chart.as_coord_spec();
+            let centre = spec.translate(&(mx, my, mz));
             let axis_names = [
-                (names[0].as_str(), (bx, ay, az)),
-                (names[1].as_str(), (ax, ay, bz)),
-                (names[2].as_str(), (ax, by, az)),
+                (names[0].as_str(), spec.translate(&(mx, ay, bz))),
+                (names[2].as_str(), spec.translate(&(ax, my, bz))),
+                (names[1].as_str(), spec.translate(&(bx, ay, mz))),
             ];
-            for (name, at) in axis_names {
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        name.to_string(),
-                        at,
-                        font.clone(),
-                    )))
+            let font = (FONT, 19)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Center, VPos::Center));
+            for (name, (px, py)) in axis_names {
+                let (dx, dy) = ((px - centre.0) as f64, (py - centre.1) as f64);
+                let len = dx.hypot(dy).max(1.0);
+                let at = (
+                    px + (62.0 * dx / len).round() as i32,
+                    py + (62.0 * dy / len).round() as i32,
+                );
+                root.draw(&Text::new(name.to_string(), at, font.clone()))
                     .map_err(&e)?;
             }
-            legend(&mut chart).map_err(&e)?;
+            legend(&mut chart, SeriesLabelPosition::UpperRight).map_err(&e)?;
             root.present().map_err(&e)?;
         }
         Ok(svg)
@@ -502,13 +549,41 @@ fn markers<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
-/// The legend box, top right.
+/// The corner of the plot (`x0..x1` × `y0..y1`) that the fewest `points` fall in, where
+/// the legend hides the least data: a corner is 40 % of the width by 30 % of the height.
+/// Ties go to the upper right, then upper left, lower right, lower left.
+fn quiet_corner<'p>(
+    points: impl Iterator<Item = &'p (f64, f64)>,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> SeriesLabelPosition {
+    let mut count = [0usize; 4];
+    for &(x, y) in points {
+        let (fx, fy) = ((x - x0) / (x1 - x0), (y - y0) / (y1 - y0));
+        let (left, right, low, high) = (fx < 0.4, fx > 0.6, fy < 0.3, fy > 0.7);
+        count[0] += usize::from(right && high);
+        count[1] += usize::from(left && high);
+        count[2] += usize::from(right && low);
+        count[3] += usize::from(left && low);
+    }
+    let best = (0..4).min_by_key(|&i| count[i]).unwrap_or(0);
+    [
+        SeriesLabelPosition::UpperRight,
+        SeriesLabelPosition::UpperLeft,
+        SeriesLabelPosition::LowerRight,
+        SeriesLabelPosition::LowerLeft,
+    ][best]
+        .clone()
+}
+
+/// The legend box at `position`.
 fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.6))
         .label_font((FONT, 15))
