@@ -333,12 +333,14 @@ fn a_nan_control_is_blamed_on_the_control() {
             other => panic!("{integrator}: {other:?}"),
         }
     }
-    // Dopri5 cannot step past t = 0.3 either; it reports where it stopped.
-    let e = simulate(&sys, &options(Integrator::Dopri5, 1.0, 0.01, &[1.0])).unwrap_err();
-    assert!(
-        matches!(&e, SimError::Diverged { t, .. } | SimError::NonFinite { t, .. } if (0.29..=0.31).contains(t)),
-        "{e:?}"
-    );
+    // Dopri5 shrinks its steps against t = 0.3 until it cannot, then blames the law too.
+    match simulate(&sys, &options(Integrator::Dopri5, 1.0, 0.01, &[1.0])) {
+        Err(SimError::NonFinite { t, quantity, .. }) => {
+            assert_eq!(quantity, "u");
+            assert!((0.29..=0.31).contains(&t), "dopri5: t = {t}");
+        }
+        other => panic!("dopri5: {other:?}"),
+    }
 }
 
 #[test]

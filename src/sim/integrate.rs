@@ -356,7 +356,11 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
         }
         if t < g.t_final && !(h_new > 16.0 * f64::EPSILON * t.abs() && h_new > 0.0) {
             if !err.is_finite() {
-                // The trial state itself blew up: name it.
+                // The trial blew up, however short: blame the law if it is not finite
+                // just ahead of the current (finite) state, else name the state.
+                let t_try = t + h;
+                let u = control(sys, open, t_try, &y, &mut ev);
+                finite(t_try, "u", u)?;
                 check_state(sys, t, &y1, g.limit)?;
             }
             return Err(SimError::StepSizeTooSmall { t, h: h_new });

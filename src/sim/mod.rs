@@ -388,6 +388,10 @@ impl Trajectory {
     }
 
     /// The last state.
+    ///
+    /// # Panics
+    ///
+    /// If the trajectory is empty.
     pub fn final_state(&self) -> &[f64] {
         &self.x[self.x.len() - self.n..]
     }
