@@ -12,6 +12,8 @@ pub mod design;
 pub mod error;
 pub mod expr;
 pub mod report;
+#[cfg(feature = "sim")]
+pub mod sim;
 pub mod system;
 
 pub use error::{Error, Location, Result};
