@@ -390,6 +390,16 @@ fn huge_exponents_are_exact() {
     assert_round_trip(&mut pool, tiny);
 }
 
+/// Long literals (as the printer writes huge constants) convert in near-linear time.
+#[test]
+fn long_number_literal() {
+    let digits = "7".repeat(20_000);
+    let mut pool = Pool::new();
+    let id = parse_ok(&mut pool, &format!("{digits}e-3"));
+    assert_eq!(to_string(&pool, id), format!("{digits}/1000"));
+    assert_round_trip(&mut pool, id);
+}
+
 // ----- limits -------------------------------------------------------------------------------
 
 fn nested_too_deeply(src: &str, column: usize) {

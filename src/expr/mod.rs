@@ -15,7 +15,7 @@
 //!
 //! Deeper work is in the submodules: [`diff`] (derivatives), [`expand`] (sum-of-products
 //! normal form and the exact zero test), [`eval`] (f64 evaluation), [`parse`] and
-//! [`print`] (the system-file grammar and LaTeX).
+//! [`print`](mod@print) (the system-file grammar and LaTeX).
 
 pub mod diff;
 pub mod eval;

@@ -1,4 +1,4 @@
-//! The system-file expression grammar → [`Pool`](super::Pool).
+//! The system-file expression grammar → [`Pool`].
 //!
 //! ```text
 //! expr    := term (('+' | '-') term)*            left-associative
@@ -11,8 +11,8 @@
 //!
 //! So `-x^2` is `-(x^2)` and `-2*x` is `(-2)*x`. Decimal numbers become exact rationals
 //! (`0.5` is `1/2`, `1e-3` is `1/1000`); the written exponent of a number is limited to
-//! ±[`MAX_EXPONENT`]. `pi` and `e` are the constants; every other identifier is a symbol
-//! and is reported, with its column, in [`Parsed::idents`].
+//! ±[`MAX_EXPONENT`]. `pi` and `e` are the constants; every other identifier is a
+//! symbol and is reported, with its column, in [`Parsed::idents`].
 //!
 //! The parser is an operator-precedence (shunting-yard) loop over explicit stacks, so it
 //! never recurses: nesting (parentheses, calls, unary signs and `^` chains) is limited to
@@ -355,13 +355,7 @@ fn decimal_value(text: &str) -> Result<Rational, String> {
     }
     let digits = format!("{int_part}{frac_part}");
     let digits = digits.trim_start_matches('0');
-    let mant: BigInt = if digits.is_empty() {
-        BigInt::zero()
-    } else {
-        digits
-            .parse()
-            .map_err(|_| format!("malformed number '{text}'"))?
-    };
+    let mant = decimal_digits(digits.as_bytes());
     if mant.is_zero() {
         return Ok(Rational::zero());
     }
@@ -375,6 +369,19 @@ fn decimal_value(text: &str) -> Result<Rational, String> {
     } else {
         Rational::new(mant, ten_to(-scale))
     })
+}
+
+/// The integer written with the ASCII digits `d`, converted by halves so that long
+/// literals (which the printer writes for huge constants) take near-linear time; the
+/// digit-by-digit conversion is quadratic.
+fn decimal_digits(d: &[u8]) -> BigInt {
+    const CHUNK: usize = 512;
+    if d.len() <= CHUNK {
+        return BigInt::parse_bytes(d, 10).unwrap_or_else(BigInt::zero);
+    }
+    let lo_len = d.len() / 2;
+    let (hi, lo) = d.split_at(d.len() - lo_len);
+    decimal_digits(hi) * num_traits::pow(BigInt::from(10), lo_len) + decimal_digits(lo)
 }
 
 // ----- parser ---------------------------------------------------------------------------
@@ -781,6 +788,13 @@ mod tests {
         assert!(decimal_value("1e1000").unwrap() > Rational::one());
         assert!(decimal_value("1e1001").is_err());
         assert!(decimal_value("1e-99999999999").is_err());
+        let long = format!("{}.{}", "123456789".repeat(300), "987654321".repeat(200));
+        let (i, f) = long.split_once('.').unwrap();
+        let want = Rational::new(
+            format!("{i}{f}").parse().unwrap(),
+            num_traits::pow(BigInt::from(10), f.len()),
+        );
+        assert_eq!(decimal_value(&long).unwrap(), want);
     }
 
     #[test]

@@ -217,13 +217,26 @@ impl<'a> Printer<'a> {
         }
     }
 
-    /// Whether a stored exponent is negative (a number < 0 or a product with a negative
-    /// coefficient), so that the power is printed as `1/base^(-exp)`.
-    fn negative_exponent(&self, e: ExprId) -> bool {
-        match &self.pool[e] {
+    /// Whether a node has a leading minus: a negative number or a product with a negative
+    /// coefficient. Such a sum term is subtracted, and such an exponent makes a denominator
+    /// (`x^(-2*y)` is `1/x^(2*y)`).
+    fn negative(&self, id: ExprId) -> bool {
+        match &self.pool[id] {
             Node::Num(r) => r.is_negative(),
             Node::Mul(fs) => self.num(fs[0]).is_some_and(|c| c.is_negative()),
             _ => false,
+        }
+    }
+
+    /// The negation of a [`negative`](Self::negative) node, as an item.
+    fn negated(&self, id: ExprId) -> Item<'a> {
+        match &self.pool[id] {
+            Node::Num(r) => Item::Num(-r),
+            Node::Mul(fs) => {
+                let (c, rest) = self.split_mul(fs);
+                Item::Product(-c, rest)
+            }
+            _ => unreachable!("only negative nodes are negated"),
         }
     }
 
@@ -232,43 +245,8 @@ impl<'a> Printer<'a> {
     /// `0^2` folds to `0`.
     fn is_denominator(&self, id: ExprId) -> bool {
         match &self.pool[id] {
-            Node::Pow(b, e) => {
-                self.negative_exponent(*e) && !self.num(*b).is_some_and(|r| r.is_zero())
-            }
+            Node::Pow(b, e) => self.negative(*e) && !self.num(*b).is_some_and(|r| r.is_zero()),
             _ => false,
-        }
-    }
-
-    /// The negation of a negative exponent, as an item.
-    fn negated_exponent(&self, e: ExprId) -> Item<'a> {
-        match &self.pool[e] {
-            Node::Num(r) => Item::Num(-r),
-            Node::Mul(fs) => {
-                let (c, rest) = self.split_mul(fs);
-                Item::Product(-c, rest)
-            }
-            _ => unreachable!("only negative exponents are negated"),
-        }
-    }
-
-    /// Whether a term of a sum is printed with a leading minus.
-    fn negative_term(&self, id: ExprId) -> bool {
-        match &self.pool[id] {
-            Node::Num(r) => r.is_negative(),
-            Node::Mul(fs) => self.num(fs[0]).is_some_and(|c| c.is_negative()),
-            _ => false,
-        }
-    }
-
-    /// The negation of a negative term, as an item.
-    fn negated_term(&self, id: ExprId) -> Item<'a> {
-        match &self.pool[id] {
-            Node::Num(r) => Item::Num(-r),
-            Node::Mul(fs) => {
-                let (c, rest) = self.split_mul(fs);
-                Item::Product(-c, rest)
-            }
-            _ => unreachable!("only negative terms are negated"),
         }
     }
 
@@ -291,7 +269,7 @@ impl<'a> Printer<'a> {
         match item {
             Item::Num(r) => self.prec_num(r),
             Item::Product(c, fs) => self.prec_product(c, fs),
-            Item::PowNeg(b, e) => self.prec_power(*b, &self.negated_exponent(*e)),
+            Item::PowNeg(b, e) => self.prec_power(*b, &self.negated(*e)),
             Item::Expr(id) => match &self.pool[*id] {
                 Node::Num(r) => self.prec_num(r),
                 Node::Pi | Node::Sym(_) => Prec::Atom,
@@ -356,7 +334,7 @@ impl<'a> Printer<'a> {
         match item {
             Item::Num(r) => self.number(r),
             Item::Product(c, fs) => self.product(c, fs),
-            Item::PowNeg(b, e) => self.power(*b, self.negated_exponent(*e)),
+            Item::PowNeg(b, e) => self.power(*b, self.negated(*e)),
             Item::Expr(id) => match &self.pool[*id] {
                 Node::Num(r) => self.number(r),
                 Node::Pi => vec![Str(if self.syntax == Syntax::Text {
@@ -442,7 +420,7 @@ impl<'a> Printer<'a> {
         rests.sort_by(|(a, _), (b, _)| self.cmp_rest(a, b));
         order.extend(rests.into_iter().map(|(_, t)| t));
         order.extend(terms.iter().copied().filter(|t| self.num(*t).is_some()));
-        if let Some(i) = order.iter().position(|t| !self.negative_term(*t)) {
+        if let Some(i) = order.iter().position(|t| !self.negative(*t)) {
             let t = order.remove(i);
             order.insert(0, t);
         }
@@ -450,9 +428,9 @@ impl<'a> Printer<'a> {
         for (i, &t) in order.iter().enumerate() {
             if i == 0 {
                 out.push(Sub(Item::Expr(t), Prec::Product));
-            } else if self.negative_term(t) {
+            } else if self.negative(t) {
                 out.push(Str(" - "));
-                out.push(Sub(self.negated_term(t), Prec::Product));
+                out.push(Sub(self.negated(t), Prec::Product));
             } else {
                 out.push(Str(" + "));
                 out.push(Sub(Item::Expr(t), Prec::Product));
@@ -480,7 +458,7 @@ impl<'a> Printer<'a> {
             Item::Num(_) => true,
             Item::Expr(id) => self.latex_starts_with_digit(*id),
             Item::PowNeg(b, e) => {
-                let half = matches!(self.negated_exponent(*e), Item::Num(r) if is_half(&r));
+                let half = matches!(self.negated(*e), Item::Num(r) if is_half(&r));
                 !half && self.num(*b).is_some_and(|r| !r.is_negative())
             }
             Item::Product(..) => false,
