@@ -79,15 +79,17 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
     let z = super::error_symbols(sys);
     let p = &mut sys.pool;
     let half = p.frac(1, 2);
-    let v_terms: Vec<ExprId> = z
+    // V = ½(x_1² + Σ z_i²), stated in the state coordinates like the V̇ reported with it
+    // (the recursion gives no identity that would make a form in z meaningful).
+    let v_terms: Vec<ExprId> = errors
         .iter()
-        .map(|&s| {
-            let zi = p.sym(s);
-            let z2 = p.powi(zi, 2);
-            p.mul2(half, z2)
+        .map(|&e| {
+            let e2 = p.powi(e, 2);
+            p.mul2(half, e2)
         })
         .collect();
-    let lyapunov = p.add(&v_terms);
+    let v = p.add(&v_terms);
+    let lyapunov = p.expand_bounded(v, super::NORMAL_FORM_MAX_TERMS).unwrap_or(v);
     let placeholder = p.zero();
     Ok(Law {
         method: Method::Baclns,
