@@ -89,6 +89,16 @@ pub enum Error {
         /// What to do about it, when there is something specific.
         hint: Option<String>,
     },
+    /// A simulation could not be completed: it diverged (the message gives the time and
+    /// the state), the law was singular along the run, or a `[simulation]` setting is out
+    /// of range for the integrator.
+    #[error("{}: simulation: {message}", file.display())]
+    Simulation {
+        /// The system file.
+        file: PathBuf,
+        /// What happened, lowercase, no trailing period.
+        message: String,
+    },
     /// An internal invariant failed (for instance a derived law whose certificate does not
     /// hold). This is a bug in baclns-codegen, never a problem of the input.
     #[error("internal error (please report it): {0}")]

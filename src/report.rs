@@ -3,8 +3,8 @@
 use serde_json::{json, Map, Value};
 
 use crate::design::{Law, NORMAL_FORM_MAX_TERMS};
-use crate::expr::print::{to_latex, to_string};
 use crate::expr::identity::Decision;
+use crate::expr::print::{to_latex, to_string};
 use crate::expr::ExprId;
 use crate::system::{Method, Reference, System};
 
@@ -235,11 +235,17 @@ fn linearization_line(lin: &crate::design::linearization::Linearization) -> Stri
     let verdict = if lin.is_stable() {
         "locally exponentially stable".to_string()
     } else if lin.unstable_count() > 0 {
-        format!("UNSTABLE ({} eigenvalue(s) with positive real part)", lin.unstable_count())
+        format!(
+            "UNSTABLE ({} eigenvalue(s) with positive real part)",
+            lin.unstable_count()
+        )
     } else {
         "not decided by the linearization (eigenvalues on the imaginary axis)".to_string()
     };
-    format!("linearization at the origin: eigenvalues {}, {verdict}", lin.eigenvalues_text())
+    format!(
+        "linearization at the origin: eigenvalues {}, {verdict}",
+        lin.eigenvalues_text()
+    )
 }
 
 /// `law --format latex`: one `align*` environment.

@@ -19,7 +19,12 @@ fn check_succeeds_on_every_example_with_a_summary_on_stdout() {
         }
         let rel = format!("examples/{}", path.file_name().unwrap().to_string_lossy());
         let out = run(&["check", &rel]);
-        assert_eq!(out.status.code(), Some(0), "{rel}: {}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{rel}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let stdout = String::from_utf8(out.stdout).unwrap();
         assert!(stdout.starts_with(&format!("{rel}: ok: ")), "{stdout}");
     }
@@ -45,7 +50,10 @@ fn warnings_go_to_stderr_and_do_not_fail() {
     let out = run(&["law", file.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0));
     let stderr = String::from_utf8(out.stderr).unwrap();
-    assert!(stderr.starts_with("warning: the coefficient of x2 in dynamics.x1"), "{stderr}");
+    assert!(
+        stderr.starts_with("warning: the coefficient of x2 in dynamics.x1"),
+        "{stderr}"
+    );
     assert!(String::from_utf8(out.stdout).unwrap().contains("u = "));
 }
 

@@ -9,7 +9,9 @@ use baclns_codegen::report;
 use baclns_codegen::system::{Method, System};
 
 fn example(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples").join(format!("{name}.toml"))
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(format!("{name}.toml"))
 }
 
 fn derive(name: &str) -> (System, Law) {
@@ -25,7 +27,9 @@ fn derive_src(src: &str) -> (System, Law) {
 }
 
 fn parse(sys: &mut System, text: &str) -> ExprId {
-    sys.pool.parse(text).unwrap_or_else(|e| panic!("{text}: {e:?}"))
+    sys.pool
+        .parse(text)
+        .unwrap_or_else(|e| panic!("{text}: {e:?}"))
 }
 
 /// The canonical-form test: both sides expanded to the sum-of-products normal form, which is
@@ -56,7 +60,11 @@ macro_rules! paper_law {
     };
 }
 
-paper_law!(paper_2d_linear, "paper_linear_2d", "-a*k1*x1 - k1*k2*x1 - k1*x2 - k2*x2");
+paper_law!(
+    paper_2d_linear,
+    "paper_linear_2d",
+    "-a*k1*x1 - k1*k2*x1 - k1*x2 - k2*x2"
+);
 paper_law!(
     paper_3d_linear,
     "paper_linear_3d",
@@ -128,14 +136,19 @@ fn scalar_system_both_methods() {
     for m in ["backstepping", "baclns"] {
         let (mut sys, law) = derive_src(&src(m));
         assert_same_normal_form(&mut sys, law.control, "(-k1*x - a*x)/3");
-        assert!(law.certificate.holds(), "{m}: {}", law.certificate.summary());
+        assert!(
+            law.certificate.holds(),
+            "{m}: {}",
+            law.certificate.summary()
+        );
     }
 }
 
 #[test]
 fn every_backstepping_example_certifies_exactly() {
     let mut seen = 0;
-    for entry in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")).unwrap() {
+    for entry in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")).unwrap()
+    {
         let path = entry.unwrap().path();
         if path.extension().is_none_or(|e| e != "toml") {
             continue;
@@ -144,7 +157,12 @@ fn every_backstepping_example_certifies_exactly() {
         // Every example, including the paper's, through the textbook method.
         let law = design::derive_with(&mut sys, Method::Backstepping)
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        assert!(law.certificate.holds(), "{}: {}", path.display(), law.certificate.summary());
+        assert!(
+            law.certificate.holds(),
+            "{}: {}",
+            path.display(),
+            law.certificate.summary()
+        );
         assert_eq!(law.certificate.exact(), Some(true), "{}", path.display());
         assert!(law.certificate.points >= 100);
         seen += 1;
@@ -157,7 +175,12 @@ fn every_backstepping_example_certifies_exactly() {
 #[test]
 fn jerk_tracking_certifies_in_error_coordinates() {
     let (mut sys, law) = derive("jerk_tracking");
-    assert_eq!(law.certificate.exact(), Some(true), "{}", law.certificate.summary());
+    assert_eq!(
+        law.certificate.exact(),
+        Some(true),
+        "{}",
+        law.certificate.summary()
+    );
     assert_same_normal_form(&mut sys, law.errors[0], "x1 - 0.5*sin(t)");
     let t = sys.time;
     assert!(sys.pool.depends_on(law.control, t));
@@ -166,9 +189,17 @@ fn jerk_tracking_certifies_in_error_coordinates() {
 #[test]
 fn external_reference_law_is_in_yr0_to_yr3_and_matches_the_expression_reference() {
     let (mut ext, law) = derive("jerk_external");
-    let free: Vec<String> = ext.pool.free_symbols(law.control).iter().map(|s| ext.pool.name(*s).to_string()).collect();
+    let free: Vec<String> = ext
+        .pool
+        .free_symbols(law.control)
+        .iter()
+        .map(|s| ext.pool.name(*s).to_string())
+        .collect();
     for k in 0..=3 {
-        assert!(free.contains(&format!("yr{k}")), "law lacks yr{k}: {free:?}");
+        assert!(
+            free.contains(&format!("yr{k}")),
+            "law lacks yr{k}: {free:?}"
+        );
     }
     assert!(!free.contains(&"t".to_string()));
     assert!(!free.contains(&"yr4".to_string()));
@@ -194,7 +225,12 @@ fn external_reference_law_is_in_yr0_to_yr3_and_matches_the_expression_reference(
 fn chain_is_found_when_states_are_out_of_order() {
     let src = "name = \"c\"\nstates = [\"x3\", \"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"x1^2 + x2\"\nx2 = \"sin(x1) + x3\"\nx3 = \"x1*x2 + u\"\n";
     let (sys, law) = derive_src(src);
-    let chain: Vec<&str> = law.chain.order.iter().map(|&j| sys.states[j].name.as_str()).collect();
+    let chain: Vec<&str> = law
+        .chain
+        .order
+        .iter()
+        .map(|&j| sys.states[j].name.as_str())
+        .collect();
     assert_eq!(chain, ["x1", "x2", "x3"]);
     let in_order = src.replace("[\"x3\", \"x1\", \"x2\"]", "[\"x1\", \"x2\", \"x3\"]");
     let (osys, olaw) = derive_src(&in_order);
@@ -207,7 +243,11 @@ fn chain_is_found_when_states_are_out_of_order() {
 fn vanishing_coefficient_is_a_warning_and_a_bounded_one_is_not() {
     let (_, law) = derive_src("name = \"w\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"x1*x2\"\nx2 = \"u\"\n");
     assert_eq!(law.warnings.len(), 1, "{:?}", law.warnings);
-    assert!(law.warnings[0].contains("can vanish"), "{}", law.warnings[0]);
+    assert!(
+        law.warnings[0].contains("can vanish"),
+        "{}",
+        law.warnings[0]
+    );
     let (_, law) = derive("varying_gain");
     assert!(law.warnings.is_empty(), "{:?}", law.warnings);
     let (_, law) = derive("pendulum");
@@ -217,7 +257,12 @@ fn vanishing_coefficient_is_a_warning_and_a_bounded_one_is_not() {
 #[test]
 fn state_dependent_g1_certifies() {
     let (_, law) = derive("varying_gain");
-    assert_eq!(law.certificate.exact(), Some(true), "{}", law.certificate.summary());
+    assert_eq!(
+        law.certificate.exact(),
+        Some(true),
+        "{}",
+        law.certificate.summary()
+    );
 }
 
 #[test]
@@ -243,7 +288,9 @@ fn non_smooth_function_that_must_be_differentiated_is_rejected_by_name() {
 
 #[test]
 fn baclns_rejects_tracking() {
-    let src = std::fs::read_to_string(example("jerk_tracking")).unwrap().replace("gains =", "method = \"baclns\"\ngains =");
+    let src = std::fs::read_to_string(example("jerk_tracking"))
+        .unwrap()
+        .replace("gains =", "method = \"baclns\"\ngains =");
     let mut sys = System::from_str(&src, Path::new("j.toml")).unwrap();
     let err = design::derive(&mut sys).unwrap_err().to_string();
     assert!(err.starts_with("j.toml: controller.reference: "), "{err}");
@@ -253,7 +300,10 @@ fn baclns_rejects_tracking() {
 fn error_symbols_do_not_alias_states_named_z() {
     let (sys, law) = derive_src("name = \"zz\"\nstates = [\"z1\", \"z2\"]\ninput = \"u\"\n[dynamics]\nz1 = \"z2\"\nz2 = \"u\"\n");
     let names: Vec<&str> = law.z.iter().map(|s| sys.pool.name(*s)).collect();
-    assert!(!names.contains(&"z1") && !names.contains(&"z2"), "{names:?}");
+    assert!(
+        !names.contains(&"z1") && !names.contains(&"z2"),
+        "{names:?}"
+    );
     assert!(law.certificate.holds());
 }
 
@@ -261,15 +311,31 @@ fn error_symbols_do_not_alias_states_named_z() {
 
 #[test]
 fn law_json_expressions_parse_back_to_the_same_expressions() {
-    for name in ["pendulum", "jerk_tracking", "jerk_external", "paper_vanderpol", "varying_gain", "baclns_readme"] {
+    for name in [
+        "pendulum",
+        "jerk_tracking",
+        "jerk_external",
+        "paper_vanderpol",
+        "varying_gain",
+        "baclns_readme",
+    ] {
         let (mut sys, law) = derive(name);
         let json = report::law_json(&sys, &law);
-        let text = |v: &serde_json::Value| v.as_str().unwrap_or_else(|| panic!("{name}: {v}")).to_string();
+        let text = |v: &serde_json::Value| {
+            v.as_str()
+                .unwrap_or_else(|| panic!("{name}: {v}"))
+                .to_string()
+        };
         for (i, e) in json["errors"].as_array().unwrap().iter().enumerate() {
             let id = parse(&mut sys, &text(e));
             assert_eq!(id, law.errors[i], "{name}: errors[{i}] = {e}");
         }
-        for (i, e) in json["virtual_controls"].as_array().unwrap().iter().enumerate() {
+        for (i, e) in json["virtual_controls"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .enumerate()
+        {
             let id = parse(&mut sys, &text(e));
             assert_eq!(id, law.virtual_controls[i], "{name}: virtual_controls[{i}]");
         }
@@ -278,8 +344,16 @@ fn law_json_expressions_parse_back_to_the_same_expressions() {
         assert_eq!(lhs, sys.input.name);
         let id = parse(&mut sys, rhs);
         assert_eq!(Some(id), law.control_normal, "{name}: law");
-        assert_eq!(parse(&mut sys, &text(&json["lyapunov"])), law.lyapunov, "{name}");
-        assert_eq!(parse(&mut sys, &text(&json["lyapunov_derivative"])), law.lyapunov_derivative, "{name}");
+        assert_eq!(
+            parse(&mut sys, &text(&json["lyapunov"])),
+            law.lyapunov,
+            "{name}"
+        );
+        assert_eq!(
+            parse(&mut sys, &text(&json["lyapunov_derivative"])),
+            law.lyapunov_derivative,
+            "{name}"
+        );
         assert_eq!(json["certificate"]["holds"], true, "{name}");
     }
 }
@@ -289,17 +363,38 @@ fn law_json_expressions_parse_back_to_the_same_expressions() {
 #[test]
 fn baclns_failures_are_unstable_at_the_origin_and_the_textbook_law_is_not() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/baclns_failures");
-    let expect_unstable = ["negative_g", "readme_low_gains", "unstable_drift", "varying_g_small_k1"];
+    let expect_unstable = [
+        "negative_g",
+        "readme_low_gains",
+        "unstable_drift",
+        "varying_g_small_k1",
+    ];
     for name in expect_unstable {
         let path = dir.join(format!("{name}.toml"));
         let mut sys = System::from_file(&path).unwrap();
         let law = design::derive(&mut sys).unwrap();
-        let lin = law.linearization.as_ref().unwrap_or_else(|| panic!("{name}: no linearization"));
-        assert!(lin.unstable_count() > 0, "{name}: {}", lin.eigenvalues_text());
-        assert!(law.warnings.iter().any(|w| w.contains("unstable at the origin")), "{name}");
+        let lin = law
+            .linearization
+            .as_ref()
+            .unwrap_or_else(|| panic!("{name}: no linearization"));
+        assert!(
+            lin.unstable_count() > 0,
+            "{name}: {}",
+            lin.eigenvalues_text()
+        );
+        assert!(
+            law.warnings
+                .iter()
+                .any(|w| w.contains("unstable at the origin")),
+            "{name}"
+        );
         let good = design::derive_with(&mut sys, Method::Backstepping).unwrap();
         let lin = good.linearization.unwrap();
-        assert!(lin.is_stable(), "{name} (backstepping): {}", lin.eigenvalues_text());
+        assert!(
+            lin.is_stable(),
+            "{name} (backstepping): {}",
+            lin.eigenvalues_text()
+        );
         assert!(good.warnings.is_empty(), "{name}: {:?}", good.warnings);
     }
     // The first fact of the issue: x1' = 3 x1 + x2, x2' = u, k = [2, 3] gives {1, -3}.

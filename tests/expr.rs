@@ -576,3 +576,29 @@ mod random {
         }
     }
 }
+
+/// Powers of a root of a sum must meet in one atom: (t^2+1)^(3/2) = (t^2+1)*sqrt(t^2+1).
+#[test]
+fn zero_test_with_roots_of_sums() {
+    let mut pool = Pool::new();
+    for (a, b) in [
+        ("(t^2+1)^(3/2)", "t^2*sqrt(t^2+1) + sqrt(t^2+1)"),
+        ("1/sqrt(t^2+1) - t^2/(t^2+1)^(3/2)", "1/(t^2+1)^(3/2)"),
+        ("sqrt(x+1)*sqrt(x+1)*y", "x*y + y"),
+        ("(x^2+2)^(5/2)", "(x^2+2)^2*sqrt(x^2+2)"),
+    ] {
+        let (a, b) = (pool.parse(a).unwrap(), pool.parse(b).unwrap());
+        assert_eq!(
+            pool.equal_rational(a, b, 10_000),
+            Some(true),
+            "{} vs {}",
+            pool.display(a),
+            pool.display(b)
+        );
+    }
+    let e = pool
+        .parse("1/sqrt(t^2+1) + k1*t/sqrt(t^2+1) - k1*x2 - t^2/(t^2+1)^(3/2) - (2*(1/(2*sqrt(t^2+1)) - t^2/(2*(t^2+1)^(3/2))) - k1*(x2 - t/sqrt(t^2+1)))")
+        .unwrap();
+    assert_eq!(pool.is_identically_zero(e, 10_000), Some(true));
+    assert_eq!(pool.decide_zero(e, 10_000).as_bool(), Some(true));
+}

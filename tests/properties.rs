@@ -12,7 +12,14 @@ use proptest::prelude::*;
 /// A random smooth term in `x1..x_i`: a monomial, or a trig/exp/tanh factor times one.
 fn term(i: usize) -> impl Strategy<Value = String> {
     let var = (1..=i).prop_map(|j| format!("x{j}"));
-    let coeff = prop_oneof![Just("1"), Just("2"), Just("0.5"), Just("-1"), Just("-3"), Just("1/3")];
+    let coeff = prop_oneof![
+        Just("1"),
+        Just("2"),
+        Just("0.5"),
+        Just("-1"),
+        Just("-3"),
+        Just("1/3")
+    ];
     let power = 1u32..=3;
     let atom = prop_oneof![
         (var.clone(), power).prop_map(|(v, p)| if p == 1 { v } else { format!("{v}^{p}") }),
@@ -27,7 +34,13 @@ fn term(i: usize) -> impl Strategy<Value = String> {
 
 /// A random drift `f_i`: zero to three terms.
 fn drift(i: usize) -> impl Strategy<Value = String> {
-    proptest::collection::vec(term(i), 0..=3).prop_map(|ts| if ts.is_empty() { "0".to_string() } else { ts.join(" + ") })
+    proptest::collection::vec(term(i), 0..=3).prop_map(|ts| {
+        if ts.is_empty() {
+            "0".to_string()
+        } else {
+            ts.join(" + ")
+        }
+    })
 }
 
 /// A random coefficient bounded away from zero: `c + s(x1)^2` with `c > 0`, or a constant.
@@ -45,12 +58,22 @@ fn coefficient(i: usize) -> impl Strategy<Value = String> {
 /// A random strict-feedback system file with `n` states.
 fn system(n: usize) -> impl Strategy<Value = String> {
     let rows: Vec<_> = (1..=n).map(|i| (drift(i), coefficient(i))).collect();
-    let gains = proptest::collection::vec(prop_oneof![Just(0.5f64), Just(1.0), Just(2.0), Just(3.5)], n);
+    let gains = proptest::collection::vec(
+        prop_oneof![Just(0.5f64), Just(1.0), Just(2.0), Just(3.5)],
+        n,
+    );
     (rows, gains).prop_map(move |(rows, gains)| {
         let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
-        let mut s = format!("name = \"random\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n", states.join(", "));
+        let mut s = format!(
+            "name = \"random\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n",
+            states.join(", ")
+        );
         for (i, (f, g)) in rows.iter().enumerate() {
-            let next = if i + 1 < n { format!("x{}", i + 2) } else { "u".to_string() };
+            let next = if i + 1 < n {
+                format!("x{}", i + 2)
+            } else {
+                "u".to_string()
+            };
             s.push_str(&format!("x{} = \"{f} + ({g})*{next}\"\n", i + 1));
         }
         let gains: Vec<String> = gains.iter().map(|g| format!("{g:?}")).collect();

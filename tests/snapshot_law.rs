@@ -9,7 +9,11 @@ fn run_law(path: &str, format: &str) -> String {
         .args(["law", path, "--format", format])
         .output()
         .expect("the binary runs");
-    assert!(out.status.success(), "{path}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{path}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).expect("utf-8 output")
 }
 

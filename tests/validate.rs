@@ -502,6 +502,51 @@ fn time_and_constants_in_equation() {
     assert_eq!(sys.dynamics_source[1], "a*x1 + u + sin(t) + pi*e");
 }
 
+#[test]
+fn equation_divides_by_zero() {
+    assert_eq!(
+        err(&edit("a*x1 + u", "a*x1/0 + u")),
+        "sys.toml: dynamics.x2: the equation of x2 divides by zero"
+    );
+    assert_eq!(
+        err(&edit("a*x1 + u", "u + 0^-1.5")),
+        "sys.toml: dynamics.x2: the equation of x2 divides by zero"
+    );
+    // A denominator that vanishes only after expansion.
+    assert_eq!(
+        err(&edit("x1 = \"x2\"", "x1 = \"x2/((x1 + 1)^2 - x1^2 - 2*x1 - 1)\"")),
+        "sys.toml: dynamics.x1: the equation of x1 divides by (x1 + 1)^2 - 2*x1 - x1^2 - 1, which is identically zero"
+    );
+    // A denominator that can vanish is the design's business, not an error.
+    load(&edit("a*x1 + u", "a/x1 + u"));
+}
+
+#[test]
+fn integer_beyond_64_bits() {
+    assert_eq!(
+        err(&edit("a = 1.0", "a = 9223372036854775808")),
+        "sys.toml: parameters.a: integer 9223372036854775808 is out of range (TOML integers have 64 bits); write it as a float, 9223372036854775808.0"
+    );
+    assert_eq!(
+        err(&edit("a = 1.0", "a = -9223372036854775809")),
+        "sys.toml: parameters.a: integer -9223372036854775809 is out of range (TOML integers have 64 bits); write it as a float, -9223372036854775809.0"
+    );
+}
+
+#[test]
+fn duplicate_keys_name_their_table() {
+    assert_eq!(
+        err(&edit("a = 1.0", "a = 1.0\na = 2.0")),
+        "sys.toml: parameters.a: line 7, column 1: duplicate key 'a'\n  \
+         hint: a key may appear only once in a table"
+    );
+    assert_eq!(
+        err(&edit("input = \"u\"", "input = \"u\"\nname = \"t\"")),
+        "sys.toml: name: line 4, column 1: duplicate key 'name'\n  \
+         hint: a key may appear only once in a table"
+    );
+}
+
 // ----- controller -------------------------------------------------------------------------------
 
 #[test]

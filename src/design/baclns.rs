@@ -89,7 +89,9 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         })
         .collect();
     let v = p.add(&v_terms);
-    let lyapunov = p.expand_bounded(v, super::NORMAL_FORM_MAX_TERMS).unwrap_or(v);
+    let lyapunov = p
+        .expand_bounded(v, super::NORMAL_FORM_MAX_TERMS)
+        .unwrap_or(v);
     let placeholder = p.zero();
     Ok(Law {
         method: Method::Baclns,

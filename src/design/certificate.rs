@@ -38,7 +38,12 @@ pub struct Certificate {
 
 impl Default for Certificate {
     fn default() -> Certificate {
-        Certificate { statement: String::new(), decision: Decision::Undecided, points: 0, max_residual: 0.0 }
+        Certificate {
+            statement: String::new(),
+            decision: Decision::Undecided,
+            points: 0,
+            max_residual: 0.0,
+        }
     }
 }
 

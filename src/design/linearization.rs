@@ -36,17 +36,24 @@ impl Linearization {
 
     /// The eigenvalues as text, e.g. `{1, -3}` or `{0.5 ± 0.866i, -1}`.
     pub fn eigenvalues_text(&self) -> String {
+        let ev = &self.eigenvalues;
+        let mut used = vec![false; ev.len()];
         let mut parts = Vec::new();
-        let mut skip = false;
-        for (i, &(re, im)) in self.eigenvalues.iter().enumerate() {
-            if skip {
-                skip = false;
+        for i in 0..ev.len() {
+            if used[i] {
                 continue;
             }
+            used[i] = true;
+            let (re, im) = ev[i];
             if im.abs() > 1e-9 {
                 parts.push(format!("{} ± {}i", short(re), short(im.abs())));
-                // The conjugate follows in the sorted list.
-                skip = self.eigenvalues.get(i + 1).is_some_and(|&(r2, i2)| (r2 - re).abs() < 1e-6 && (i2 + im).abs() < 1e-6);
+                // Its conjugate, wherever the sort put it (a real eigenvalue with the same
+                // real part can sit between the two).
+                if let Some(j) = (i + 1..ev.len()).find(|&j| {
+                    !used[j] && (ev[j].0 - re).abs() < 1e-6 && (ev[j].1 + im).abs() < 1e-6
+                }) {
+                    used[j] = true;
+                }
             } else {
                 parts.push(short(re));
             }
@@ -73,7 +80,9 @@ pub fn at_origin(sys: &mut System, law: &Law) -> Option<Linearization> {
         _ => return None,
     }
     let u = sys.input.sym;
-    let closed: Vec<ExprId> = sys.pool.substitute_many(&sys.dynamics.clone(), &[(u, law.control)]);
+    let closed: Vec<ExprId> = sys
+        .pool
+        .substitute_many(&sys.dynamics.clone(), &[(u, law.control)]);
     if closed.iter().any(|&e| sys.pool.depends_on(e, sys.time)) {
         return None;
     }
@@ -95,7 +104,11 @@ pub fn at_origin(sys: &mut System, law: &Law) -> Option<Linearization> {
     for (j, s) in sys.states.iter().enumerate() {
         let mut tangent = vec![0.0; env.len()];
         tangent[s.sym.index()] = 1.0;
-        for (i, (_, d)) in tape.eval_with_tangent(&env, &tangent).into_iter().enumerate() {
+        for (i, (_, d)) in tape
+            .eval_with_tangent(&env, &tangent)
+            .into_iter()
+            .enumerate()
+        {
             jac[i][j] = d;
         }
     }
@@ -105,7 +118,10 @@ pub fn at_origin(sys: &mut System, law: &Law) -> Option<Linearization> {
     let poly = characteristic_polynomial(&jac);
     let mut eigenvalues = roots(&poly);
     eigenvalues.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    Some(Linearization { jacobian: jac, eigenvalues })
+    Some(Linearization {
+        jacobian: jac,
+        eigenvalues,
+    })
 }
 
 /// Coefficients `c_0..c_n` of `det(λI − A) = λ^n + c_1 λ^{n−1} + … + c_n` (with `c_0 = 1`), by
@@ -119,12 +135,15 @@ fn characteristic_polynomial(a: &[Vec<f64>]) -> Vec<f64> {
         let mut next = vec![vec![0.0; n]; n];
         for i in 0..n {
             for j in 0..n {
-                next[i][j] = (0..n).map(|l| a[i][l] * m[l][j]).sum::<f64>() + if i == j { c[k - 1] } else { 0.0 };
+                next[i][j] = (0..n).map(|l| a[i][l] * m[l][j]).sum::<f64>()
+                    + if i == j { c[k - 1] } else { 0.0 };
             }
         }
         m = next;
         // c_k = -tr(A M_k) / k
-        let tr: f64 = (0..n).map(|i| (0..n).map(|l| a[i][l] * m[l][i]).sum::<f64>()).sum();
+        let tr: f64 = (0..n)
+            .map(|i| (0..n).map(|l| a[i][l] * m[l][i]).sum::<f64>())
+            .sum();
         c.push(-tr / k as f64);
     }
     c
@@ -145,7 +164,10 @@ impl C {
     }
     fn div(self, o: C) -> C {
         let d = o.0 * o.0 + o.1 * o.1;
-        C((self.0 * o.0 + self.1 * o.1) / d, (self.1 * o.0 - self.0 * o.1) / d)
+        C(
+            (self.0 * o.0 + self.1 * o.1) / d,
+            (self.1 * o.0 - self.0 * o.1) / d,
+        )
     }
     fn abs(self) -> f64 {
         self.0.hypot(self.1)
@@ -196,7 +218,9 @@ fn roots(c: &[f64]) -> Vec<(f64, f64)> {
             break;
         }
     }
-    z.into_iter().map(|r| (r.0, if r.1.abs() < 1e-9 { 0.0 } else { r.1 })).collect()
+    z.into_iter()
+        .map(|r| (r.0, if r.1.abs() < 1e-9 { 0.0 } else { r.1 }))
+        .collect()
 }
 
 #[cfg(test)]
@@ -209,13 +233,29 @@ mod tests {
         let a = vec![vec![3.0, 1.0], vec![-12.0, -5.0]];
         let mut ev = roots(&characteristic_polynomial(&a));
         ev.sort_by(|a, b| a.0.total_cmp(&b.0));
-        assert!((ev[0].0 + 3.0).abs() < 1e-9 && (ev[1].0 - 1.0).abs() < 1e-9, "{ev:?}");
+        assert!(
+            (ev[0].0 + 3.0).abs() < 1e-9 && (ev[1].0 - 1.0).abs() < 1e-9,
+            "{ev:?}"
+        );
     }
 
     #[test]
     fn complex_pair() {
-        let lin = Linearization { jacobian: vec![], eigenvalues: vec![(-1.0, 0.0), (0.5, -0.866), (0.5, 0.866)] };
+        let lin = Linearization {
+            jacobian: vec![],
+            eigenvalues: vec![(-1.0, 0.0), (0.5, -0.866), (0.5, 0.866)],
+        };
         assert_eq!(lin.eigenvalues_text(), "{-1, 0.5 ± 0.866i}");
         assert_eq!(lin.unstable_count(), 2);
+    }
+
+    #[test]
+    fn complex_pair_around_a_real_eigenvalue_with_the_same_real_part() {
+        // The sort puts -1 between -1 - 1.5i and -1 + 1.5i.
+        let lin = Linearization {
+            jacobian: vec![],
+            eigenvalues: vec![(-1.0, -1.5), (-1.0, 0.0), (-1.0, 1.5)],
+        };
+        assert_eq!(lin.eigenvalues_text(), "{-1 ± 1.5i, -1}");
     }
 }

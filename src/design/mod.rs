@@ -11,6 +11,7 @@ pub mod certificate;
 pub mod interval;
 pub mod linearization;
 pub mod structure;
+pub mod taylor;
 
 use crate::expr::{diff::NotSmooth, ExprId, SymId};
 use crate::system::{Method, Reference, System};
@@ -112,7 +113,9 @@ pub(crate) fn error_symbols(sys: &mut System) -> Vec<SymId> {
         .into_iter()
         .find(|p| (1..=n).all(|i| !taken(&format!("{p}{i}"), sys)))
         .unwrap_or("z_backstepping_error");
-    (1..=n).map(|i| sys.pool.symbol(&format!("{prefix}{i}"))).collect()
+    (1..=n)
+        .map(|i| sys.pool.symbol(&format!("{prefix}{i}")))
+        .collect()
 }
 
 /// The reference and its first `n` time derivatives.
@@ -164,8 +167,15 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     };
     // The bound skips expansions that cannot fit without trying them (they cost most of the
     // derivation time of long chains); 10x leaves room for cancellation.
-    let fits = sys.pool.expanded_terms_bound(law.control) <= NORMAL_FORM_MAX_TERMS.saturating_mul(10);
-    law.control_normal = if fits { sys.pool.expand_bounded(law.control, NORMAL_FORM_MAX_TERMS).ok() } else { None };
+    let fits =
+        sys.pool.expanded_terms_bound(law.control) <= NORMAL_FORM_MAX_TERMS.saturating_mul(10);
+    law.control_normal = if fits {
+        sys.pool
+            .expand_bounded(law.control, NORMAL_FORM_MAX_TERMS)
+            .ok()
+    } else {
+        None
+    };
     let start = std::time::Instant::now();
     law.certificate = certificate::check(sys, &mut law)?;
     law.certificate_ms = start.elapsed().as_secs_f64() * 1e3;

@@ -176,11 +176,24 @@ impl Chain {
             // g_i ≡ 0 cannot pass the chain search (the equation would not depend on `next`),
             // but a coefficient that cancels only after expansion can.
             if sys.pool.is_identically_zero(gi, 20_000) == Some(true) {
-                return Err(Error::invalid(
+                let name = &sys.states[j].name;
+                let absent = if sys.pool.depends_on(e, next) {
+                    String::new()
+                } else {
+                    format!(" (dynamics.{name} does not depend on {next_name})")
+                };
+                return Err(Error::invalid_hint(
                     Location::key(&file, key(sys, j)),
                     format!(
-                        "the coefficient of {next_name} in dynamics.{} is identically zero, so the chain is broken there",
-                        sys.states[j].name
+                        "the coefficient of {next_name} in dynamics.{name} is identically zero{absent}, so the chain is broken there"
+                    ),
+                    format!(
+                        "backstepping needs each equation to contain the next state of the chain, and the last one the input, with a coefficient that is not identically zero; the chain tried was {}",
+                        order
+                            .iter()
+                            .map(|&j| sys.states[j].name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(" -> ")
                     ),
                 ));
             }

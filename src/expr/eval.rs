@@ -109,6 +109,22 @@ impl DagTape {
     /// Evaluates the roots with symbol values from `env` (indexed by symbol index; missing
     /// symbols are NaN), using `slots` as scratch (resized as needed).
     pub fn eval(&self, env: &[f64], slots: &mut Vec<f64>) -> Vec<f64> {
+        let mut out = vec![0.0; self.roots.len()];
+        self.eval_into(env, slots, &mut out);
+        out
+    }
+
+    /// Evaluates the roots into `out` (one value per root, in root order) with symbol
+    /// values from `env` (indexed by symbol index; missing symbols are NaN), using `slots`
+    /// as scratch.
+    ///
+    /// Nothing is allocated once `slots` has reached the tape's [`len`](Self::len): this is
+    /// the form to call in a loop (the simulation calls it at every integrator stage).
+    ///
+    /// # Panics
+    ///
+    /// If `out` is shorter than the number of roots.
+    pub fn eval_into(&self, env: &[f64], slots: &mut Vec<f64>, out: &mut [f64]) {
         slots.clear();
         slots.reserve(self.ops.len());
         for op in &self.ops {
@@ -122,7 +138,14 @@ impl DagTape {
             };
             slots.push(v);
         }
-        self.roots.iter().map(|&r| slots[r as usize]).collect()
+        for (o, &r) in out[..self.roots.len()].iter_mut().zip(&self.roots) {
+            *o = slots[r as usize];
+        }
+    }
+
+    /// The number of roots (values [`eval_into`](Self::eval_into) writes).
+    pub fn root_count(&self) -> usize {
+        self.roots.len()
     }
 
     /// How many slots (distinct nodes) the tape has.
@@ -172,8 +195,13 @@ impl DagTape {
         for op in &self.ops {
             let r = match op {
                 Op::Const(c) => (*c, 0.0),
-                Op::Sym(s) => (env.get(*s).copied().unwrap_or(f64::NAN), tangent.get(*s).copied().unwrap_or(0.0)),
-                Op::Add(xs) => xs.iter().fold((0.0, 0.0), |a, &i| (a.0 + v[i as usize].0, a.1 + v[i as usize].1)),
+                Op::Sym(s) => (
+                    env.get(*s).copied().unwrap_or(f64::NAN),
+                    tangent.get(*s).copied().unwrap_or(0.0),
+                ),
+                Op::Add(xs) => xs.iter().fold((0.0, 0.0), |a, &i| {
+                    (a.0 + v[i as usize].0, a.1 + v[i as usize].1)
+                }),
                 Op::Mul(xs) => xs.iter().fold((1.0, 0.0), |a, &i| {
                     let (b, db) = v[i as usize];
                     (a.0 * b, a.1 * b + a.0 * db)

@@ -106,6 +106,30 @@ impl Pool {
                     .as_num(ee)
                     .filter(|r| r.is_integer() && r.is_positive())
                     .and_then(|r| r.to_integer().to_usize());
+                // A sum to a non-integer power above 1 is split into a polynomial part and a
+                // root atom, (b)^(m+f) = expand(b^m) * b^f with 0 < f < 1, so that every
+                // power of the root appears through the same atom b^f.
+                let split = self
+                    .as_num(ee)
+                    .filter(|r| {
+                        !r.is_integer() && *r > &Rational::one() && matches!(self[eb], Node::Add(_))
+                    })
+                    .cloned();
+                if let Some(r) = split {
+                    let m = r.floor();
+                    let f = &r - &m;
+                    let m = m.to_integer().to_usize().unwrap_or(usize::MAX);
+                    if self.term_count(eb).saturating_pow(m.min(8) as u32)
+                        > max_terms.saturating_mul(64)
+                    {
+                        return Err(TooLarge);
+                    }
+                    let fe = self.num(f);
+                    let root = self.pow(eb, fe);
+                    let mut factors = vec![eb; m];
+                    factors.push(root);
+                    return self.distribute(&factors, max_terms);
+                }
                 match k {
                     Some(k) if matches!(self[eb], Node::Add(_)) => {
                         if k > 1
@@ -142,7 +166,8 @@ impl Pool {
                     let mut next = Vec::with_capacity(acc.len() * ts.len());
                     for &a in &acc {
                         for &t in &ts {
-                            next.push(self.mul2(a, t));
+                            let p = self.mul2(a, t);
+                            next.push(self.reexpand(p, max_terms)?);
                         }
                     }
                     let s = self.add(&next);
@@ -155,10 +180,38 @@ impl Pool {
             }
         }
         let p = self.mul(&plain);
-        let terms: Vec<ExprId> = acc.into_iter().map(|a| self.mul2(a, p)).collect();
+        let mut terms: Vec<ExprId> = Vec::with_capacity(acc.len());
+        for a in acc {
+            let t = self.mul2(a, p);
+            terms.push(self.reexpand(t, max_terms)?);
+        }
         // Multiplying by a monomial cannot merge terms, except through atoms such as
         // x^(1/2)*x^(1/2) = x, which `add` collects.
         Ok(self.add(&terms))
+    }
+
+    /// Expands a product term again when multiplying merged powers into something that is no
+    /// longer a monomial in atoms: `sqrt(b)*sqrt(b) = b` (a sum factor) or
+    /// `b^(1/2)*b = b^(3/2)` (a root above 1).
+    fn reexpand(&mut self, term: ExprId, max_terms: usize) -> Result<ExprId, TooLarge> {
+        let unexpanded = |pool: &Pool, f: ExprId| match &pool[f] {
+            Node::Add(_) => true,
+            Node::Pow(b, x) => {
+                matches!(pool[*b], Node::Add(_))
+                    && pool.as_num(*x).is_some_and(|r| *r > Rational::one())
+            }
+            _ => false,
+        };
+        let needs = match &self[term] {
+            Node::Mul(fs) => fs.iter().any(|&f| unexpanded(self, f)),
+            Node::Pow(..) => unexpanded(self, term),
+            _ => false,
+        };
+        if needs {
+            self.expand_bounded(term, max_terms)
+        } else {
+            Ok(term)
+        }
     }
 
     /// Whether `a` and `b` are equal as rational functions of their atoms; `None` when the
@@ -378,9 +431,17 @@ impl Pool {
         let get = |est: &Vec<usize>, c: ExprId| est[order.binary_search(&c).expect("reachable")];
         for &n in &order {
             let e = match &self[n] {
-                Node::Add(ts) => ts.iter().fold(0usize, |a, t| a.saturating_add(get(&est, *t))),
-                Node::Mul(fs) => fs.iter().fold(1usize, |a, f| a.saturating_mul(get(&est, *f))),
-                Node::Pow(b, x) => match self.as_num(*x).filter(|r| r.is_integer() && r.is_positive()).and_then(|r| r.to_integer().to_u32()) {
+                Node::Add(ts) => ts
+                    .iter()
+                    .fold(0usize, |a, t| a.saturating_add(get(&est, *t))),
+                Node::Mul(fs) => fs
+                    .iter()
+                    .fold(1usize, |a, f| a.saturating_mul(get(&est, *f))),
+                Node::Pow(b, x) => match self
+                    .as_num(*x)
+                    .filter(|r| r.is_integer() && r.is_positive())
+                    .and_then(|r| r.to_integer().to_u32())
+                {
                     Some(k) => get(&est, *b).saturating_pow(k),
                     None => 1,
                 },

@@ -221,5 +221,7 @@ fn reduce_exponent(k: &BigInt) -> u64 {
 }
 
 fn reduce_mod(n: &BigInt, m: u64) -> u64 {
-    (n % BigInt::from(m)).to_u64().expect("a residue fits in u64")
+    (n % BigInt::from(m))
+        .to_u64()
+        .expect("a residue fits in u64")
 }

@@ -35,7 +35,7 @@ pub struct SignalMetrics {
     /// Overshoot in percent of the initial deviation `d0 = e(0) − e(t_final)`: how far the
     /// signal passes beyond its final value on the side opposite `d0`,
     /// `100 · max(0, max_t(−sign(d0) · (e(t) − e(t_final)))) / |d0|`. 0 for a monotone
-    /// approach; `None` when `d0` is (numerically) zero, where it is undefined.
+    /// approach; `None` when `|d0| <= 1e-6 · D` (numerically zero), where it is undefined.
     pub overshoot_percent: Option<f64>,
 }
 
@@ -154,7 +154,9 @@ impl SignalMetrics {
         };
 
         let d0 = e[0] - fin;
-        let overshoot_percent = if d0.abs() > 1e-9 * big && d0 != 0.0 {
+        // A deviation below a millionth of the largest one is rounding (a signal that starts
+        // at 0 and ends at 1e-9), not an offset to measure the overshoot against.
+        let overshoot_percent = if d0.abs() > 1e-6 * big && d0 != 0.0 {
             let beyond = e
                 .iter()
                 .fold(0.0, |m: f64, &v| m.max(-d0.signum() * (v - fin)));

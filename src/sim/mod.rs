@@ -3,10 +3,10 @@
 //!
 //! The simulation does not know how the law and the plant are evaluated: it consumes them
 //! through the small [`ClosedLoop`] trait. The crate implements it over the compiled
-//! evaluator of a derived law; tests and benchmarks implement it with hand-written
-//! closures. Parameter overrides for the plant (`[simulation.parameters]`) are the
-//! implementor's business: [`ClosedLoop::control`] uses the nominal parameters,
-//! [`ClosedLoop::dynamics`] the overridden ones.
+//! evaluator of a derived law ([`LawLoop`], in [`law`]); tests and benchmarks implement it
+//! with hand-written closures. Parameter overrides for the plant
+//! (`[simulation.parameters]`) are the implementor's business: [`ClosedLoop::control`]
+//! uses the nominal parameters, [`ClosedLoop::dynamics`] the overridden ones.
 //!
 //! The pieces:
 //!
@@ -16,6 +16,8 @@
 //!   overshoot, control effort, whether `V` decreased).
 //! - [`to_csv`] and [`to_json`] export it; [`plots::render`] draws it as SVG (feature
 //!   `plots`).
+//! - [`LawLoop`] is the closed loop of a system file and its derived law; [`run_files`]
+//!   and [`metrics_table`] are what `baclns-codegen simulate` writes and prints.
 //!
 //! # Examples
 //!
@@ -68,12 +70,17 @@ use serde::{Deserialize, Serialize};
 
 mod export;
 mod integrate;
+pub mod law;
 mod metrics;
 #[cfg(feature = "plots")]
 pub mod plots;
+pub mod report;
 
 pub use export::{to_csv, to_json, RunInfo};
+pub use law::{Evaluator, LawLoop};
 pub use metrics::{ControlMetrics, LyapunovMetrics, Metrics, SignalMetrics, V_TOLERANCE_REL};
+use report::Short;
+pub use report::{metrics_table, run_files, ExportFormat};
 
 /// A plant under a law, as the simulation sees it.
 ///
@@ -240,7 +247,8 @@ pub enum SimError {
     },
     /// A state became NaN, infinite, or larger in magnitude than the divergence limit.
     #[error(
-        "the simulation diverged at t = {t}: state {state} = {value} (the limit is |x| <= {limit})"
+        "the simulation diverged at t = {}: state {state} = {} (the limit is |x| <= {})",
+        Short(*t, 6), Short(*value, 10), Short(*limit, 6)
     )]
     Diverged {
         /// The time of the first sample (integrator step end) at which it was seen.
@@ -254,7 +262,7 @@ pub enum SimError {
     },
     /// The control, the reference or an error coordinate was NaN or infinite at a point
     /// where the state was still finite (a singular law, for instance).
-    #[error("{quantity} is not finite at t = {t} ({quantity} = {value}) although the state is finite; the law may be singular there")]
+    #[error("{quantity} is not finite at t = {} ({quantity} = {value}) although the state is finite; the law may be singular there", Short(*t, 6))]
     NonFinite {
         /// The time.
         t: f64,
@@ -265,7 +273,7 @@ pub enum SimError {
     },
     /// Dopri5 could not meet its tolerances without shrinking the step below what `f64`
     /// can resolve (a stiff or nearly singular problem).
-    #[error("dopri5 step size underflow at t = {t} (h = {h}); the problem may be stiff: try rk4 with a small dt or looser rtol/atol")]
+    #[error("dopri5 step size underflow at t = {} (h = {h}); the problem may be stiff: try rk4 with a small dt or looser rtol/atol", Short(*t, 6))]
     StepSizeTooSmall {
         /// The time.
         t: f64,
@@ -273,7 +281,7 @@ pub enum SimError {
         h: f64,
     },
     /// The run needed more than [`MAX_STEPS`] integrator steps.
-    #[error("the simulation took more than {steps} steps and stopped at t = {t}; the problem may be stiff: try rk4 with a small dt or looser rtol/atol")]
+    #[error("the simulation took more than {steps} steps and stopped at t = {}; the problem may be stiff: try rk4 with a small dt or looser rtol/atol", Short(*t, 6))]
     TooManySteps {
         /// The time reached.
         t: f64,

@@ -5,14 +5,17 @@ use std::path::Path;
 
 use indexmap::IndexMap;
 use num_bigint::BigInt;
-use num_traits::Zero;
+use num_traits::{Signed, Zero};
 use serde_path_to_error::Segment;
 
 use super::file::{Number, RawSystem};
 use super::{Parameter, Reference, Simulation, Symbol, System, MAX_STATES};
 use crate::error::{Error, Location, Result};
 use crate::expr::parse::{parse_spanned, Parsed};
-use crate::expr::{ExprId, Func, Pool, Rational};
+use crate::expr::{ExprId, Func, Node, Pool, Rational};
+
+/// The expansion bound of the zero-denominator test (beyond it the test is skipped).
+const DENOMINATOR_TEST_TERMS: usize = 5_000;
 
 /// The hint for every name that is not an identifier.
 const IDENT_HINT: &str = "an identifier is a letter or '_' followed by letters, digits and '_'";
@@ -527,7 +530,11 @@ impl Validator<'_> {
         if numbered(name, "k").is_some_and(|i| (1..=n).contains(&i)) {
             return clash(
                 format!("the gain {name}"),
-                format!("the gains are named k1..k{n}; rename the {}", role.word()),
+                if n == 1 {
+                    format!("the gain is named k1; rename the {}", role.word())
+                } else {
+                    format!("the gains are named k1..k{n}; rename the {}", role.word())
+                },
             );
         }
         if self.external && numbered(name, "yr").is_some_and(|i| i <= n) {
@@ -583,6 +590,39 @@ impl Validator<'_> {
                 ),
             ))
         }
+    }
+
+    /// `what` (the expression at `key`) must not divide by zero: by a literal `0`, or by a
+    /// denominator that is identically zero (`1/(x - x)` cancels in parsing, `1/((x + 1)^2 -
+    /// x^2 - 2*x - 1)` only after expansion). Such an expression is undefined everywhere, and
+    /// the design's rational arithmetic cannot represent it.
+    fn check_denominators(&mut self, key: &str, what: &str, e: ExprId) -> Result<()> {
+        // Children come first, so an inner zero denominator is found before the outer ones
+        // whose test would have to divide by it.
+        for id in self.pool.reachable(&[e]) {
+            let &Node::Pow(base, exponent) = &self.pool[id] else {
+                continue;
+            };
+            if !self.pool.as_num(exponent).is_some_and(Signed::is_negative) {
+                continue;
+            }
+            if self.pool.is_zero(base) {
+                return Err(Error::invalid(
+                    self.at(key),
+                    format!("{what} divides by zero"),
+                ));
+            }
+            if self.pool.is_identically_zero(base, DENOMINATOR_TEST_TERMS) == Some(true) {
+                return Err(Error::invalid(
+                    self.at(key),
+                    format!(
+                        "{what} divides by {}, which is identically zero",
+                        self.pool.display(base)
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Parses the expression at `key`, mapping syntax errors to the key and column.
@@ -661,6 +701,7 @@ impl Validator<'_> {
                     hint,
                 ));
             }
+            self.check_denominators(&key, &format!("the equation of {s}"), parsed.id)?;
             exprs.push(parsed.id);
             sources.push(src.clone());
         }
@@ -731,6 +772,7 @@ impl Validator<'_> {
                 hint,
             ));
         }
+        self.check_denominators(key, "the reference", parsed.id)?;
         Ok(Reference::Expr(parsed.id))
     }
 

@@ -1,0 +1,109 @@
+//! Taylor-mode lowering benchmark: `cargo bench --bench taylor`.
+//!
+//! For the chains `ẋ_i = sin(x_i) + x_{i+1}`, `ẋ_n = cos(x_1)·x_n + u` ("sin") and
+//! `ẋ_i = x_i² + x_{i+1}`, `ẋ_n = x_1·x_n + u` ("square"), n = 2..16 and 32, prints the DAG
+//! node count of `u` and the construction time (best of a few runs) of the symbolic
+//! recursion (`design::backstepping::derive`, without normal form and certificate; up to
+//! n = 14, beyond it grows too big) and of the Taylor lowering (`design::taylor`), each in a
+//! fresh system. `BENCH_SYMBOLIC_MAX_N` overrides the symbolic limit.
+
+use std::path::Path;
+use std::time::Instant;
+
+use baclns_codegen::design::{backstepping, taylor, Chain};
+use baclns_codegen::system::System;
+
+/// A chain as a system file: `eq(i)` for `ẋ_i`, i < n, and `last` for `ẋ_n`.
+fn chain(n: usize, eq: impl Fn(usize) -> String, last: String) -> String {
+    let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
+    let mut s = format!(
+        "name = \"chain{n}\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n",
+        states.join(", ")
+    );
+    for i in 1..n {
+        s.push_str(&format!("x{i} = \"{}\"\n", eq(i)));
+    }
+    s.push_str(&format!("x{n} = \"{last}\"\n"));
+    s
+}
+
+fn sin_chain(n: usize) -> String {
+    chain(
+        n,
+        |i| format!("sin(x{i}) + x{}", i + 1),
+        format!("cos(x1)*x{n} + u"),
+    )
+}
+
+fn square_chain(n: usize) -> String {
+    chain(
+        n,
+        |i| format!("x{i}^2 + x{}", i + 1),
+        format!("x1*x{n} + u"),
+    )
+}
+
+/// Best-of-`reps` milliseconds and the DAG size of `u` for one lowering.
+fn measure(src: &str, reps: usize, taylor_mode: bool) -> (f64, usize) {
+    let mut best = f64::INFINITY;
+    let mut size = 0;
+    for _ in 0..reps {
+        let mut sys =
+            System::from_str(src, Path::new("chain.toml")).expect("the benchmark chain is valid");
+        let chain = Chain::detect(&mut sys).expect("a strict-feedback chain");
+        let start = Instant::now();
+        let u = if taylor_mode {
+            taylor::backstepping_control(&mut sys, &chain).expect("the Taylor lowering")
+        } else {
+            backstepping::derive(&mut sys, chain)
+                .expect("the symbolic recursion")
+                .control
+        };
+        best = best.min(start.elapsed().as_secs_f64() * 1e3);
+        size = sys.pool.dag_size(&[u]);
+    }
+    (best, size)
+}
+
+fn main() {
+    let symbolic_max: usize = std::env::var("BENCH_SYMBOLIC_MAX_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(14);
+    let ns: Vec<usize> = (2..=16).chain([32]).collect();
+    for (name, family) in [
+        ("sin", sin_chain as fn(usize) -> String),
+        ("square", square_chain),
+    ] {
+        println!("\n{name} chain");
+        println!("| n | symbolic DAG nodes | symbolic (ms) | Taylor DAG nodes | Taylor (ms) | Taylor growth vs n/2 |");
+        println!("|---|---|---|---|---|---|");
+        let mut taylor_sizes: Vec<(usize, usize)> = Vec::new();
+        for &n in &ns {
+            let src = family(n);
+            let reps = if n <= 8 {
+                5
+            } else if n <= 16 {
+                3
+            } else {
+                1
+            };
+            let symbolic = if n <= symbolic_max {
+                let (ms, size) = measure(&src, if n <= 10 { reps } else { 1 }, false);
+                (size.to_string(), format!("{ms:.2}"))
+            } else {
+                ("—".to_string(), "—".to_string())
+            };
+            let (ms, size) = measure(&src, reps, true);
+            let growth = taylor_sizes.iter().find(|(m, _)| 2 * m == n).map_or_else(
+                || "—".to_string(),
+                |(_, s)| format!("×{:.2}", size as f64 / *s as f64),
+            );
+            taylor_sizes.push((n, size));
+            println!(
+                "| {n} | {} | {} | {size} | {ms:.2} | {growth} |",
+                symbolic.0, symbolic.1
+            );
+        }
+    }
+}

@@ -1,0 +1,79 @@
+//! The compiled closed loop of a derived law allocates nothing per call: a run's
+//! allocation count does not grow with its number of steps.
+#![cfg(feature = "sim")]
+
+use std::alloc::{GlobalAlloc, Layout, System as Sys};
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use baclns_codegen::design;
+use baclns_codegen::sim::{simulate, ClosedLoop, Integrator, LawLoop, SimOptions};
+use baclns_codegen::system::System;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { Sys.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { Sys.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { Sys.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+// One test only: the counter is global, and tests in one binary run in parallel.
+#[test]
+fn law_loop_calls_and_runs_do_not_allocate_per_step() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/jerk_tracking.toml");
+    let mut sys = System::from_file(&path).unwrap();
+    let law = design::derive(&mut sys).unwrap();
+    let lp = LawLoop::new(&sys, &law);
+
+    let (x, mut dx, mut z) = ([0.1, -0.2, 0.3], [0.0; 3], [0.0; 3]);
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let mut acc = 0.0;
+    for k in 0..1000 {
+        let t = k as f64 * 0.01;
+        let u = lp.control(t, &x);
+        lp.dynamics(t, &x, u, &mut dx);
+        lp.errors(t, &x, &mut z);
+        acc += u + dx[2] + z[0] + lp.reference(t);
+    }
+    assert!(acc.is_finite());
+    assert_eq!(
+        ALLOCATIONS.load(Ordering::Relaxed) - before,
+        0,
+        "calls allocated"
+    );
+
+    let count = |t_final: f64, integrator: Integrator| {
+        let options = SimOptions {
+            t_final,
+            integrator,
+            output_every: 10,
+            ..LawLoop::options(&sys)
+        };
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let run = simulate(&lp, &options).unwrap();
+        let after = ALLOCATIONS.load(Ordering::Relaxed);
+        assert!(run.stats.steps > 0);
+        after - before
+    };
+    for integrator in Integrator::ALL {
+        assert_eq!(
+            count(0.5, integrator),
+            count(5.0, integrator),
+            "{integrator}"
+        );
+    }
+}
