@@ -166,9 +166,9 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
         Method::Baclns => baclns::derive(sys, chain)?,
     };
     // The bound skips expansions that cannot fit without trying them (they cost most of the
-    // derivation time of long chains); 10x leaves room for cancellation.
+    // derivation time of long chains); 4x leaves room for cancellation.
     let fits =
-        sys.pool.expanded_terms_bound(law.control) <= NORMAL_FORM_MAX_TERMS.saturating_mul(10);
+        sys.pool.expanded_terms_bound(law.control) <= NORMAL_FORM_MAX_TERMS.saturating_mul(4);
     law.control_normal = if fits {
         sys.pool
             .expand_bounded(law.control, NORMAL_FORM_MAX_TERMS)
