@@ -1,0 +1,279 @@
+//! The C99 back end (`NAME.h` + `NAME.c`, or one header of `static inline` functions),
+//! whose printer the ROS 2 back end reuses for its C++ header.
+
+use serde::Serialize;
+
+use super::lower::{Fun, Program};
+use super::{
+    body, control_doc, dynamics_doc, float_digits, output_names, Field, Float, Function, Job, Lang,
+    Model,
+};
+use super::{Names, Options, Slot, Target};
+
+/// C or C++ spelling of the law's expressions.
+pub(super) struct CLang<'a> {
+    pub(super) names: &'a Names,
+    pub(super) float: Float,
+    /// C++ (`std::sin`, `p.m`) instead of C (`sin`, `p->m`).
+    pub(super) cpp: bool,
+    /// The sign helper's name.
+    pub(super) sign: String,
+}
+
+impl CLang<'_> {
+    pub(super) fn ty(&self) -> &'static str {
+        match self.float {
+            Float::F64 => "double",
+            Float::F32 => "float",
+        }
+    }
+}
+
+impl Lang for CLang<'_> {
+    fn leaf(&self, slot: Slot) -> String {
+        match slot {
+            Slot::Time => "t".into(),
+            Slot::State(i) => self.names.states[i].clone(),
+            Slot::Reference(j) => format!("yr[{j}]"),
+            Slot::Input => "u".into(),
+            Slot::Param(_) | Slot::Gain(_) => {
+                format!(
+                    "p{}{}",
+                    if self.cpp { "." } else { "->" },
+                    self.names.field(slot)
+                )
+            }
+        }
+    }
+
+    fn literal(&self, v: f64) -> String {
+        let f32 = self.float == Float::F32;
+        if v.is_nan() {
+            return if self.cpp {
+                format!("std::numeric_limits<{}>::quiet_NaN()", self.ty())
+            } else if f32 {
+                "NAN".into()
+            } else {
+                "((double)NAN)".into()
+            };
+        }
+        if v.is_infinite() {
+            let inf = if self.cpp {
+                format!("std::numeric_limits<{}>::infinity()", self.ty())
+            } else if f32 {
+                "HUGE_VALF".into()
+            } else {
+                "HUGE_VAL".into()
+            };
+            return if v < 0.0 { format!("(-{inf})") } else { inf };
+        }
+        let digits = float_digits(v, self.float);
+        if f32 {
+            format!("{digits}f")
+        } else {
+            digits
+        }
+    }
+
+    fn call(&self, f: Fun, args: &[String]) -> String {
+        let base = match f {
+            Fun::Sign => return format!("{}({})", self.sign, args.join(", ")),
+            Fun::Abs => "fabs",
+            Fun::Min => "fmin",
+            Fun::Max => "fmax",
+            _ => f.name(),
+        };
+        let suffix = if self.float == Float::F32 && !self.cpp {
+            "f"
+        } else {
+            ""
+        };
+        let ns = if self.cpp { "std::" } else { "" };
+        format!("{ns}{base}{suffix}({})", args.join(", "))
+    }
+
+    fn load(&self, name: &str, i: usize) -> String {
+        format!("const {} {name} = x[{i}];", self.ty())
+    }
+
+    fn define(&self, name: &str, expr: &str) -> String {
+        format!("const {} {name} = {expr};", self.ty())
+    }
+
+    fn store(&self, i: usize, control: bool, expr: &str) -> String {
+        if control {
+            format!("return {expr};")
+        } else {
+            format!("dx[{i}] = {expr};")
+        }
+    }
+}
+
+/// The C context of both functions.
+#[derive(Serialize)]
+struct Context {
+    preamble: Vec<String>,
+    name: String,
+    upper: String,
+    header: String,
+    guard: String,
+    n: usize,
+    states: String,
+    float: &'static str,
+    fields: Vec<Field>,
+    sign: Option<String>,
+    zero: String,
+    one: String,
+    control: Function,
+    dynamics: Function,
+}
+
+/// Prints both functions in C or C++; `prefix` names them (`pendulum_` in C).
+pub(super) fn functions(
+    m: &Model,
+    lang: &CLang,
+    n_macro: &str,
+    params_ty: &str,
+    prefix: &str,
+) -> (Function, Function) {
+    let (cn, dn) = output_names(m);
+    let p = &m.programs;
+    let ty = lang.ty();
+    let cb = body(
+        &p.control,
+        &p.control_slots,
+        lang,
+        true,
+        &lang.names.states,
+        &cn,
+    );
+    let db = body(
+        &p.dynamics,
+        &p.dynamics_slots,
+        lang,
+        false,
+        &lang.names.states,
+        &dn,
+    );
+    let pref = if lang.cpp {
+        format!("const {params_ty} &p")
+    } else {
+        format!("const {params_ty} *p")
+    };
+
+    let mut args = Vec::new();
+    if m.has_time() {
+        args.push(format!("{ty} t"));
+    }
+    args.push(format!("const {ty} x[{n_macro}]"));
+    if m.has_reference() {
+        args.push(format!("const {ty} yr[{n_macro} + 1]"));
+    }
+    args.push(pref.clone());
+    let control = Function {
+        doc: control_doc(m, "x", m.has_reference().then_some("yr")),
+        signature: format!("{ty} {prefix}control({})", args.join(", ")),
+        unused: unused(m, lang.cpp, &cb, true),
+        body: cb,
+    };
+
+    let mut args = Vec::new();
+    if m.has_time() {
+        args.push(format!("{ty} t"));
+    }
+    args.push(format!("const {ty} x[{n_macro}]"));
+    args.push(format!("{ty} u"));
+    args.push(pref);
+    args.push(format!("{ty} dx[{n_macro}]"));
+    let mut doc = dynamics_doc(m, "x");
+    doc.push("dx: receives the state derivative".into());
+    let dynamics = Function {
+        doc,
+        signature: format!("void {prefix}dynamics({})", args.join(", ")),
+        unused: unused(m, lang.cpp, &db, false),
+        body: db,
+    };
+    (control, dynamics)
+}
+
+/// `(void)arg;` for every argument of the signature the body does not read.
+fn unused(m: &Model, cpp: bool, b: &super::Body, control: bool) -> Vec<String> {
+    let mut v = Vec::new();
+    let mut mark = |used: bool, name: &str| {
+        if !used {
+            v.push(if cpp {
+                format!("static_cast<void>({name});")
+            } else {
+                format!("(void){name};")
+            });
+        }
+    };
+    let u = b.uses;
+    mark(u.t || !m.has_time(), "t");
+    mark(u.x, "x");
+    if control {
+        mark(u.yr || !m.has_reference(), "yr");
+    } else {
+        mark(u.u, "u");
+    }
+    mark(u.p, "p");
+    v
+}
+
+pub(super) fn uses_sign(p: &Program) -> bool {
+    p.calls(Fun::Sign)
+}
+
+pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
+    let names = Names::new(Target::C, m.input);
+    let name = m.input.name.clone();
+    let upper = name.to_uppercase();
+    let lang = CLang {
+        names: &names,
+        float: opts.float,
+        cpp: false,
+        sign: format!("{name}_sign"),
+    };
+    let n_macro = format!("{upper}_N");
+    let params_ty = format!("{name}_params_t");
+    let (control, dynamics) = functions(m, &lang, &n_macro, &params_ty, &format!("{name}_"));
+    let sign = (uses_sign(&m.programs.control) || uses_sign(&m.programs.dynamics))
+        .then(|| lang.sign.clone());
+    let ctx = Context {
+        preamble: m.preamble(),
+        header: format!("{name}.h"),
+        guard: format!("{upper}_H"),
+        n: m.n(),
+        states: m.state_list(),
+        float: lang.ty(),
+        fields: names.fields(m.input, |v| lang.literal(v)),
+        sign,
+        zero: lang.literal(0.0),
+        one: lang.literal(1.0),
+        control,
+        dynamics,
+        name: name.clone(),
+        upper,
+    };
+    let context = tera::Context::from_serialize(&ctx).expect("the C context serialises");
+    if opts.single_file {
+        vec![Job {
+            template: "c/NAME_inline.h.tera",
+            path: format!("{name}.h"),
+            context,
+        }]
+    } else {
+        vec![
+            Job {
+                template: "c/NAME.c.tera",
+                path: format!("{name}.c"),
+                context: context.clone(),
+            },
+            Job {
+                template: "c/NAME.h.tera",
+                path: format!("{name}.h"),
+                context,
+            },
+        ]
+    }
+}

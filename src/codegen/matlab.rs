@@ -1,0 +1,195 @@
+//! The MATLAB / GNU Octave back end: `NAME_control.m`, `NAME_dynamics.m`, `NAME_params.m`.
+
+use serde::Serialize;
+
+use super::lower::{BinOp, Fun};
+use super::{
+    body, control_doc, dynamics_doc, float_digits, ident, output_names, Field, Function, Job, Lang,
+    Model,
+};
+use super::{Float, Names, Options, Slot, Target};
+
+struct MatLang<'a> {
+    names: &'a Names,
+}
+
+impl Lang for MatLang<'_> {
+    fn leaf(&self, slot: Slot) -> String {
+        match slot {
+            Slot::Time => "t".into(),
+            Slot::State(i) => self.names.states[i].clone(),
+            Slot::Reference(j) => format!("yr({})", j + 1),
+            Slot::Input => "u".into(),
+            Slot::Param(_) | Slot::Gain(_) => format!("p.{}", self.names.field(slot)),
+        }
+    }
+
+    fn temp(&self, k: usize) -> String {
+        format!("tmp{k}")
+    }
+
+    fn literal(&self, v: f64) -> String {
+        if v.is_nan() {
+            "NaN".into()
+        } else if v.is_infinite() {
+            if v > 0.0 { "Inf" } else { "(-Inf)" }.into()
+        } else {
+            float_digits(v, Float::F64)
+        }
+    }
+
+    fn call(&self, f: Fun, args: &[String]) -> String {
+        let name = match f {
+            Fun::Pow => "power",
+            _ => f.name(),
+        };
+        format!("{name}({})", args.join(", "))
+    }
+
+    fn op(&self, op: BinOp) -> &'static str {
+        match op {
+            BinOp::Add => " + ",
+            BinOp::Sub => " - ",
+            BinOp::Mul => "*",
+            BinOp::Div => "/",
+        }
+    }
+
+    fn load(&self, name: &str, i: usize) -> String {
+        format!("{name} = x({});", i + 1)
+    }
+
+    fn define(&self, name: &str, expr: &str) -> String {
+        format!("{name} = {expr};")
+    }
+
+    fn store(&self, i: usize, control: bool, expr: &str) -> String {
+        if control {
+            format!("u = {expr};")
+        } else {
+            format!("dx({}) = {expr};", i + 1)
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct MFunction {
+    name: String,
+    upper: String,
+    outputs: String,
+    args: String,
+    usage: String,
+    nargs: usize,
+    f: Function,
+}
+
+#[derive(Serialize)]
+struct Context {
+    preamble: Vec<String>,
+    name: String,
+    upper: String,
+    n: usize,
+    states: String,
+    fields: Vec<Field>,
+    control: MFunction,
+    dynamics: MFunction,
+}
+
+pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
+    let names = Names::new(Target::Matlab, m.input);
+    let lang = MatLang { names: &names };
+    let (cn, dn) = output_names(m);
+    let p = &m.programs;
+    let cb = body(
+        &p.control,
+        &p.control_slots,
+        &lang,
+        true,
+        &names.states,
+        &cn,
+    );
+    let db = body(
+        &p.dynamics,
+        &p.dynamics_slots,
+        &lang,
+        false,
+        &names.states,
+        &dn,
+    );
+    let i = m.input;
+    let name = ident::sanitize(Target::Matlab, &i.name);
+    let upper = name.to_uppercase();
+
+    let mut cargs = Vec::new();
+    if m.has_time() {
+        cargs.push("t");
+    }
+    cargs.push("x");
+    if m.has_reference() {
+        cargs.push("yr");
+    }
+    cargs.push("p");
+    let mut dargs = Vec::new();
+    if m.has_time() {
+        dargs.push("t");
+    }
+    dargs.extend(["x", "u", "p"]);
+    let mfun = |suffix: &str, out: &str, args: &[&str], doc: Vec<String>, b| {
+        let fname = format!("{name}_{suffix}");
+        let usage = format!(
+            "{} = {}({})",
+            out.to_uppercase(),
+            fname.to_uppercase(),
+            args.join(", ").to_uppercase()
+        );
+        MFunction {
+            upper: fname.to_uppercase(),
+            name: fname,
+            outputs: out.to_string(),
+            args: args.join(", "),
+            usage,
+            nargs: args.len(),
+            f: Function {
+                doc,
+                signature: String::new(),
+                unused: Vec::new(),
+                body: b,
+            },
+        }
+    };
+    let mut cdoc = control_doc(m, "x", m.has_reference().then_some("yr"));
+    cdoc.push(format!("p: parameters and gains (default {name}_params())"));
+    let mut ddoc = dynamics_doc(m, "x");
+    ddoc.push(format!("p: parameters (default {name}_params())"));
+    let control = mfun("control", "u", &cargs, cdoc, cb);
+    let dynamics = mfun("dynamics", "dx", &dargs, ddoc, db);
+
+    let ctx = Context {
+        preamble: m.preamble(),
+        n: m.n(),
+        states: m.state_list(),
+        fields: names.fields(i, |v| lang.literal(v)),
+        control,
+        dynamics,
+        name: name.clone(),
+        upper,
+    };
+    let context = tera::Context::from_serialize(&ctx).expect("the MATLAB context serialises");
+    vec![
+        Job {
+            template: "matlab/NAME_control.m.tera",
+            path: format!("{name}_control.m"),
+            context: context.clone(),
+        },
+        Job {
+            template: "matlab/NAME_dynamics.m.tera",
+            path: format!("{name}_dynamics.m"),
+            context: context.clone(),
+        },
+        Job {
+            template: "matlab/NAME_params.m.tera",
+            path: format!("{name}_params.m"),
+            context,
+        },
+    ]
+}

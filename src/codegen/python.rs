@@ -1,0 +1,217 @@
+//! The Python back end: one module using only the standard library.
+
+use serde::Serialize;
+
+use super::lower::{Fun, Op};
+use super::{
+    body, control_doc, dynamics_doc, float_digits, ident, output_names, Function, Job, Lang, Model,
+};
+use super::{Float, Names, Options, Slot, Target};
+
+struct PyLang<'a> {
+    names: &'a Names,
+    keys: Vec<String>,
+    n_params: usize,
+}
+
+impl Lang for PyLang<'_> {
+    fn leaf(&self, slot: Slot) -> String {
+        match slot {
+            Slot::Time => "t".into(),
+            Slot::State(i) => self.names.states[i].clone(),
+            Slot::Reference(j) => format!("yr[{j}]"),
+            Slot::Input => "u".into(),
+            Slot::Param(i) => format!("p[\"{}\"]", self.keys[i]),
+            Slot::Gain(i) => format!("p[\"{}\"]", self.keys[self.n_params + i]),
+        }
+    }
+
+    fn literal(&self, v: f64) -> String {
+        if v.is_nan() {
+            "math.nan".into()
+        } else if v.is_infinite() {
+            if v > 0.0 { "math.inf" } else { "(-math.inf)" }.into()
+        } else {
+            float_digits(v, Float::F64)
+        }
+    }
+
+    fn call(&self, f: Fun, args: &[String]) -> String {
+        let args = args.join(", ");
+        match f {
+            Fun::Abs | Fun::Min | Fun::Max => format!("{}({args})", f.name()),
+            Fun::Sign => format!("_sign({args})"),
+            _ => format!("math.{}({args})", f.name()),
+        }
+    }
+
+    fn load(&self, name: &str, i: usize) -> String {
+        format!("{name} = x[{i}]")
+    }
+
+    fn define(&self, name: &str, expr: &str) -> String {
+        format!("{name} = {expr}")
+    }
+
+    fn store(&self, i: usize, control: bool, expr: &str) -> String {
+        if control {
+            format!("return {expr}")
+        } else {
+            format!("dx[{i}] = {expr}")
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Item {
+    key: String,
+    value: String,
+    kind: &'static str,
+}
+
+#[derive(Serialize)]
+struct Context {
+    preamble: Vec<String>,
+    doc: String,
+    control_doc: String,
+    dynamics_doc: String,
+    n: usize,
+    params: Vec<Item>,
+    uses_math: bool,
+    sign: bool,
+    control_args: String,
+    dynamics_args: String,
+    control: Function,
+    dynamics: Function,
+}
+
+/// A docstring of `lines`, continuation lines indented by `indent` (PEP 257 layout).
+fn docstring(lines: &[String], indent: &str) -> String {
+    let clean = |l: &str| l.replace('\\', "\\\\").replace("\"\"\"", "\\\"\"\"");
+    if lines.len() == 1 {
+        return format!("\"\"\"{}\"\"\"", clean(&lines[0]));
+    }
+    let mut s = format!("\"\"\"{}\n", clean(&lines[0]));
+    for l in &lines[1..] {
+        if !l.is_empty() {
+            s.push_str(indent);
+            s.push_str(&clean(l));
+        }
+        s.push('\n');
+    }
+    s.push_str(indent);
+    s.push_str("\"\"\"");
+    s
+}
+
+fn uses_math(p: &super::Program) -> bool {
+    p.nodes().iter().any(|op| match op {
+        Op::Call1(f, _) | Op::Call2(f, _, _) => {
+            !matches!(f, Fun::Abs | Fun::Min | Fun::Max | Fun::Sign)
+        }
+        Op::Const(c) => !c.is_finite(),
+        _ => false,
+    })
+}
+
+pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
+    let names = Names::new(Target::Python, m.input);
+    let i = m.input;
+    let keys: Vec<String> = i
+        .parameters
+        .iter()
+        .map(|p| p.0.clone())
+        .chain(i.gains.iter().map(|g| g.0.clone()))
+        .collect();
+    let lang = PyLang {
+        names: &names,
+        keys,
+        n_params: i.parameters.len(),
+    };
+    let (cn, dn) = output_names(m);
+    let p = &m.programs;
+    let cb = body(
+        &p.control,
+        &p.control_slots,
+        &lang,
+        true,
+        &names.states,
+        &cn,
+    );
+    let db = body(
+        &p.dynamics,
+        &p.dynamics_slots,
+        &lang,
+        false,
+        &names.states,
+        &dn,
+    );
+
+    let t = if m.has_time() { "t, " } else { "" };
+    let yr = if m.has_reference() { "yr, " } else { "" };
+    let control_args = format!("{t}x, {yr}p=PARAMS");
+    let dynamics_args = format!("{t}x, u, p=PARAMS");
+    let mut cdoc = control_doc(m, "x", m.has_reference().then_some("yr"));
+    cdoc[0] = format!(
+        "Return the {} control law: the input {} at state x.",
+        i.method, i.input.0
+    );
+    cdoc.push("p: parameters and gains by name (default PARAMS)".into());
+    let mut ddoc = dynamics_doc(m, "x");
+    ddoc[0] = "Return the plant model: the state derivative at state x, input u.".into();
+    ddoc.push("p: parameters by name (default PARAMS)".into());
+
+    let params = i
+        .parameters
+        .iter()
+        .map(|q| Item {
+            key: q.0.clone(),
+            value: lang.literal(q.2),
+            kind: "parameter",
+        })
+        .chain(i.gains.iter().map(|g| Item {
+            key: g.0.clone(),
+            value: lang.literal(g.2),
+            kind: "gain",
+        }))
+        .collect();
+    let mut doc = vec![format!(
+        "The {} controller of {} and its plant model.",
+        i.method, i.name
+    )];
+    if let Some(d) = &i.description {
+        doc.push(String::new());
+        doc.extend(super::wrap(d, 72, ""));
+    }
+    let ctx = Context {
+        preamble: m.preamble(),
+        doc: docstring(&doc, ""),
+        control_doc: docstring(&cdoc, "    "),
+        dynamics_doc: docstring(&ddoc, "    "),
+        n: m.n(),
+        params,
+        uses_math: uses_math(&p.control) || uses_math(&p.dynamics),
+        sign: p.control.calls(Fun::Sign) || p.dynamics.calls(Fun::Sign),
+        control_args,
+        dynamics_args,
+        control: Function {
+            doc: Vec::new(),
+            signature: String::new(),
+            unused: Vec::new(),
+            body: cb,
+        },
+        dynamics: Function {
+            doc: Vec::new(),
+            signature: String::new(),
+            unused: Vec::new(),
+            body: db,
+        },
+    };
+    let context = tera::Context::from_serialize(&ctx).expect("the Python context serialises");
+    let module = ident::sanitize(Target::Python, &i.name);
+    vec![Job {
+        template: "python/NAME.py.tera",
+        path: format!("{module}.py"),
+        context,
+    }]
+}
