@@ -1,0 +1,486 @@
+//! Hand-built systems and helpers shared by the code generation tests.
+//!
+//! The parser is not in this branch yet, so the systems are built with the `Pool`
+//! constructors. Each owns its pool; `input()` borrows it as a `CodegenInput`.
+#![allow(dead_code)]
+
+use baclns_codegen::codegen::{CodegenInput, Slot};
+use baclns_codegen::expr::{ExprId, Func, Node, Pool, SymId};
+use num_traits::ToPrimitive;
+
+/// A system with everything `CodegenInput` needs.
+pub struct System {
+    pub pool: Pool,
+    pub name: &'static str,
+    pub description: Option<&'static str>,
+    pub law_text: &'static str,
+    pub states: Vec<&'static str>,
+    pub input: &'static str,
+    pub parameters: Vec<(&'static str, f64)>,
+    pub gains: Vec<f64>,
+    pub time: bool,
+    pub reference: bool,
+    pub control: ExprId,
+    pub dynamics: Vec<ExprId>,
+    pub control_expanded: Option<ExprId>,
+}
+
+impl System {
+    pub fn sym(&self, name: &str) -> SymId {
+        self.pool
+            .lookup_symbol(name)
+            .unwrap_or_else(|| panic!("no symbol {name}"))
+    }
+
+    pub fn gain_names(&self) -> Vec<String> {
+        (1..=self.gains.len()).map(|i| format!("k{i}")).collect()
+    }
+
+    pub fn input(&self) -> CodegenInput<'_> {
+        let sym = |n: &str| self.sym(n);
+        CodegenInput {
+            pool: &self.pool,
+            name: self.name.to_string(),
+            description: self.description.map(str::to_string),
+            source_file: format!("tests/systems/{}.toml", self.name),
+            method: "backstepping".into(),
+            law_text: self.law_text.to_string(),
+            states: self
+                .states
+                .iter()
+                .map(|s| (s.to_string(), sym(s)))
+                .collect(),
+            input: (self.input.to_string(), sym(self.input)),
+            parameters: self
+                .parameters
+                .iter()
+                .map(|(n, v)| (n.to_string(), sym(n), *v))
+                .collect(),
+            gains: self
+                .gain_names()
+                .iter()
+                .zip(&self.gains)
+                .map(|(n, v)| (n.clone(), sym(n), *v))
+                .collect(),
+            time: self.time.then(|| sym("t")),
+            reference: self.reference.then(|| {
+                (0..=self.states.len())
+                    .map(|j| sym(&format!("yr{j}")))
+                    .collect()
+            }),
+            control: self.control,
+            control_expanded: self.control_expanded,
+            dynamics: self.dynamics.clone(),
+            dynamics_expanded: Vec::new(),
+        }
+    }
+
+    /// The value of every slot: `t`, states, `yr`, the input, parameters, gains.
+    pub fn slot_value(&self, slot: Slot, case: &Case) -> f64 {
+        match slot {
+            Slot::Time => case.t,
+            Slot::State(i) => case.x[i],
+            Slot::Reference(j) => case.yr[j],
+            Slot::Input => case.u,
+            Slot::Param(i) => case.params[i],
+            Slot::Gain(i) => case.params[self.parameters.len() + i],
+        }
+    }
+
+    /// Random cases (deterministic): states, reference and input in [-1, 1], parameters
+    /// and gains within ±20 % of nominal.
+    pub fn cases(&self, count: usize, seed: u64) -> Vec<Case> {
+        let mut rng = Rng(seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407));
+        let n = self.states.len();
+        (0..count)
+            .map(|_| Case {
+                t: rng.range(0.0, 10.0),
+                x: (0..n).map(|_| rng.range(-1.0, 1.0)).collect(),
+                yr: (0..=n).map(|_| rng.range(-1.0, 1.0)).collect(),
+                u: rng.range(-1.0, 1.0),
+                params: self
+                    .parameters
+                    .iter()
+                    .map(|p| p.1)
+                    .chain(self.gains.iter().copied())
+                    .map(|v| v * rng.range(0.8, 1.2))
+                    .collect(),
+            })
+            .collect()
+    }
+
+    /// The reference values of the law and the plant at `case`, by direct evaluation of
+    /// the canonical expressions (independent of the lowering).
+    pub fn reference_values(&self, case: &Case) -> (f64, Vec<f64>) {
+        let mut env: Vec<(SymId, f64)> = Vec::new();
+        if self.time {
+            env.push((self.sym("t"), case.t));
+        }
+        for (i, s) in self.states.iter().enumerate() {
+            env.push((self.sym(s), case.x[i]));
+        }
+        if self.reference {
+            for j in 0..=self.states.len() {
+                env.push((self.sym(&format!("yr{j}")), case.yr[j]));
+            }
+        }
+        env.push((self.sym(self.input), case.u));
+        for (i, p) in self.parameters.iter().enumerate() {
+            env.push((self.sym(p.0), case.params[i]));
+        }
+        for (i, g) in self.gain_names().iter().enumerate() {
+            env.push((self.sym(g), case.params[self.parameters.len() + i]));
+        }
+        let u = eval(&self.pool, self.control, &env);
+        let dx = self
+            .dynamics
+            .iter()
+            .map(|&d| eval(&self.pool, d, &env))
+            .collect();
+        (u, dx)
+    }
+}
+
+/// One evaluation point.
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub t: f64,
+    pub x: Vec<f64>,
+    pub yr: Vec<f64>,
+    pub u: f64,
+    /// Parameters in file order, then gains.
+    pub params: Vec<f64>,
+}
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        // xorshift64*
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        (x.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// Direct evaluation of a canonical expression in `f64`, children first.
+pub fn eval(pool: &Pool, root: ExprId, env: &[(SymId, f64)]) -> f64 {
+    let order = pool.reachable(&[root]);
+    let mut val: std::collections::BTreeMap<ExprId, f64> = std::collections::BTreeMap::new();
+    for id in order {
+        let v = match &pool[id] {
+            Node::Num(r) => r.to_f64().unwrap(),
+            Node::Pi => std::f64::consts::PI,
+            Node::Sym(s) => {
+                env.iter()
+                    .find(|(k, _)| k == s)
+                    .unwrap_or_else(|| panic!("unbound {}", pool.name(*s)))
+                    .1
+            }
+            Node::Add(xs) => xs.iter().map(|x| val[x]).sum(),
+            Node::Mul(xs) => xs.iter().map(|x| val[x]).product(),
+            Node::Pow(b, e) => val[b].powf(val[e]),
+            Node::Call(f, xs) => {
+                let a = val[&xs[0]];
+                match f {
+                    Func::Sin => a.sin(),
+                    Func::Cos => a.cos(),
+                    Func::Tan => a.tan(),
+                    Func::Asin => a.asin(),
+                    Func::Acos => a.acos(),
+                    Func::Atan => a.atan(),
+                    Func::Sinh => a.sinh(),
+                    Func::Cosh => a.cosh(),
+                    Func::Tanh => a.tanh(),
+                    Func::Exp => a.exp(),
+                    Func::Log => a.ln(),
+                    Func::Abs => a.abs(),
+                    Func::Sign => {
+                        if a > 0.0 {
+                            1.0
+                        } else if a < 0.0 {
+                            -1.0
+                        } else {
+                            a
+                        }
+                    }
+                    Func::Atan2 => a.atan2(val[&xs[1]]),
+                    Func::Min => a.min(val[&xs[1]]),
+                    Func::Max => a.max(val[&xs[1]]),
+                }
+            }
+        };
+        val.insert(id, v);
+    }
+    val[&root]
+}
+
+/// Whether `a` and `b` agree to `tol`, relative to the larger magnitude (and to 1, so
+/// values near zero compare absolutely).
+pub fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a.is_nan() && b.is_nan()) || (a - b).abs() <= tol * a.abs().max(b.abs()).max(1.0)
+}
+
+/// The pendulum of the spec: states theta, omega; input tau; parameters m, l, b, g.
+pub fn pendulum() -> System {
+    let mut p = Pool::new();
+    let (theta, omega, tau) = (p.var("theta"), p.var("omega"), p.var("tau"));
+    let (m, l, b, g) = (p.var("m"), p.var("l"), p.var("b"), p.var("g"));
+    let (k1, k2) = (p.var("k1"), p.var("k2"));
+    // u = b*omega + m*g*l*sin(theta) - m*l^2*((1 + k1*k2)*theta + (k1 + k2)*omega)
+    let sin_theta = p.call(Func::Sin, &[theta]);
+    let bo = p.mul(&[b, omega]);
+    let mgl_sin = p.mul(&[m, g, l, sin_theta]);
+    let one = p.one();
+    let k1k2 = p.mul(&[k1, k2]);
+    let c1 = p.add(&[one, k1k2]);
+    let c1t = p.mul(&[c1, theta]);
+    let c2 = p.add(&[k1, k2]);
+    let c2o = p.mul(&[c2, omega]);
+    let inner = p.add(&[c1t, c2o]);
+    let l2 = p.powi(l, 2);
+    let ml2 = p.mul(&[m, l2]);
+    let fb = p.mul(&[ml2, inner]);
+    let fbn = p.neg(fb);
+    let control = p.add(&[bo, mgl_sin, fbn]);
+    // omega' = (tau - b*omega - m*g*l*sin(theta)) / (m*l^2)
+    let bon = p.neg(bo);
+    let mgln = p.neg(mgl_sin);
+    let num = p.add(&[tau, bon, mgln]);
+    let acc = p.div(num, ml2);
+    let _t = p.symbol("t");
+    System {
+        pool: p,
+        name: "pendulum",
+        description: Some("Simple pendulum with viscous damping, torque at the pivot"),
+        law_text: "tau = b*omega + m*g*l*sin(theta) - m*l^2*((1 + k1*k2)*theta + (k1 + k2)*omega)",
+        states: vec!["theta", "omega"],
+        input: "tau",
+        parameters: vec![("m", 1.0), ("l", 1.0), ("b", 0.1), ("g", 9.81)],
+        gains: vec![2.0, 3.0],
+        time: false,
+        reference: false,
+        control,
+        dynamics: vec![omega, acc],
+        control_expanded: None,
+    }
+}
+
+/// A time-varying third-order chain tracking an external reference:
+/// x1' = x2, x2' = x3, x3' = a*x1 - b*x2 - c*x3 - x1^2 - x2^2 + (2 + sin(t))*u.
+pub fn tracking() -> System {
+    let mut p = Pool::new();
+    let (x1, x2, x3, u) = (p.var("x1"), p.var("x2"), p.var("x3"), p.var("u"));
+    let (a, b, c) = (p.var("a"), p.var("b"), p.var("c"));
+    let (k1, k2, k3) = (p.var("k1"), p.var("k2"), p.var("k3"));
+    let t = p.var("t");
+    let yr: Vec<ExprId> = (0..=3).map(|j| p.var(&format!("yr{j}"))).collect();
+    let ax1 = p.mul(&[a, x1]);
+    let bx2 = p.mul(&[b, x2]);
+    let cx3 = p.mul(&[c, x3]);
+    let x1s = p.powi(x1, 2);
+    let x2s = p.powi(x2, 2);
+    let nb = p.neg(bx2);
+    let nc = p.neg(cx3);
+    let n1 = p.neg(x1s);
+    let n2 = p.neg(x2s);
+    let f = p.add(&[ax1, nb, nc, n1, n2]);
+    let sin_t = p.call(Func::Sin, &[t]);
+    let two = p.int(2);
+    let gt = p.add(&[two, sin_t]);
+    let gu = p.mul(&[gt, u]);
+    let x3dot = p.add(&[f, gu]);
+    // u = (yr3 - f - (k1+k2+k3)*e3 - (k1*k2 + k2*k3 + k1*k3)*e2 - k1*k2*k3*e1) / (2 + sin(t))
+    let e1 = p.sub(x1, yr[0]);
+    let e2 = p.sub(x2, yr[1]);
+    let e3 = p.sub(x3, yr[2]);
+    let s1 = p.add(&[k1, k2, k3]);
+    let k12 = p.mul(&[k1, k2]);
+    let k23 = p.mul(&[k2, k3]);
+    let k13 = p.mul(&[k1, k3]);
+    let s2 = p.add(&[k12, k23, k13]);
+    let s3 = p.mul(&[k1, k2, k3]);
+    let t3 = p.mul(&[s1, e3]);
+    let t2 = p.mul(&[s2, e2]);
+    let t1 = p.mul(&[s3, e1]);
+    let nf = p.neg(f);
+    let nt3 = p.neg(t3);
+    let nt2 = p.neg(t2);
+    let nt1 = p.neg(t1);
+    let v = p.add(&[yr[3], nf, nt3, nt2, nt1]);
+    let control = p.div(v, gt);
+    System {
+        pool: p,
+        name: "jerk_tracking",
+        description: None,
+        law_text: "u = (yr3 - (a*x1 - b*x2 - c*x3 - x1^2 - x2^2) - (k1 + k2 + k3)*(x3 - yr2) - (k1*k2 + k2*k3 + k1*k3)*(x2 - yr1) - k1*k2*k3*(x1 - yr0))/(2 + sin(t))",
+        states: vec!["x1", "x2", "x3"],
+        input: "u",
+        parameters: vec![("a", 1.0), ("b", 2.7), ("c", 1.2)],
+        gains: vec![4.0, 4.0, 4.0],
+        time: true,
+        reference: true,
+        control,
+        dynamics: vec![x2, x3, x3dot],
+        control_expanded: None,
+    }
+}
+
+/// Every function, power form and constant, over names that are keywords somewhere:
+/// state `type` (Rust), parameters `lambda` (Python), `end` (MATLAB), `int` (C).
+pub fn coverage() -> System {
+    let mut p = Pool::new();
+    let (x1, ty, u) = (p.var("x1"), p.var("type"), p.var("u"));
+    let (a, lambda, end, int) = (p.var("a"), p.var("lambda"), p.var("end"), p.var("int"));
+    let (k1, k2) = (p.var("k1"), p.var("k2"));
+    let one = p.one();
+    let two = p.int(2);
+    let x1s = p.powi(x1, 2);
+    let tys = p.powi(ty, 2);
+    let one_x1s = p.add(&[one, x1s]);
+    let one_tys = p.add(&[one, tys]);
+    let mut terms = Vec::new();
+    // -int*x1^3
+    let x13 = p.powi(x1, 3);
+    let t = p.mul(&[int, x13]);
+    terms.push(p.neg(t));
+    // lambda*sin(type)/(1 + x1^2)
+    let s = p.call(Func::Sin, &[ty]);
+    let t = p.mul(&[lambda, s]);
+    terms.push(p.div(t, one_x1s));
+    // pi*cos(x1)*end
+    let pi = p.pi();
+    let c = p.call(Func::Cos, &[x1]);
+    terms.push(p.mul(&[pi, c, end]));
+    // -sqrt(1 + type^2)
+    let sq = p.sqrt(one_tys);
+    terms.push(p.neg(sq));
+    // exp(-x1^2)*atan(type)
+    let nx1s = p.neg(x1s);
+    let ex = p.call(Func::Exp, &[nx1s]);
+    let at = p.call(Func::Atan, &[ty]);
+    terms.push(p.mul(&[ex, at]));
+    // log(1 + x1^2)/3
+    let lg = p.call(Func::Log, &[one_x1s]);
+    let third = p.frac(1, 3);
+    terms.push(p.mul(&[third, lg]));
+    // abs(x1)*sign(type)
+    let ab = p.call(Func::Abs, &[x1]);
+    let sg = p.call(Func::Sign, &[ty]);
+    terms.push(p.mul(&[ab, sg]));
+    // min(x1, type) - max(x1, 2*type)
+    terms.push(p.call(Func::Min, &[x1, ty]));
+    let t2 = p.mul(&[two, ty]);
+    let mx = p.call(Func::Max, &[x1, t2]);
+    terms.push(p.neg(mx));
+    // atan2(x1, type)
+    terms.push(p.call(Func::Atan2, &[x1, ty]));
+    // asin(tanh(x1)) + acos(tanh(type))
+    let th1 = p.call(Func::Tanh, &[x1]);
+    terms.push(p.call(Func::Asin, &[th1]));
+    let th2 = p.call(Func::Tanh, &[ty]);
+    terms.push(p.call(Func::Acos, &[th2]));
+    // tan(x1/4)
+    let q = p.frac(1, 4);
+    let x14 = p.mul(&[q, x1]);
+    terms.push(p.call(Func::Tan, &[x14]));
+    // sinh(x1/2)*cosh(type/3)
+    let h = p.frac(1, 2);
+    let x12 = p.mul(&[h, x1]);
+    let sh = p.call(Func::Sinh, &[x12]);
+    let ty3 = p.mul(&[third, ty]);
+    let ch = p.call(Func::Cosh, &[ty3]);
+    terms.push(p.mul(&[sh, ch]));
+    // (1 + x1^2)^(1/3), (2 + type^2)^(-1/2), (1 + x1^2)^(3/2), (1 + type^2)^-3
+    terms.push(p.pow(one_x1s, third));
+    let two_tys = p.add(&[two, tys]);
+    let mh = p.frac(-1, 2);
+    terms.push(p.pow(two_tys, mh));
+    let th = p.frac(3, 2);
+    terms.push(p.pow(one_x1s, th));
+    let m3 = p.int(-3);
+    let inv3 = p.pow(one_tys, m3);
+    terms.push(p.mul(&[a, inv3]));
+    // e*x1, x1^20/(1 + type^20)
+    let e = p.e();
+    terms.push(p.mul(&[e, x1]));
+    let x20 = p.powi(x1, 20);
+    let ty20 = p.powi(ty, 20);
+    let d20 = p.add(&[one, ty20]);
+    terms.push(p.div(x20, d20));
+    // pow(2, type), -x1 - type (a sum of negative terms inside a product)
+    let pw = p.pow(two, ty);
+    terms.push(pw);
+    let nx1 = p.neg(x1);
+    let nty = p.neg(ty);
+    let negsum = p.add(&[nx1, nty]);
+    let cx = p.call(Func::Cos, &[x1]);
+    terms.push(p.mul(&[negsum, cx]));
+    // -k1*x1 - k2*type
+    let t = p.mul(&[k1, x1]);
+    terms.push(p.neg(t));
+    let t = p.mul(&[k2, ty]);
+    terms.push(p.neg(t));
+    let control = p.add(&terms);
+    // x1' = type - a*x1^2 ; type' = u*(1 + sin(x1)/2) - lambda*type
+    let ax = p.mul(&[a, x1s]);
+    let nax = p.neg(ax);
+    let d1 = p.add(&[ty, nax]);
+    let s1 = p.call(Func::Sin, &[x1]);
+    let hs = p.mul(&[h, s1]);
+    let g = p.add(&[one, hs]);
+    let gu = p.mul(&[u, g]);
+    let lt = p.mul(&[lambda, ty]);
+    let nlt = p.neg(lt);
+    let d2 = p.add(&[gu, nlt]);
+    System {
+        pool: p,
+        name: "coverage",
+        description: Some(
+            "Every function of the grammar, over names that are keywords in some target",
+        ),
+        law_text: "u = (a law using every function of the grammar)",
+        states: vec!["x1", "type"],
+        input: "u",
+        parameters: vec![("a", 0.5), ("lambda", 2.0), ("end", 0.3), ("int", 1.5)],
+        gains: vec![1.0, 2.0],
+        time: false,
+        reference: false,
+        control,
+        dynamics: vec![d1, d2],
+        control_expanded: None,
+    }
+}
+
+/// Whether a tool can be run; when it cannot, prints a skip reason, or panics when
+/// `BACLNS_REQUIRE_ALL_TOOLS=1`.
+pub fn have_tool(program: &str, args: &[&str], test: &str) -> bool {
+    let ok = std::process::Command::new(program)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if !ok {
+        skip(test, &format!("`{program}` is not available"));
+    }
+    ok
+}
+
+/// Prints a skip reason, or panics when `BACLNS_REQUIRE_ALL_TOOLS=1`.
+pub fn skip(test: &str, reason: &str) {
+    if std::env::var("BACLNS_REQUIRE_ALL_TOOLS").is_ok_and(|v| v == "1") {
+        panic!("{test}: {reason}, and BACLNS_REQUIRE_ALL_TOOLS=1");
+    }
+    eprintln!("SKIPPED {test}: {reason}");
+}
