@@ -1,0 +1,919 @@
+//! The generated code compiles and runs with the real tools, and computes what the
+//! lowered program and the canonical expressions compute.
+//!
+//! For each hand-built system (pendulum; a time-varying chain with an external
+//! reference; a system using every function over keyword-like names) and each target,
+//! a small harness in the target language reads 128 random cases, calls the generated
+//! `control` and `dynamics`, and prints the results, which must agree with the
+//! [`Tape`](baclns_codegen::codegen::lower::Tape) and with direct evaluation of the
+//! canonical expressions to a relative 1e-12 (1e-5 for `f32`).
+//!
+//! A missing tool skips its test with a printed reason; with `BACLNS_REQUIRE_ALL_TOOLS=1`
+//! it fails instead. `BACLNS_TEST_NO_COMPILE=1` skips every test here.
+
+mod codegen_support;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use baclns_codegen::codegen::ident::Namer;
+use baclns_codegen::codegen::{generate, lower_input, write, Float, Options, Target};
+use codegen_support::{close, coverage, have_tool, pendulum, skip, tracking, Case, System};
+
+const CASES: usize = 128;
+const C_FLAGS: &[&str] = &[
+    "-std=c99",
+    "-Wall",
+    "-Wextra",
+    "-Wpedantic",
+    "-Wconversion",
+    "-Wshadow",
+    "-Werror",
+];
+
+fn systems() -> Vec<System> {
+    vec![pendulum(), tracking(), coverage()]
+}
+
+fn no_compile(test: &str) -> bool {
+    if std::env::var_os("BACLNS_TEST_NO_COMPILE").is_some() {
+        eprintln!("SKIPPED {test}: BACLNS_TEST_NO_COMPILE is set");
+        return true;
+    }
+    false
+}
+
+/// A fresh work folder for one test and system.
+fn workdir(test: &str, sys: &System) -> PathBuf {
+    let dir = std::env::temp_dir()
+        .join(format!("baclns-compile-{}", std::process::id()))
+        .join(format!("{test}-{}", sys.name));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn gen_into(sys: &System, target: Target, opts: &Options, dir: &Path) {
+    let files = generate(&sys.input(), target, opts).unwrap();
+    write::write_files(dir, &files).unwrap();
+}
+
+/// Runs a command in `dir`, panicking with its output when it fails; returns stdout.
+fn run(dir: &Path, program: &str, args: &[&str]) -> String {
+    let out = Command::new(program)
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {program}: {e}"));
+    assert!(
+        out.status.success(),
+        "`{program} {}` failed in {}:\n{}\n{}",
+        args.join(" "),
+        dir.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The case columns: t, x[n], yr[n+1], u, parameters, gains.
+struct Layout {
+    n: usize,
+    np: usize,
+}
+
+impl Layout {
+    fn of(sys: &System) -> Layout {
+        Layout {
+            n: sys.states.len(),
+            np: sys.parameters.len(),
+        }
+    }
+    fn x(&self, i: usize) -> usize {
+        1 + i
+    }
+    fn yr(&self, j: usize) -> usize {
+        1 + self.n + j
+    }
+    fn u(&self) -> usize {
+        2 + 2 * self.n
+    }
+    fn param(&self, k: usize) -> usize {
+        3 + 2 * self.n + k
+    }
+    fn cols(&self) -> usize {
+        3 + 2 * self.n + self.np + self.n
+    }
+}
+
+fn write_cases(dir: &Path, cases: &[Case]) {
+    let mut s = String::new();
+    for c in cases {
+        let mut v = vec![c.t];
+        v.extend(&c.x);
+        v.extend(&c.yr);
+        v.push(c.u);
+        v.extend(&c.params);
+        let line: Vec<String> = v.iter().map(|x| format!("{x:?}")).collect();
+        writeln!(s, "{}", line.join(" ")).unwrap();
+    }
+    std::fs::write(dir.join("cases.txt"), s).unwrap();
+}
+
+/// `[u, dx...]` per case from the tape and from direct evaluation.
+fn expected(sys: &System, cases: &[Case]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let progs = lower_input(&sys.input()).unwrap();
+    let (ct, dt) = (progs.control.tape(), progs.dynamics.tape());
+    let mut cregs = vec![0.0; ct.n_regs()];
+    let mut dregs = vec![0.0; dt.n_regs()];
+    let mut tape = Vec::new();
+    let mut direct = Vec::new();
+    for case in cases {
+        let cin: Vec<f64> = progs
+            .control_slots
+            .iter()
+            .map(|s| sys.slot_value(*s, case))
+            .collect();
+        let din: Vec<f64> = progs
+            .dynamics_slots
+            .iter()
+            .map(|s| sys.slot_value(*s, case))
+            .collect();
+        let mut u = [0.0];
+        let mut dx = vec![0.0; sys.states.len()];
+        ct.eval(&cin, &mut cregs, &mut u);
+        dt.eval(&din, &mut dregs, &mut dx);
+        let mut row = vec![u[0]];
+        row.extend(dx);
+        tape.push(row);
+        let (ru, rdx) = sys.reference_values(case);
+        let mut row = vec![ru];
+        row.extend(rdx);
+        direct.push(row);
+    }
+    (tape, direct)
+}
+
+fn parse(out: &str) -> Vec<Vec<f64>> {
+    out.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split_whitespace()
+                .map(|s| {
+                    s.parse::<f64>()
+                        .unwrap_or_else(|_| panic!("bad number {s}"))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Checks a harness's output against the tape and direct evaluation.
+fn check(sys: &System, label: &str, out: &str, cases: &[Case], tol: f64) {
+    let got = parse(out);
+    let (tape, direct) = expected(sys, cases);
+    assert_eq!(
+        got.len(),
+        cases.len(),
+        "{label} {}: {} result lines for {} cases",
+        sys.name,
+        got.len(),
+        cases.len()
+    );
+    for (k, row) in got.iter().enumerate() {
+        assert_eq!(
+            row.len(),
+            sys.states.len() + 1,
+            "{label} {}: line {k}",
+            sys.name
+        );
+        for (j, v) in row.iter().enumerate() {
+            let what = if j == 0 {
+                "control".to_string()
+            } else {
+                format!("dynamics[{}]", j - 1)
+            };
+            assert!(
+                close(*v, tape[k][j], tol),
+                "{label} {}: {what} = {v}, tape {} at {:?}",
+                sys.name,
+                tape[k][j],
+                cases[k]
+            );
+            assert!(
+                close(*v, direct[k][j], tol),
+                "{label} {}: {what} = {v}, direct evaluation {} at {:?}",
+                sys.name,
+                direct[k][j],
+                cases[k]
+            );
+        }
+    }
+}
+
+/// The names the generator gives states, parameters and gains in `target`.
+fn names(sys: &System, target: Target) -> (Vec<String>, Vec<String>) {
+    let mut n = Namer::new(target);
+    let _states: Vec<String> = sys.states.iter().map(|s| n.name(s)).collect();
+    let params: Vec<String> = sys.parameters.iter().map(|p| n.name(p.0)).collect();
+    let gains: Vec<String> = sys.gain_names().iter().map(|g| n.name(g)).collect();
+    (params, gains)
+}
+
+fn fields(sys: &System, target: Target) -> Vec<String> {
+    let (p, g) = names(sys, target);
+    p.into_iter().chain(g).collect()
+}
+
+// ----- C ----------------------------------------------------------------------------------
+
+fn c_harness(sys: &System, include: &str, ty: &str) -> String {
+    let l = Layout::of(sys);
+    let name = sys.name;
+    let upper = name.to_uppercase();
+    let mut s = format!("#include <stdio.h>\n#include \"{include}\"\n\nint main(void) {{\n");
+    writeln!(s, "    FILE *in = fopen(\"cases.txt\", \"r\");\n    double v[{}];\n    if (in == NULL) {{\n        return 1;\n    }}", l.cols()).unwrap();
+    s.push_str("    for (;;) {\n");
+    writeln!(s, "        for (int i = 0; i < {}; i++) {{\n            if (fscanf(in, \"%lf\", &v[i]) != 1) {{\n                fclose(in);\n                return 0;\n            }}\n        }}", l.cols()).unwrap();
+    writeln!(s, "        {ty} x[{upper}_N];\n        {ty} dx[{upper}_N];").unwrap();
+    writeln!(s, "        for (int i = 0; i < {upper}_N; i++) {{\n            x[i] = ({ty})v[{} + i];\n        }}", l.x(0)).unwrap();
+    if sys.reference {
+        writeln!(s, "        {ty} yr[{upper}_N + 1];").unwrap();
+        writeln!(s, "        for (int i = 0; i < {upper}_N + 1; i++) {{\n            yr[i] = ({ty})v[{} + i];\n        }}", l.yr(0)).unwrap();
+    }
+    writeln!(s, "        {name}_params_t p = {upper}_PARAMS_DEFAULT;").unwrap();
+    for (k, f) in fields(sys, Target::C).iter().enumerate() {
+        writeln!(s, "        p.{f} = ({ty})v[{}];", l.param(k)).unwrap();
+    }
+    let t = if sys.time {
+        format!("({ty})v[0], ")
+    } else {
+        String::new()
+    };
+    let yr = if sys.reference { "yr, " } else { "" };
+    writeln!(s, "        const {ty} u = {name}_control({t}x, {yr}&p);").unwrap();
+    writeln!(
+        s,
+        "        {name}_dynamics({t}x, ({ty})v[{}], &p, dx);",
+        l.u()
+    )
+    .unwrap();
+    s.push_str("        printf(\"%.17g\", (double)u);\n");
+    writeln!(s, "        for (int i = 0; i < {upper}_N; i++) {{\n            printf(\" %.17g\", (double)dx[i]);\n        }}").unwrap();
+    s.push_str("        printf(\"\\n\");\n    }\n}\n");
+    s
+}
+
+fn c_run(test: &str, float: Float, single: bool) {
+    if no_compile(test) || !have_tool("gcc", &["--version"], test) {
+        return;
+    }
+    let (ty, tol) = match float {
+        Float::F64 => ("double", 1e-12),
+        Float::F32 => ("float", 1e-5),
+    };
+    for sys in systems() {
+        let dir = workdir(test, &sys);
+        let opts = Options {
+            float,
+            single_file: single,
+            ..Default::default()
+        };
+        gen_into(&sys, Target::C, &opts, &dir);
+        let header = format!("{}.h", sys.name);
+        std::fs::write(dir.join("harness.c"), c_harness(&sys, &header, ty)).unwrap();
+        let mut args: Vec<&str> = C_FLAGS.to_vec();
+        if float == Float::F32 {
+            args.push("-Wdouble-promotion");
+        }
+        args.extend(["-O2", "-o", "harness", "harness.c"]);
+        let c_file = format!("{}.c", sys.name);
+        if !single {
+            args.push(&c_file);
+        }
+        args.push("-lm");
+        run(&dir, "gcc", &args);
+        let cases = sys.cases(CASES, 11);
+        write_cases(&dir, &cases);
+        let out = run(&dir, dir.join("harness").to_str().unwrap(), &[]);
+        check(&sys, test, &out, &cases, tol);
+    }
+}
+
+#[test]
+fn c_f64_file_set_compiles_and_agrees() {
+    c_run("c_f64_file_set", Float::F64, false);
+}
+
+#[test]
+fn c_f64_single_header_compiles_and_agrees() {
+    c_run("c_f64_single_header", Float::F64, true);
+}
+
+#[test]
+fn c_f32_file_set_compiles_and_agrees() {
+    c_run("c_f32_file_set", Float::F32, false);
+}
+
+#[test]
+fn c_f32_single_header_compiles_and_agrees() {
+    c_run("c_f32_single_header", Float::F32, true);
+}
+
+#[test]
+fn c_f32_compiles_for_cortex_m4_without_double_math() {
+    let test = "c_f32_cortex_m4";
+    if no_compile(test) || !have_tool("arm-none-eabi-gcc", &["--version"], test) {
+        return;
+    }
+    let arm: &[&str] = &[
+        "-mcpu=cortex-m4",
+        "-mthumb",
+        "-mfloat-abi=hard",
+        "-mfpu=fpv4-sp-d16",
+        "-O2",
+        "-c",
+    ];
+    for sys in systems() {
+        for single in [false, true] {
+            let dir = workdir(&format!("{test}-{single}"), &sys);
+            let opts = Options {
+                float: Float::F32,
+                single_file: single,
+                ..Default::default()
+            };
+            gen_into(&sys, Target::C, &opts, &dir);
+            let src = if single {
+                // Instantiate the static inline functions.
+                let n = sys.name;
+                let upper = n.to_uppercase();
+                let t = if sys.time { "0.5f, " } else { "" };
+                let yr = if sys.reference {
+                    format!("const float yr[{upper}_N + 1] = {{0.0f}};\n    ")
+                } else {
+                    String::new()
+                };
+                let yra = if sys.reference { "yr, " } else { "" };
+                let use_c = format!(
+                    "#include \"{n}.h\"\n\nfloat use(const float x[{upper}_N], float dx[{upper}_N]);\n\nfloat use(const float x[{upper}_N], float dx[{upper}_N]) {{\n    {yr}{n}_dynamics({t}x, 0.25f, &{upper}_PARAMS_DEFAULT, dx);\n    return {n}_control({t}x, {yra}&{upper}_PARAMS_DEFAULT);\n}}\n"
+                );
+                std::fs::write(dir.join("use.c"), use_c).unwrap();
+                "use.c".to_string()
+            } else {
+                format!("{}.c", sys.name)
+            };
+            let mut args: Vec<&str> = C_FLAGS.to_vec();
+            args.push("-Wdouble-promotion");
+            args.extend(arm);
+            args.extend(["-o", "out.o", &src]);
+            run(&dir, "arm-none-eabi-gcc", &args);
+            if have_tool("arm-none-eabi-nm", &["--version"], test) {
+                let syms = run(&dir, "arm-none-eabi-nm", &["-u", "out.o"]);
+                for line in syms.lines() {
+                    let s = line.split_whitespace().last().unwrap_or("");
+                    assert!(
+                        !s.starts_with("__aeabi_d"),
+                        "{}: double-precision helper {s} in f32 code",
+                        sys.name
+                    );
+                    let double_math = [
+                        "sin", "cos", "tan", "exp", "log", "pow", "sqrt", "atan2", "fabs", "fmin",
+                        "fmax",
+                    ];
+                    assert!(
+                        !double_math.contains(&s),
+                        "{}: double-precision call {s} in f32 code",
+                        sys.name
+                    );
+                }
+            }
+        }
+    }
+}
+
+// ----- Rust -------------------------------------------------------------------------------
+
+fn rust_harness(sys: &System, ty: &str) -> String {
+    let l = Layout::of(sys);
+    let module = baclns_codegen::codegen::ident::sanitize(Target::Rust, sys.name);
+    let mut s = format!("#[path = \"generated.rs\"]\nmod generated;\nuse generated::{module} as sys;\n\nfn main() {{\n");
+    s.push_str("    let text = std::fs::read_to_string(\"cases.txt\").unwrap();\n    for line in text.lines() {\n");
+    s.push_str("        let v: Vec<f64> = line.split_whitespace().map(|s| s.parse().unwrap()).collect();\n");
+    writeln!(
+        s,
+        "        let x: [{ty}; sys::N] = std::array::from_fn(|i| v[{} + i] as {ty});",
+        l.x(0)
+    )
+    .unwrap();
+    if sys.reference {
+        writeln!(
+            s,
+            "        let yr: [{ty}; sys::N + 1] = std::array::from_fn(|i| v[{} + i] as {ty});",
+            l.yr(0)
+        )
+        .unwrap();
+    }
+    s.push_str("        assert_eq!(sys::Params::default(), sys::Params::NOMINAL);\n");
+    s.push_str("        let p = sys::Params {\n");
+    for (k, f) in fields(sys, Target::Rust).iter().enumerate() {
+        writeln!(s, "            {f}: v[{}] as {ty},", l.param(k)).unwrap();
+    }
+    s.push_str("        };\n");
+    let t = if sys.time {
+        format!("v[0] as {ty}, ")
+    } else {
+        String::new()
+    };
+    let yr = if sys.reference { "&yr, " } else { "" };
+    writeln!(s, "        let u = sys::control({t}&x, {yr}&p);").unwrap();
+    writeln!(
+        s,
+        "        let dx = sys::dynamics({t}&x, v[{}] as {ty}, &p);",
+        l.u()
+    )
+    .unwrap();
+    s.push_str("        let mut out = format!(\"{:?}\", u as f64);\n        for d in dx {\n            out.push_str(&format!(\" {:?}\", d as f64));\n        }\n        println!(\"{out}\");\n    }\n}\n");
+    s
+}
+
+/// The `libm` rlib this test binary was built with (a dev-dependency).
+fn libm_rlib() -> Option<PathBuf> {
+    let deps = std::env::current_exe().ok()?.parent()?.to_path_buf();
+    let mut found: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(&deps)
+        .ok()?
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            let n = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            n.starts_with("liblibm-") && n.ends_with(".rlib")
+        })
+        .filter_map(|p| Some((p.metadata().ok()?.modified().ok()?, p)))
+        .collect();
+    found.sort();
+    found.pop().map(|(_, p)| p)
+}
+
+fn rust_run(test: &str, float: Float, no_std: bool) {
+    if no_compile(test) || !have_tool("rustc", &["--version"], test) {
+        return;
+    }
+    let libm = if no_std {
+        match libm_rlib() {
+            Some(p) => Some(p),
+            None => {
+                skip(
+                    test,
+                    "the libm rlib of the dev-dependency was not found next to the test binary",
+                );
+                return;
+            }
+        }
+    } else {
+        None
+    };
+    let (ty, tol) = match float {
+        Float::F64 => ("f64", 1e-12),
+        Float::F32 => ("f32", 1e-5),
+    };
+    for sys in systems() {
+        let dir = workdir(test, &sys);
+        let opts = Options {
+            float,
+            no_std,
+            ..Default::default()
+        };
+        let files = generate(&sys.input(), Target::Rust, &opts).unwrap();
+        assert_eq!(files.len(), 1);
+        std::fs::write(dir.join("generated.rs"), &files[0].contents).unwrap();
+        std::fs::write(dir.join("harness.rs"), rust_harness(&sys, ty)).unwrap();
+        let mut args = vec!["--edition", "2021", "-O", "-o", "harness", "harness.rs"];
+        let extern_arg;
+        let deps_arg;
+        if let Some(libm) = &libm {
+            extern_arg = format!("libm={}", libm.display());
+            deps_arg = format!("dependency={}", libm.parent().unwrap().display());
+            args.extend(["--extern", &extern_arg, "-L", &deps_arg]);
+        }
+        run(&dir, "rustc", &args);
+        let cases = sys.cases(CASES, 13);
+        write_cases(&dir, &cases);
+        let out = run(&dir, dir.join("harness").to_str().unwrap(), &[]);
+        check(&sys, test, &out, &cases, tol);
+    }
+}
+
+#[test]
+fn rust_f64_compiles_and_agrees() {
+    rust_run("rust_f64", Float::F64, false);
+}
+
+#[test]
+fn rust_f32_compiles_and_agrees() {
+    rust_run("rust_f32", Float::F32, false);
+}
+
+#[test]
+fn rust_no_std_libm_compiles_and_agrees() {
+    rust_run("rust_no_std_f64", Float::F64, true);
+    rust_run("rust_no_std_f32", Float::F32, true);
+}
+
+#[test]
+fn rust_output_is_rustfmt_and_clippy_clean() {
+    let test = "rust_fmt_clippy";
+    if no_compile(test)
+        || !have_tool("rustfmt", &["--version"], test)
+        || !have_tool("clippy-driver", &["--version"], test)
+    {
+        return;
+    }
+    let libm = libm_rlib();
+    for sys in systems() {
+        for (float, no_std) in [
+            (Float::F64, false),
+            (Float::F32, false),
+            (Float::F64, true),
+            (Float::F32, true),
+        ] {
+            if no_std && libm.is_none() {
+                skip(
+                    test,
+                    "the libm rlib of the dev-dependency was not found next to the test binary",
+                );
+                continue;
+            }
+            let dir = workdir(&format!("{test}-{float:?}-{no_std}"), &sys);
+            let opts = Options {
+                float,
+                no_std,
+                ..Default::default()
+            };
+            let files = generate(&sys.input(), Target::Rust, &opts).unwrap();
+            std::fs::write(dir.join("generated.rs"), &files[0].contents).unwrap();
+            run(
+                &dir,
+                "rustfmt",
+                &["--edition", "2021", "--check", "generated.rs"],
+            );
+            let attr = if no_std { "#![no_std]\n" } else { "" };
+            let lib = format!("{attr}//! Generated code under test.\n\n/// The generated file.\n#[path = \"generated.rs\"]\npub mod generated;\n");
+            std::fs::write(dir.join("lib.rs"), lib).unwrap();
+            let mut args = vec![
+                "--edition",
+                "2021",
+                "--crate-type",
+                "lib",
+                "--crate-name",
+                "generated_test",
+                "--emit=metadata",
+                "-D",
+                "warnings",
+                "-W",
+                "missing_docs",
+                "lib.rs",
+            ];
+            let extern_arg;
+            let deps_arg;
+            if no_std {
+                let libm = libm.as_ref().unwrap();
+                extern_arg = format!("libm={}", libm.display());
+                deps_arg = format!("dependency={}", libm.parent().unwrap().display());
+                args.extend(["--extern", &extern_arg, "-L", &deps_arg]);
+            }
+            run(&dir, "clippy-driver", &args);
+        }
+    }
+}
+
+// ----- Python -----------------------------------------------------------------------------
+
+fn python_harness(sys: &System) -> String {
+    let l = Layout::of(sys);
+    let module = baclns_codegen::codegen::ident::sanitize(Target::Python, sys.name);
+    let keys: Vec<String> = sys
+        .parameters
+        .iter()
+        .map(|p| p.0.to_string())
+        .chain(sys.gain_names())
+        .collect();
+    let mut s = format!("import sys\nsys.path.insert(0, \".\")\nimport {module} as m\n\n");
+    writeln!(s, "keys = {keys:?}").unwrap();
+    s.push_str("assert list(m.PARAMS) == keys\n");
+    s.push_str("for line in open(\"cases.txt\"):\n    v = [float(s) for s in line.split()]\n    p = dict(m.PARAMS)\n");
+    writeln!(
+        s,
+        "    for i, k in enumerate(keys):\n        p[k] = v[{} + i]",
+        l.param(0)
+    )
+    .unwrap();
+    writeln!(s, "    x = v[{}:{}]", l.x(0), l.x(0) + l.n).unwrap();
+    let mut cargs = Vec::new();
+    let mut dargs = Vec::new();
+    if sys.time {
+        cargs.push("v[0]".to_string());
+        dargs.push("v[0]".to_string());
+    }
+    cargs.push("x".into());
+    dargs.push("x".into());
+    if sys.reference {
+        cargs.push(format!("v[{}:{}]", l.yr(0), l.yr(0) + l.n + 1));
+    }
+    dargs.push(format!("v[{}]", l.u()));
+    cargs.push("p".into());
+    dargs.push("p".into());
+    writeln!(
+        s,
+        "    u = m.control({})\n    dx = m.dynamics({})",
+        cargs.join(", "),
+        dargs.join(", ")
+    )
+    .unwrap();
+    s.push_str("    assert isinstance(dx, list) and len(dx) == m.N\n");
+    s.push_str("    print(\" \".join(repr(float(z)) for z in [u] + dx))\n");
+    s
+}
+
+#[test]
+fn python_runs_and_agrees() {
+    let test = "python";
+    if no_compile(test) || !have_tool("python3", &["--version"], test) {
+        return;
+    }
+    for sys in systems() {
+        let dir = workdir(test, &sys);
+        gen_into(&sys, Target::Python, &Options::default(), &dir);
+        std::fs::write(dir.join("harness.py"), python_harness(&sys)).unwrap();
+        let cases = sys.cases(CASES, 17);
+        write_cases(&dir, &cases);
+        let out = run(&dir, "python3", &["harness.py"]);
+        check(&sys, test, &out, &cases, 1e-12);
+    }
+}
+
+/// Counts the operations of `control` and `dynamics` with Python's own parser and
+/// compares them with the "Total ops" comment of each function.
+const OP_COUNTER: &str = r##"
+import ast, re, sys
+src = open(sys.argv[1]).read()
+for fn in ast.parse(src).body:
+    if not isinstance(fn, ast.FunctionDef) or fn.name not in ("control", "dynamics"):
+        continue
+    c = {"add_sub": 0, "mul": 0, "div": 0, "calls": 0}
+    for node in ast.walk(fn):
+        if isinstance(node, ast.BinOp):
+            if isinstance(node.op, (ast.Add, ast.Sub)):
+                c["add_sub"] += 1
+            elif isinstance(node.op, ast.Mult):
+                if not isinstance(node.left, ast.List):
+                    c["mul"] += 1
+            elif isinstance(node.op, ast.Div):
+                c["div"] += 1
+            else:
+                raise SystemExit("unexpected operator in " + fn.name)
+        elif isinstance(node, ast.UnaryOp) and not isinstance(node.operand, ast.Constant):
+            c["add_sub"] += 1
+        elif isinstance(node, ast.Call):
+            c["calls"] += 1
+    body = ast.get_source_segment(src, fn)
+    m = re.search(r"# Total ops: (\d+) \((\d+) add/sub, (\d+) mul, (\d+) div, (\d+) calls?\)", body)
+    want = dict(zip(["total", "add_sub", "mul", "div", "calls"], map(int, m.groups())))
+    got = dict(c, total=sum(c.values()))
+    if got != want:
+        raise SystemExit("%s: counted %s, comment says %s" % (fn.name, got, want))
+    print(fn.name, got["total"])
+"##;
+
+#[test]
+fn python_is_pep8_clean_and_op_counts_match_the_code() {
+    let test = "python_pep8_ops";
+    if no_compile(test) || !have_tool("python3", &["--version"], test) {
+        return;
+    }
+    let pycodestyle = have_tool("python3", &["-m", "pycodestyle", "--version"], test);
+    for sys in systems() {
+        let dir = workdir(test, &sys);
+        gen_into(&sys, Target::Python, &Options::default(), &dir);
+        let file = format!(
+            "{}.py",
+            baclns_codegen::codegen::ident::sanitize(Target::Python, sys.name)
+        );
+        std::fs::write(dir.join("count.py"), OP_COUNTER).unwrap();
+        let out = run(&dir, "python3", &["count.py", &file]);
+        assert_eq!(out.lines().count(), 2, "{out}");
+        if pycodestyle {
+            run(
+                &dir,
+                "python3",
+                &["-m", "pycodestyle", "--max-line-length=79", &file],
+            );
+        }
+    }
+}
+
+// ----- MATLAB / Octave --------------------------------------------------------------------
+
+fn octave_harness(sys: &System) -> String {
+    let l = Layout::of(sys);
+    let name = baclns_codegen::codegen::ident::sanitize(Target::Matlab, sys.name);
+    let n = l.n;
+    let mut s = String::from("cases = load('cases.txt');\nfid = fopen('out.txt', 'w');\nfor r = 1:size(cases, 1)\n  v = cases(r, :);\n");
+    writeln!(s, "  p = {name}_params();").unwrap();
+    for (k, f) in fields(sys, Target::Matlab).iter().enumerate() {
+        writeln!(s, "  p.{f} = v({});", l.param(k) + 1).unwrap();
+    }
+    writeln!(s, "  x = v({}:{})';", l.x(0) + 1, l.x(0) + n).unwrap();
+    let mut cargs = Vec::new();
+    let mut dargs = Vec::new();
+    if sys.time {
+        cargs.push("v(1)".to_string());
+        dargs.push("v(1)".to_string());
+    }
+    cargs.push("x".into());
+    dargs.push("x".into());
+    if sys.reference {
+        writeln!(s, "  yr = v({}:{})';", l.yr(0) + 1, l.yr(0) + n + 1).unwrap();
+        cargs.push("yr".into());
+    }
+    dargs.push(format!("v({})", l.u() + 1));
+    cargs.push("p".into());
+    dargs.push("p".into());
+    writeln!(
+        s,
+        "  u = {name}_control({});\n  dx = {name}_dynamics({});",
+        cargs.join(", "),
+        dargs.join(", ")
+    )
+    .unwrap();
+    // The default parameters give the same result as passing them.
+    let default_args = cargs[..cargs.len() - 1].join(", ");
+    writeln!(s, "  if r == 1\n    assert({name}_control({default_args}) == {name}_control({default_args}, {name}_params()));\n  end").unwrap();
+    writeln!(s, "  assert(isequal(size(dx), [{n} 1]));").unwrap();
+    s.push_str("  fprintf(fid, '%.17g', u);\n  fprintf(fid, ' %.17g', dx);\n  fprintf(fid, '\\n');\nend\nfclose(fid);\n");
+    s
+}
+
+#[test]
+fn matlab_runs_unchanged_in_octave_and_agrees() {
+    let test = "matlab_octave";
+    if no_compile(test) || !have_tool("octave-cli", &["--version"], test) {
+        return;
+    }
+    for sys in systems() {
+        let dir = workdir(test, &sys);
+        gen_into(&sys, Target::Matlab, &Options::default(), &dir);
+        std::fs::write(dir.join("harness.m"), octave_harness(&sys)).unwrap();
+        let cases = sys.cases(CASES, 19);
+        write_cases(&dir, &cases);
+        run(
+            &dir,
+            "octave-cli",
+            &["--norc", "--quiet", "--no-history", "harness.m"],
+        );
+        let out = std::fs::read_to_string(dir.join("out.txt")).unwrap();
+        check(&sys, test, &out, &cases, 1e-12);
+    }
+}
+
+// ----- ROS 2 ------------------------------------------------------------------------------
+
+fn cpp_harness(sys: &System) -> String {
+    let l = Layout::of(sys);
+    let base = sys.name.to_lowercase();
+    let mut s = format!("#include <cstdio>\n#include <fstream>\n\n#include \"{base}_controller/{base}.hpp\"\n\nnamespace s = {base}_controller;\n\nint main()\n{{\n");
+    writeln!(
+        s,
+        "  std::ifstream in(\"cases.txt\");\n  double v[{}];\n  for (;;) {{",
+        l.cols()
+    )
+    .unwrap();
+    s.push_str(
+        "    for (double & d : v) {\n      if (!(in >> d)) {\n        return 0;\n      }\n    }\n",
+    );
+    s.push_str("    s::Params p = s::PARAMS_DEFAULT;\n");
+    for (k, f) in fields(sys, Target::Ros2).iter().enumerate() {
+        writeln!(s, "    p.{f} = v[{}];", l.param(k)).unwrap();
+    }
+    writeln!(s, "    double x[s::N];\n    double dx[s::N];\n    for (std::size_t i = 0; i < s::N; ++i) {{\n      x[i] = v[{} + i];\n    }}", l.x(0)).unwrap();
+    if sys.reference {
+        writeln!(s, "    double yr[s::N + 1];\n    for (std::size_t i = 0; i < s::N + 1; ++i) {{\n      yr[i] = v[{} + i];\n    }}", l.yr(0)).unwrap();
+    }
+    let t = if sys.time { "v[0], " } else { "" };
+    let yr = if sys.reference { "yr, " } else { "" };
+    writeln!(
+        s,
+        "    const double u = s::control({t}x, {yr}p);\n    s::dynamics({t}x, v[{}], p, dx);",
+        l.u()
+    )
+    .unwrap();
+    s.push_str("    std::printf(\"%.17g\", u);\n    for (std::size_t i = 0; i < s::N; ++i) {\n      std::printf(\" %.17g\", dx[i]);\n    }\n    std::printf(\"\\n\");\n  }\n}\n");
+    s
+}
+
+#[test]
+fn ros2_law_header_compiles_with_gxx_and_agrees() {
+    let test = "ros2_law_header";
+    if no_compile(test) || !have_tool("g++", &["--version"], test) {
+        return;
+    }
+    for sys in systems() {
+        let dir = workdir(test, &sys);
+        gen_into(&sys, Target::Ros2, &Options::default(), &dir);
+        let pkg = format!("{}_controller", sys.name.to_lowercase());
+        std::fs::write(dir.join("harness.cpp"), cpp_harness(&sys)).unwrap();
+        let include = format!("-I{pkg}/include");
+        run(
+            &dir,
+            "g++",
+            &[
+                "-std=c++17",
+                "-Wall",
+                "-Wextra",
+                "-Wpedantic",
+                "-Wconversion",
+                "-Wshadow",
+                "-Werror",
+                "-O2",
+                &include,
+                "-o",
+                "harness",
+                "harness.cpp",
+            ],
+        );
+        let cases = sys.cases(CASES, 23);
+        write_cases(&dir, &cases);
+        let out = run(&dir, dir.join("harness").to_str().unwrap(), &[]);
+        check(&sys, test, &out, &cases, 1e-12);
+    }
+}
+
+#[test]
+fn ros2_package_files_are_well_formed() {
+    let test = "ros2_package";
+    if no_compile(test) {
+        return;
+    }
+    let xmllint = have_tool("xmllint", &["--version"], test);
+    let python = have_tool("python3", &["--version"], test);
+    let pycodestyle = python && have_tool("python3", &["-m", "pycodestyle", "--version"], test);
+    for sys in systems() {
+        let dir = workdir(test, &sys);
+        gen_into(&sys, Target::Ros2, &Options::default(), &dir);
+        let pkg = format!("{}_controller", sys.name.to_lowercase());
+        let root = dir.join(&pkg);
+        let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+        assert!(readme.contains("not built against rclcpp here"), "{readme}");
+        let node = std::fs::read_to_string(root.join(format!("src/{pkg}_node.cpp"))).unwrap();
+        for (p, _) in &sys.parameters {
+            assert!(
+                node.contains(&format!("declare(\"{p}\"")),
+                "parameter {p} is not declared"
+            );
+        }
+        for g in sys.gain_names() {
+            assert!(
+                node.contains(&format!("declare(\"{g}\"")),
+                "gain {g} is not declared"
+            );
+        }
+        assert!(
+            node.contains("ParameterDescriptor") && node.contains("add_on_set_parameters_callback")
+        );
+        if xmllint {
+            // The format-3 schema is not installed here, so this checks well-formedness.
+            let schema = Path::new("/usr/share/ros/schema/package_format3.xsd");
+            if schema.is_file() {
+                run(
+                    &root,
+                    "xmllint",
+                    &[
+                        "--noout",
+                        "--schema",
+                        schema.to_str().unwrap(),
+                        "package.xml",
+                    ],
+                );
+            } else {
+                run(&root, "xmllint", &["--noout", "package.xml"]);
+            }
+        }
+        if python {
+            let launch = format!("launch/{pkg}.launch.py");
+            run(&root, "python3", &["-m", "py_compile", &launch]);
+            if pycodestyle {
+                run(
+                    &root,
+                    "python3",
+                    &["-m", "pycodestyle", "--max-line-length=79", &launch],
+                );
+            }
+            // catkin_pkg and PyYAML, when installed, check the manifest and the parameters
+            // more deeply; they are optional.
+            let check = format!(
+                "import importlib.util as u, sys\nif u.find_spec('catkin_pkg'):\n    from catkin_pkg.package import parse_package\n    p = parse_package('.')\n    assert p.package_format == 3 and p.name == '{pkg}', p\nif u.find_spec('yaml'):\n    import yaml\n    d = yaml.safe_load(open('config/{pkg}.yaml'))\n    ps = d['{pkg}']['ros__parameters']\n    assert all(isinstance(v, float) for v in ps.values()), ps\n    print(sorted(ps))\n"
+            );
+            std::fs::write(root.join("check.py"), check).unwrap();
+            run(&root, "python3", &["check.py"]);
+        }
+    }
+}
