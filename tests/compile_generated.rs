@@ -44,14 +44,36 @@ fn no_compile(test: &str) -> bool {
     false
 }
 
-/// A fresh work folder for one test and system.
-fn workdir(test: &str, sys: &System) -> PathBuf {
+/// A fresh work folder for one test and system, removed when the test passes (kept for
+/// inspection when it fails or when `BACLNS_KEEP_TEST_DIRS` is set).
+struct Work(PathBuf);
+
+impl std::ops::Deref for Work {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Work {
+    fn drop(&mut self) {
+        if !std::thread::panicking() && std::env::var_os("BACLNS_KEEP_TEST_DIRS").is_none() {
+            let _ = std::fs::remove_dir_all(&self.0);
+            // The per-process parent goes once it is empty.
+            if let Some(parent) = self.0.parent() {
+                let _ = std::fs::remove_dir(parent);
+            }
+        }
+    }
+}
+
+fn workdir(test: &str, sys: &System) -> Work {
     let dir = std::env::temp_dir()
         .join(format!("baclns-compile-{}", std::process::id()))
         .join(format!("{test}-{}", sys.name));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    Work(dir)
 }
 
 fn gen_into(sys: &System, target: Target, opts: &Options, dir: &Path) {
@@ -915,5 +937,144 @@ fn ros2_package_files_are_well_formed() {
             std::fs::write(root.join("check.py"), check).unwrap();
             run(&root, "python3", &["check.py"]);
         }
+    }
+}
+
+/// A test driver for the generated node, compiled against `tests/ros2_mock`.
+fn node_driver(sys: &System) -> String {
+    let base = sys.name.to_lowercase();
+    let pkg = format!("{base}_controller");
+    let class: String = base
+        .split('_')
+        .filter(|w| !w.is_empty())
+        .map(|w| w[..1].to_uppercase() + &w[1..])
+        .collect::<String>()
+        + "ControllerNode";
+    let n = sys.states.len();
+    let fields = fields(sys, Target::Ros2);
+    let names: Vec<String> = sys
+        .parameters
+        .iter()
+        .map(|p| p.0.to_string())
+        .chain(sys.gain_names())
+        .collect();
+    let mut s = String::new();
+    writeln!(s, "#include <cmath>\n#include <cstdio>\n\n#define main generated_node_main\n#include \"{pkg}_node.cpp\"\n#undef main\n").unwrap();
+    writeln!(s, "namespace ns = {pkg};\n").unwrap();
+    s.push_str("static int fail(const char * what, int line)\n{\n  std::fprintf(stderr, \"FAILED line %d: %s\\n\", line, what);\n  return 1;\n}\n\n");
+    s.push_str("#define CHECK(c) do {if (!(c)) {return fail(#c, __LINE__);}} while (0)\n\n");
+    s.push_str("static bool same(double a, double b)\n{\n  return std::fabs(a - b) <= 1e-15 * std::fmax(1.0, std::fabs(b));\n}\n\n");
+    s.push_str("int main()\n{\n");
+    writeln!(
+        s,
+        "  auto node = std::make_shared<ns::{class}>();\n  auto & r = rclcpp::recorder();"
+    )
+    .unwrap();
+    writeln!(s, "  CHECK(r.declared.size() == {});", names.len()).unwrap();
+    for (name, f) in names.iter().zip(&fields) {
+        writeln!(s, "  CHECK(r.declared.count(\"{name}\") == 1 && !r.declared[\"{name}\"].description.empty());").unwrap();
+        writeln!(
+            s,
+            "  CHECK(r.values[\"{name}\"] == ns::PARAMS_DEFAULT.{f});"
+        )
+        .unwrap();
+    }
+    s.push_str("  auto & control = *r.publishers.at(\"control\");\n  auto & state = *r.subscriptions.at(\"state\");\n");
+    let xs: Vec<String> = (0..n)
+        .map(|i| format!("{:?}", 0.3 - 0.25 * i as f64))
+        .collect();
+    writeln!(s, "  std_msgs::msg::Float64MultiArray msg;\n  msg.data = {{{}}};\n  const double x[ns::N] = {{{}}};", xs.join(", "), xs.join(", ")).unwrap();
+    s.push_str("  r.clock_seconds = 2.5;\n  ns::Params p = ns::PARAMS_DEFAULT;\n");
+    let mut args = Vec::new();
+    if sys.time {
+        args.push("2.5".to_string());
+    }
+    args.push("x".into());
+    if sys.reference {
+        let yr: Vec<String> = (0..=n)
+            .map(|j| format!("{:?}", 0.1 * (j as f64 + 1.0)))
+            .collect();
+        writeln!(s, "  const double yr[ns::N + 1] = {{{}}};", yr.join(", ")).unwrap();
+        s.push_str("  state.callback(msg);\n  CHECK(control.count == 0);  // no reference yet\n");
+        writeln!(s, "  std_msgs::msg::Float64MultiArray ref;\n  ref.data = {{{}}};\n  r.subscriptions.at(\"reference\")->callback(ref);", yr.join(", ")).unwrap();
+        args.push("yr".into());
+    }
+    args.push("p".into());
+    let call = format!("ns::control({})", args.join(", "));
+    writeln!(
+        s,
+        "  state.callback(msg);\n  CHECK(control.count == 1 && same(control.last.data, {call}));"
+    )
+    .unwrap();
+    // A gain update applies; a non-positive gain and a non-double are rejected.
+    let k1 = fields.last().unwrap();
+    let k1_name = names.last().unwrap();
+    writeln!(s, "  CHECK(rclcpp::set_parameters({{rclcpp::Parameter(\"{k1_name}\", 2.0 * p.{k1})}}).successful);\n  p.{k1} = 2.0 * p.{k1};").unwrap();
+    writeln!(
+        s,
+        "  state.callback(msg);\n  CHECK(control.count == 2 && same(control.last.data, {call}));"
+    )
+    .unwrap();
+    writeln!(
+        s,
+        "  CHECK(!rclcpp::set_parameters({{rclcpp::Parameter(\"{k1_name}\", -1.0)}}).successful);"
+    )
+    .unwrap();
+    writeln!(
+        s,
+        "  CHECK(!rclcpp::set_parameters({{rclcpp::Parameter(\"{k1_name}\", 3)}}).successful);"
+    )
+    .unwrap();
+    if let (Some(p0), Some(f0)) = (names.first(), fields.first()) {
+        if sys.parameters.first().map(|q| q.0) == Some(p0.as_str()) {
+            writeln!(s, "  CHECK(rclcpp::set_parameters({{rclcpp::Parameter(\"{p0}\", 1.5 * p.{f0})}}).successful);\n  p.{f0} = 1.5 * p.{f0};").unwrap();
+        }
+    }
+    writeln!(
+        s,
+        "  state.callback(msg);\n  CHECK(control.count == 3 && same(control.last.data, {call}));"
+    )
+    .unwrap();
+    s.push_str("  msg.data.push_back(1.0);\n  state.callback(msg);\n  CHECK(control.count == 3 && r.warnings > 0);  // wrong size: ignored\n");
+    s.push_str("  std::printf(\"ok\\n\");\n  return 0;\n}\n");
+    s
+}
+
+#[test]
+fn ros2_node_runs_against_an_rclcpp_stand_in() {
+    let test = "ros2_node_stand_in";
+    if no_compile(test) || !have_tool("g++", &["--version"], test) {
+        return;
+    }
+    let mock = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros2_mock");
+    for sys in systems() {
+        let dir = workdir(test, &sys);
+        gen_into(&sys, Target::Ros2, &Options::default(), &dir);
+        let pkg = format!("{}_controller", sys.name.to_lowercase());
+        std::fs::write(dir.join("driver.cpp"), node_driver(&sys)).unwrap();
+        let include = format!("-I{pkg}/include");
+        let src = format!("-I{pkg}/src");
+        let mock_include = format!("-I{}", mock.display());
+        run(
+            &dir,
+            "g++",
+            &[
+                "-std=c++17",
+                "-Wall",
+                "-Wextra",
+                "-Wpedantic",
+                "-Wconversion",
+                "-Wshadow",
+                "-Werror",
+                &mock_include,
+                &include,
+                &src,
+                "-o",
+                "driver",
+                "driver.cpp",
+            ],
+        );
+        let out = run(&dir, dir.join("driver").to_str().unwrap(), &[]);
+        assert_eq!(out.trim(), "ok", "{}", sys.name);
     }
 }
