@@ -550,7 +550,7 @@ impl Model<'_> {
             ]
         };
         lines.push(String::new());
-        match &i.description {
+        match self.description() {
             Some(d) => lines.extend(wrap(
                 &format!("System: {} — {}", i.name, d),
                 PREAMBLE_WIDTH,
@@ -560,7 +560,7 @@ impl Model<'_> {
         }
         lines.push(format!("Method: {}", i.method));
         lines.extend(wrap(
-            &format!("Law: {}", i.law_text),
+            &format!("Law: {}", one_line(&i.law_text)),
             PREAMBLE_WIDTH,
             "     ",
         ));
@@ -568,6 +568,15 @@ impl Model<'_> {
         lines.push(format!("  control   {}", self.programs.control.op_count()));
         lines.push(format!("  dynamics  {}", self.programs.dynamics.op_count()));
         lines
+    }
+
+    /// The description on one line, safe in any comment.
+    fn description(&self) -> Option<String> {
+        self.input
+            .description
+            .as_deref()
+            .map(one_line)
+            .filter(|d| !d.is_empty())
     }
 
     /// `theta, omega` as a list for docs.
@@ -579,6 +588,21 @@ impl Model<'_> {
             .collect::<Vec<_>>()
             .join(", ")
     }
+}
+
+/// `text` made safe for any line comment: line breaks become spaces and a trailing
+/// backslash (a line continuation in C and C++) is dropped.
+fn one_line(text: &str) -> String {
+    let parts: Vec<&str> = text
+        .split(['\n', '\r'])
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    parts
+        .join(" ")
+        .trim_end_matches('\\')
+        .trim_end()
+        .to_string()
 }
 
 /// Preamble text stays within this width, so that with a comment marker of up to three
@@ -894,6 +918,12 @@ mod tests {
         let w = wrap("x aaaa*bbbb*cccc*dddd", 10, "");
         assert!(w.iter().all(|l| l.chars().count() <= 10), "{w:?}");
         assert_eq!(w.concat().replace(' ', ""), "xaaaa*bbbb*cccc*dddd");
+    }
+
+    #[test]
+    fn comment_text_is_one_line() {
+        assert_eq!(one_line("a\nb\r\n c \\"), "a b c");
+        assert_eq!(one_line("plain"), "plain");
     }
 
     #[test]

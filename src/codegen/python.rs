@@ -179,9 +179,9 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         "The {} controller of {} and its plant model.",
         i.method, i.name
     )];
-    if let Some(d) = &i.description {
+    if let Some(d) = m.description() {
         doc.push(String::new());
-        doc.extend(super::wrap(d, 72, ""));
+        doc.extend(super::wrap(&d, 72, ""));
     }
     let ctx = Context {
         preamble: m.preamble(),

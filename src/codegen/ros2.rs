@@ -82,7 +82,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
             s
         })
         .collect();
-    let description = xml_escape(&match &i.description {
+    let description = xml_escape(&match m.description() {
         Some(d) => format!("{} controller for {}: {}", i.method, i.name, d),
         None => format!("{} controller for {}", i.method, i.name),
     });

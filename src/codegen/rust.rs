@@ -199,9 +199,9 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         "The {} controller of `{}` and its plant model.",
         i.method, i.name
     )];
-    if let Some(d) = &i.description {
+    if let Some(d) = m.description() {
         doc.push(String::new());
-        doc.push(d.clone());
+        doc.push(d);
     }
     let module = ident::sanitize(Target::Rust, &i.name);
     let ctx = Context {
