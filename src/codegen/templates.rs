@@ -42,8 +42,40 @@ pub(crate) const TEMPLATES: &[(&str, &str)] = embedded![
     "ros2/config/NAME_controller.yaml.tera",
 ];
 
+/// The engine of the embedded templates, parsed once per process.
+static EMBEDDED: std::sync::OnceLock<tera::Tera> = std::sync::OnceLock::new();
+
+/// An engine: the shared one of the embedded templates, or one with overrides.
+pub(crate) enum Engine {
+    Shared(&'static tera::Tera),
+    Owned(Box<tera::Tera>),
+}
+
+impl std::ops::Deref for Engine {
+    type Target = tera::Tera;
+    fn deref(&self) -> &tera::Tera {
+        match self {
+            Engine::Shared(t) => t,
+            Engine::Owned(t) => t,
+        }
+    }
+}
+
 /// The engine with every template, `dir` overriding embedded ones of the same name.
-pub(crate) fn engine(dir: Option<&Path>) -> Result<tera::Tera, CodegenError> {
+pub(crate) fn engine(dir: Option<&Path>) -> Result<Engine, CodegenError> {
+    match dir {
+        None => {
+            if let Some(t) = EMBEDDED.get() {
+                return Ok(Engine::Shared(t));
+            }
+            let t = build(None)?;
+            Ok(Engine::Shared(EMBEDDED.get_or_init(|| t)))
+        }
+        Some(d) => Ok(Engine::Owned(Box::new(build(Some(d))?))),
+    }
+}
+
+fn build(dir: Option<&Path>) -> Result<tera::Tera, CodegenError> {
     let mut sources: Vec<(&str, String)> = Vec::with_capacity(TEMPLATES.len());
     for (name, text) in TEMPLATES {
         let text = match dir {
