@@ -833,6 +833,8 @@ struct Field {
     value: String,
     /// `parameter` or `gain`.
     kind: &'static str,
+    /// One line for documentation (`parameter m of the plant model, nominal 1.0`).
+    description: String,
 }
 
 /// The shortest round-trip spelling of `v` with a decimal point or exponent (`1.0`,
@@ -874,12 +876,17 @@ impl Names {
                 ident: id.clone(),
                 value: literal(p.2),
                 kind: "parameter",
+                description: format!("parameter {} of the model (nominal {:?})", p.0, p.2),
             });
         let gains = input.gains.iter().zip(&self.gains).map(|(g, id)| Field {
             name: g.0.clone(),
             ident: id.clone(),
             value: literal(g.2),
             kind: "gain",
+            description: format!(
+                "gain {} of the control law, positive (nominal {:?})",
+                g.0, g.2
+            ),
         });
         params.chain(gains).collect()
     }
