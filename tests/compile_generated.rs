@@ -320,6 +320,29 @@ fn c_run(test: &str, float: Float, single: bool) {
         write_cases(&dir, &cases);
         let out = run(&dir, dir.join("harness").to_str().unwrap(), &[]);
         check(&sys, test, &out, &cases, tol);
+        // The header is also usable from C++ (`extern "C"`, no designated initialisers).
+        if float == Float::F64 && have_tool("g++", &["--version"], test) {
+            let cxx = [
+                "-std=c++11",
+                "-Wall",
+                "-Wextra",
+                "-Wpedantic",
+                "-Wshadow",
+                "-Werror",
+            ];
+            let mut args: Vec<&str> = cxx.to_vec();
+            args.extend(["-O2", "-o", "harness_cpp", "-x", "c++", "harness.c"]);
+            if !single {
+                let mut c_args: Vec<&str> = C_FLAGS.to_vec();
+                c_args.extend(["-O2", "-c", "-o", "law.o", &c_file]);
+                run(&dir, "gcc", &c_args);
+                args.extend(["-x", "none", "law.o"]);
+            }
+            args.push("-lm");
+            run(&dir, "g++", &args);
+            let out = run(&dir, dir.join("harness_cpp").to_str().unwrap(), &[]);
+            check(&sys, &format!("{test} (C++)"), &out, &cases, tol);
+        }
     }
 }
 
