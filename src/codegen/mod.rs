@@ -28,6 +28,7 @@
 //!    the templates in `templates.rs`.
 //! 5. Add the target to `tests/compile_generated.rs` and the snapshot tests.
 
+pub mod from_law;
 pub mod ident;
 pub mod lower;
 pub mod write;
