@@ -10,7 +10,9 @@ mod codegen_support;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use baclns_codegen::codegen::{generate, lower_input, Options, Target};
+use baclns_codegen::codegen::lower::{self, Op, Output, Program};
+use baclns_codegen::codegen::{generate, lower_input, CodegenInput, Options, Target};
+use baclns_codegen::{design, system};
 
 fn median(mut f: impl FnMut(), runs: usize) -> Duration {
     let mut times: Vec<Duration> = (0..runs)
@@ -25,6 +27,99 @@ fn median(mut f: impl FnMut(), runs: usize) -> Duration {
 }
 
 fn main() {
+    timings();
+    println!();
+    op_counts();
+}
+
+/// Operations of `program`'s outputs written as trees: every use of a subexpression is
+/// counted again (what printing the expression without temporaries costs).
+fn tree_ops(program: &Program) -> u128 {
+    let nodes = program.nodes();
+    let mut cost = vec![0u128; nodes.len()];
+    for (i, op) in nodes.iter().enumerate() {
+        let own = u128::from(!matches!(op, Op::Input(_) | Op::Const(_)));
+        cost[i] = own + op.operands().map(|j| cost[j]).sum::<u128>();
+    }
+    program.outputs().iter().map(|&o| cost[o]).sum()
+}
+
+/// Bound on the expanded normal form computed for the table (the derivation itself stops
+/// expanding much earlier).
+const TABLE_EXPANSION_MAX_TERMS: usize = 200_000;
+
+/// One row of the operation-count table: the control law of a system file's text.
+fn op_row(label: &str, file: &str, text: &str) {
+    let mut sys = system::System::from_str(text, std::path::Path::new(file)).unwrap();
+    let law = design::derive(&mut sys).unwrap();
+    let expanded = sys
+        .pool
+        .expand_bounded(law.control, TABLE_EXPANSION_MAX_TERMS)
+        .ok();
+    let input = CodegenInput::from_law(&mut sys, &law);
+    let emitted = lower_input(&input).unwrap().control;
+    let slots: Vec<_> = emitted.inputs().to_vec();
+    let (plain, cse) = match expanded {
+        Some(e) => {
+            let p = lower::lower(input.pool, &slots, &[Output::from(e)]).unwrap();
+            (tree_ops(&p).to_string(), p.op_count().total().to_string())
+        }
+        None => (
+            format!("> {TABLE_EXPANSION_MAX_TERMS} terms"),
+            "—".to_string(),
+        ),
+    };
+    let count = emitted.op_count();
+    println!(
+        "| {label} | {plain} | {cse} | {} | {} | {} |",
+        count.total(),
+        count.total() - count.calls,
+        count.calls
+    );
+}
+
+/// The chain `x_i' = sin(x_i) + x_{i+1}`, `x_n' = cos(x_1) x_n + u`.
+fn sin_chain(n: usize) -> String {
+    let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
+    let mut s = format!(
+        "name = \"sin_chain_{n}\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n",
+        states.join(", ")
+    );
+    for i in 1..n {
+        s.push_str(&format!("x{i} = \"sin(x{i}) + x{}\"\n", i + 1));
+    }
+    s.push_str(&format!("x{n} = \"cos(x1)*x{n} + u\"\n"));
+    s
+}
+
+/// The operation counts of the control law: expanded normal form printed without
+/// sharing, the expanded form with common subexpressions shared, and what we emit (the
+/// cheaper of the factored DAG and the expanded form, both with sharing).
+fn op_counts() {
+    println!("Control-law operation counts (`+ - * /` and calls; \"emitted\" is what the generated code computes)");
+    println!();
+    println!(
+        "| system | expanded, no sharing | expanded + CSE | emitted | of which + - * / | calls |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files: Vec<_> = std::fs::read_dir(root.join("examples"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let stem = f.file_stem().unwrap().to_str().unwrap().to_string();
+        op_row(&stem, f.to_str().unwrap(), &text);
+    }
+    for n in 2..=10 {
+        op_row(&format!("sin chain n = {n}"), "chain.toml", &sin_chain(n));
+    }
+}
+
+fn timings() {
     println!(
         "{:<14} {:>9} {:>9} {:>6} {:>10} {:>12} {:>12} {:>12}",
         "system",

@@ -7,17 +7,71 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use baclns_codegen::codegen::{self, CodegenError, CodegenInput, Float, Options, Target};
 use baclns_codegen::report::{self, Format};
 use baclns_codegen::system::System;
 use baclns_codegen::{design, Error};
 use clap::{Parser, Subcommand};
 
 /// Verified backstepping control laws from a TOML system file.
+///
+/// `baclns-codegen --target TARGET SYS.toml` generates the controller (and a plant model)
+/// as source code; the subcommands derive, check and simulate the law.
 #[derive(Parser, Debug)]
-#[command(name = "baclns-codegen", version, about, long_about = None)]
+#[command(
+    name = "baclns-codegen",
+    version,
+    about,
+    long_about = None,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    override_usage = "baclns-codegen --target TARGET [-o DIR] [--float f32|f64] [--templates DIR] [--no-std] SYS.toml\n       baclns-codegen <COMMAND> SYS.toml [OPTIONS]"
+)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    #[command(flatten)]
+    generate: GenerateArgs,
+}
+
+/// The top-level code generation arguments.
+#[derive(clap::Args, Debug)]
+struct GenerateArgs {
+    /// The target language.
+    #[arg(long, value_name = "TARGET", value_parser = target_parser(), requires = "sys")]
+    target: Option<Target>,
+    /// Write the target's full file set into DIR (created when missing; files are
+    /// replaced only when their content changes). Without it, one self-contained file goes
+    /// to standard output.
+    #[arg(short = 'o', long = "output", value_name = "DIR", requires = "target")]
+    output: Option<PathBuf>,
+    /// The floating-point type of the generated code (f32: C and Rust only).
+    #[arg(long, value_name = "f32|f64", value_parser = float_parser(), default_value = "f64", requires = "target")]
+    float: Float,
+    /// A folder of template overrides (`<target>/<template>.tera`); templates it lacks stay
+    /// embedded.
+    #[arg(long, value_name = "DIR", requires = "target")]
+    templates: Option<PathBuf>,
+    /// Rust only: call `libm` instead of `std`, for `#![no_std]` crates.
+    #[arg(long, requires = "target")]
+    no_std: bool,
+    /// The system file.
+    #[arg(value_name = "SYS.toml", requires = "target")]
+    sys: Option<PathBuf>,
+}
+
+fn target_parser() -> impl clap::builder::TypedValueParser<Value = Target> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(Target::ALL.map(Target::name))
+        .map(|s| s.parse::<Target>().expect("one of the possible values"))
+}
+
+fn float_parser() -> impl clap::builder::TypedValueParser<Value = Float> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(["f32", "f64"]).map(|s| match s.as_str() {
+        "f32" => Float::F32,
+        _ => Float::F64,
+    })
 }
 
 #[derive(Subcommand, Debug)]
@@ -63,8 +117,65 @@ fn load_and_derive(path: &PathBuf) -> Result<(System, design::Law), Error> {
     Ok((sys, law))
 }
 
-fn run(cli: Cli) -> Result<(), Error> {
-    match cli.command {
+/// `--target`: derive the law, lower it and print or write the target's files.
+fn generate(args: GenerateArgs) -> Result<(), Failure> {
+    let (target, path) = match (args.target, args.sys) {
+        (Some(t), Some(p)) => (t, p),
+        _ => unreachable!("clap requires --target and SYS.toml together"),
+    };
+    let (mut sys, law) = load_and_derive(&path)?;
+    warn(&law);
+    let options = Options {
+        float: args.float,
+        no_std: args.no_std,
+        templates_dir: args.templates,
+        single_file: args.output.is_none(),
+    };
+    let input = CodegenInput::from_law(&mut sys, &law);
+    let files = codegen::generate(&input, target, &options).map_err(|e| match e {
+        CodegenError::Unsupported { .. } => Failure::Usage(e.to_string()),
+        other => Failure::Input(Error::from(other)),
+    })?;
+    match args.output {
+        None => {
+            let text: String = files.iter().map(|f| f.contents.as_str()).collect();
+            print(&text);
+        }
+        Some(dir) => {
+            let report = codegen::write::write_files(&dir, &files).map_err(Error::from)?;
+            for f in &report.changed {
+                eprintln!("wrote {}", f.display());
+            }
+            for f in &report.unchanged {
+                eprintln!("unchanged {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Why a run failed: the input (exit 1) or the way the tool was called (exit 2).
+enum Failure {
+    Input(Error),
+    Usage(String),
+}
+
+impl From<Error> for Failure {
+    fn from(e: Error) -> Failure {
+        Failure::Input(e)
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
+    let Some(command) = cli.command else {
+        if cli.generate.target.is_none() {
+            return Err(Failure::Usage(
+                "nothing to do: pass --target TARGET SYS.toml, or a command (law, check, simulate); see --help".into(),
+            ));
+        }
+        return generate(cli.generate);
+    };
+    match command {
         Command::Law { sys, format } => {
             let (sys, law) = load_and_derive(&sys)?;
             warn(&law);
@@ -255,9 +366,13 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(Failure::Input(e)) => {
             eprintln!("error: {e}");
             ExitCode::from(1)
+        }
+        Err(Failure::Usage(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
         }
     }
 }

@@ -2,7 +2,8 @@
 //! lowered program and the canonical expressions compute.
 //!
 //! For each hand-built system (pendulum; a time-varying chain with an external
-//! reference; a system using every function over keyword-like names) and each target,
+//! reference; a system using every function over keyword-like names), for every example
+//! system file (`examples/*.toml`, derived as the CLI derives it) and each target,
 //! a small harness in the target language reads 128 random cases, calls the generated
 //! `control` and `dynamics`, and prints the results, which must agree with the
 //! [`Tape`](baclns_codegen::codegen::lower::Tape) and with direct evaluation of the
@@ -19,7 +20,9 @@ use std::process::Command;
 
 use baclns_codegen::codegen::ident::Namer;
 use baclns_codegen::codegen::{generate, lower_input, write, Float, Options, Target};
-use codegen_support::{close, coverage, have_tool, pendulum, skip, tracking, Case, System};
+use codegen_support::{
+    close, coverage, examples, have_tool, pendulum, skip, tracking, Case, System,
+};
 
 const CASES: usize = 128;
 const C_FLAGS: &[&str] = &[
@@ -33,7 +36,9 @@ const C_FLAGS: &[&str] = &[
 ];
 
 fn systems() -> Vec<System> {
-    vec![pendulum(), tracking(), coverage()]
+    let mut all = vec![pendulum(), tracking(), coverage()];
+    all.extend(examples());
+    all
 }
 
 fn no_compile(test: &str) -> bool {

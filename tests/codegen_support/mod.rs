@@ -23,6 +23,12 @@ pub struct System {
     pub control: ExprId,
     pub dynamics: Vec<ExprId>,
     pub control_expanded: Option<ExprId>,
+    /// Alternative (expanded) forms of the plant equations, as `CodegenInput` takes them.
+    pub dynamics_expanded: Vec<Option<ExprId>>,
+    /// The design method named in the header comment.
+    pub method: &'static str,
+    /// The system file named in the header comment.
+    pub source_file: String,
 }
 
 impl System {
@@ -42,8 +48,8 @@ impl System {
             pool: &self.pool,
             name: self.name.to_string(),
             description: self.description.map(str::to_string),
-            source_file: format!("tests/systems/{}.toml", self.name),
-            method: "backstepping".into(),
+            source_file: self.source_file.clone(),
+            method: self.method.into(),
             law_text: self.law_text.to_string(),
             states: self
                 .states
@@ -71,7 +77,7 @@ impl System {
             control: self.control,
             control_expanded: self.control_expanded,
             dynamics: self.dynamics.clone(),
-            dynamics_expanded: Vec::new(),
+            dynamics_expanded: self.dynamics_expanded.clone(),
         }
     }
 
@@ -230,6 +236,83 @@ pub fn close(a: f64, b: f64, tol: f64) -> bool {
     (a.is_nan() && b.is_nan()) || (a - b).abs() <= tol * a.abs().max(b.abs()).max(1.0)
 }
 
+/// An example system file, loaded, derived and bridged exactly as the CLI does
+/// (`CodegenInput::from_law`), with its pool moved into a [`System`].
+pub fn example(path: &std::path::Path) -> System {
+    use baclns_codegen::{design, system};
+    let mut sys =
+        system::System::from_file(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let law = design::derive(&mut sys).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let leak = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
+    let input = CodegenInput::from_law(&mut sys, &law);
+    assert!(
+        input
+            .gains
+            .iter()
+            .enumerate()
+            .all(|(i, g)| g.0 == format!("k{}", i + 1)),
+        "gains are named k1..kn"
+    );
+    let name = leak(input.name.clone());
+    let description = input.description.clone().map(leak);
+    let law_text = leak(input.law_text.clone());
+    let states = input.states.iter().map(|s| leak(s.0.clone())).collect();
+    let input_name = leak(input.input.0.clone());
+    let parameters = input
+        .parameters
+        .iter()
+        .map(|p| (leak(p.0.clone()), p.2))
+        .collect();
+    let gains = input.gains.iter().map(|g| g.2).collect();
+    let time = input.time.is_some();
+    let reference = input.reference.is_some();
+    let (control, control_expanded) = (input.control, input.control_expanded);
+    let dynamics = input.dynamics.clone();
+    let dynamics_expanded = input.dynamics_expanded.clone();
+    let method = leak(input.method.clone());
+    let source_file = input.source_file.clone();
+    System {
+        pool: sys.pool,
+        name,
+        description,
+        law_text,
+        states,
+        input: input_name,
+        parameters,
+        gains,
+        time,
+        reference,
+        control,
+        dynamics,
+        control_expanded,
+        dynamics_expanded,
+        method,
+        source_file,
+    }
+}
+
+/// Every top-level example system file (`examples/*.toml`), in name order.
+pub fn example_files() -> Vec<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Every example, loaded by its path relative to the crate root (the tests' working
+/// directory), so headers name `examples/NAME.toml` as the CLI does when run from there.
+pub fn examples() -> Vec<System> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    example_files()
+        .iter()
+        .map(|p| example(p.strip_prefix(root).unwrap()))
+        .collect()
+}
+
 /// The pendulum of the spec: states theta, omega; input tau; parameters m, l, b, g.
 pub fn pendulum() -> System {
     let mut p = Pool::new();
@@ -272,6 +355,9 @@ pub fn pendulum() -> System {
         control,
         dynamics: vec![omega, acc],
         control_expanded: None,
+        dynamics_expanded: Vec::new(),
+        method: "backstepping",
+        source_file: "tests/systems/pendulum.toml".into(),
     }
 }
 
@@ -332,6 +418,9 @@ pub fn tracking() -> System {
         control,
         dynamics: vec![x2, x3, x3dot],
         control_expanded: None,
+        dynamics_expanded: Vec::new(),
+        method: "backstepping",
+        source_file: "tests/systems/jerk_tracking.toml".into(),
     }
 }
 
@@ -458,6 +547,9 @@ pub fn coverage() -> System {
         control,
         dynamics: vec![d1, d2],
         control_expanded: None,
+        dynamics_expanded: Vec::new(),
+        method: "backstepping",
+        source_file: "tests/systems/coverage.toml".into(),
     }
 }
 
