@@ -633,8 +633,34 @@ impl<'p> Builder<'p> {
         self.push(Op::Const(v))
     }
 
+    /// `a o b`, with a negated operand absorbed: `a - (-c)` is `a + c`, `a + (-c)` and
+    /// `(-c) + a` are `a - c` (exact in IEEE arithmetic, one operation fewer).
+    /// Recursion depth is at most two: the inner call has no negated operand left.
     fn bin(&mut self, o: BinOp, a: usize, b: usize) -> usize {
-        self.push(Op::Bin(o, a, b))
+        match (o, self.ops[a], self.ops[b]) {
+            (BinOp::Sub, _, Op::Neg(c)) => self.push(Op::Bin(BinOp::Add, a, c)),
+            (BinOp::Add, _, Op::Neg(c)) => self.push(Op::Bin(BinOp::Sub, a, c)),
+            (BinOp::Add, Op::Neg(c), _) => self.push(Op::Bin(BinOp::Sub, b, c)),
+            // The sign moves out of products and quotients, where an enclosing sum can
+            // absorb it: `a*(-c)` is `-(a*c)`.
+            (BinOp::Mul | BinOp::Div, Op::Neg(c), _) => {
+                let v = self.bin(o, c, b);
+                self.neg(v)
+            }
+            (BinOp::Mul | BinOp::Div, _, Op::Neg(c)) => {
+                let v = self.bin(o, a, c);
+                self.neg(v)
+            }
+            _ => self.push(Op::Bin(o, a, b)),
+        }
+    }
+
+    /// `-a`, with `-(-c)` as `c`.
+    fn neg(&mut self, a: usize) -> usize {
+        match self.ops[a] {
+            Op::Neg(c) => c,
+            _ => self.push(Op::Neg(a)),
+        }
     }
 
     /// Lowers every canonical node reachable from `root`, children first (no recursion).
@@ -843,7 +869,7 @@ impl<'p> Builder<'p> {
         match (top, den) {
             (Some(t), None) => {
                 if negate {
-                    self.push(Op::Neg(t))
+                    self.neg(t)
                 } else {
                     t
                 }
@@ -851,7 +877,7 @@ impl<'p> Builder<'p> {
             (Some(t), Some(d)) => {
                 let q = self.bin(BinOp::Div, t, d);
                 if negate {
-                    self.push(Op::Neg(q))
+                    self.neg(q)
                 } else {
                     q
                 }
@@ -900,19 +926,36 @@ impl<'p> Builder<'p> {
             let c = self.konst_op(constant.abs());
             parts.push((constant < 0.0, c));
         }
-        let first = parts.iter().position(|(neg, _)| !neg);
-        let mut acc = match first {
-            Some(i) => parts[i].1,
-            None => self.push(Op::Neg(parts[0].1)),
-        };
-        let skip = first.unwrap_or(0);
+        // A term whose magnitude is itself a negation flips sign instead.
+        for part in &mut parts {
+            if let Op::Neg(c) = self.ops[part.1] {
+                *part = (!part.0, c);
+            }
+        }
+        // All terms negative: `-(a + b + …)`, so that a sum that is subtracted where it
+        // is used (`x - α`) becomes an addition and the negation disappears.
+        let all_negative = parts.iter().all(|(neg, _)| *neg);
+        if all_negative {
+            for part in &mut parts {
+                part.0 = false;
+            }
+        }
+        let first = parts
+            .iter()
+            .position(|(neg, _)| !neg)
+            .expect("some term is positive");
+        let mut acc = parts[first].1;
         for (i, &(neg, mag)) in parts.iter().enumerate() {
-            if i == skip {
+            if i == first {
                 continue;
             }
             acc = self.bin(if neg { BinOp::Sub } else { BinOp::Add }, acc, mag);
         }
-        acc
+        if all_negative {
+            self.neg(acc)
+        } else {
+            acc
+        }
     }
 
     /// The operations needed to compute `roots` (each node once).

@@ -45,34 +45,36 @@ impl Pool {
         Ok(self.diff_memo[&(e, x)])
     }
 
-    fn d(&self, id: ExprId, x: SymId) -> ExprId {
-        self.diff_memo[&(id, x)]
-    }
-
     /// The derivative of one node, its children's derivatives being memoised already.
     fn diff_node(&mut self, id: ExprId, x: SymId) -> Result<ExprId, NotSmooth> {
+        let ds: Vec<ExprId> = self
+            .children(id)
+            .iter()
+            .map(|c| self.diff_memo[&(*c, x)])
+            .collect();
+        let leaf = match self[id] {
+            Node::Sym(s) if s == x => self.one(),
+            _ => self.zero(),
+        };
+        self.chain_rule(id, &ds, leaf)
+    }
+
+    /// The derivative of node `id` given the derivatives `ds` of its children (in the
+    /// order of [`Pool::children`]) and, for a symbol, its own derivative `leaf`. The same
+    /// rule serves partial derivatives (`ds` are `∂/∂x`) and derivatives along a flow
+    /// (`ds` are time derivatives).
+    fn chain_rule(&mut self, id: ExprId, ds: &[ExprId], leaf: ExprId) -> Result<ExprId, NotSmooth> {
         let node = self[id].clone();
         let r = match node {
             Node::Num(_) | Node::Pi => self.zero(),
-            Node::Sym(s) => {
-                if s == x {
-                    self.one()
-                } else {
-                    self.zero()
-                }
-            }
-            Node::Add(ts) => {
-                let ds: Vec<ExprId> = ts
-                    .iter()
-                    .map(|t| self.d(*t, x))
-                    .filter(|d| !self.is_zero(*d))
-                    .collect();
+            Node::Sym(_) => leaf,
+            Node::Add(_) => {
+                let ds: Vec<ExprId> = ds.iter().copied().filter(|d| !self.is_zero(*d)).collect();
                 self.add(&ds)
             }
             Node::Mul(fs) => {
                 let mut terms = Vec::new();
-                for (i, f) in fs.iter().enumerate() {
-                    let df = self.d(*f, x);
+                for (i, &df) in ds.iter().enumerate() {
                     if self.is_zero(df) {
                         continue;
                     }
@@ -89,7 +91,7 @@ impl Pool {
                 self.add(&terms)
             }
             Node::Pow(b, e) => {
-                let (db, de) = (self.d(b, x), self.d(e, x));
+                let (db, de) = (ds[0], ds[1]);
                 if self.is_zero(de) {
                     if self.is_zero(db) {
                         self.zero()
@@ -111,7 +113,6 @@ impl Pool {
                 }
             }
             Node::Call(f, args) => {
-                let ds: Vec<ExprId> = args.iter().map(|a| self.d(*a, x)).collect();
                 if ds.iter().all(|d| self.is_zero(*d)) {
                     return Ok(self.zero());
                 }
@@ -197,16 +198,58 @@ impl Pool {
         time: Option<SymId>,
         flow: &[(SymId, ExprId)],
     ) -> Result<ExprId, NotSmooth> {
-        let mut terms = Vec::with_capacity(flow.len() + 1);
-        if let Some(t) = time {
-            terms.push(self.diff(e, t)?);
-        }
-        for &(s, f) in flow {
-            let d = self.diff(e, s)?;
-            if !self.is_zero(d) {
-                terms.push(self.mul2(d, f));
+        // One forward (tangent) pass: each node's time derivative from its children's,
+        // so the result has one new node per node of `e` instead of one per node and
+        // variable (as `Σ_j ∂e/∂s_j · flow_j` would), which keeps the derivatives of
+        // backstepping's nested virtual controls small.
+        let key = FlowKey {
+            time,
+            flow: flow.to_vec(),
+        };
+        let memo_index = match self.flow_memos.iter().position(|(k, _)| *k == key) {
+            Some(i) => i,
+            None => {
+                self.flow_memos.push((key, HashMap::new()));
+                self.flow_memos.len() - 1
             }
+        };
+        if let Some(&d) = self.flow_memos[memo_index].1.get(&e) {
+            return Ok(d);
         }
-        Ok(self.add(&terms))
+        let mut todo = Vec::new();
+        let mut seen: HashMap<ExprId, ()> = HashMap::new();
+        let mut stack = vec![e];
+        while let Some(id) = stack.pop() {
+            if self.flow_memos[memo_index].1.contains_key(&id) || seen.insert(id, ()).is_some() {
+                continue;
+            }
+            todo.push(id);
+            stack.extend_from_slice(&self.children(id));
+        }
+        todo.sort_unstable();
+        for id in todo {
+            let ds: Vec<ExprId> = {
+                let memo = &self.flow_memos[memo_index].1;
+                self.children(id).iter().map(|c| memo[c]).collect()
+            };
+            let leaf = match self[id] {
+                Node::Sym(s) if Some(s) == time => self.one(),
+                Node::Sym(s) => flow
+                    .iter()
+                    .find(|(v, _)| *v == s)
+                    .map_or(self.zero(), |&(_, f)| f),
+                _ => self.zero(),
+            };
+            let d = self.chain_rule(id, &ds, leaf)?;
+            self.flow_memos[memo_index].1.insert(id, d);
+        }
+        Ok(self.flow_memos[memo_index].1[&e])
     }
+}
+
+/// Identifies a flow for the memo of [`Pool::time_derivative`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(super) struct FlowKey {
+    time: Option<SymId>,
+    flow: Vec<(SymId, ExprId)>,
 }

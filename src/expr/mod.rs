@@ -200,6 +200,8 @@ pub struct Pool {
     names: Vec<String>,
     by_name: FxHashMap<String, SymId>,
     diff_memo: FxHashMap<(ExprId, SymId), ExprId>,
+    /// Time derivatives along each flow seen so far (few flows per pool: one per design).
+    flow_memos: Vec<(diff::FlowKey, std::collections::HashMap<ExprId, ExprId>)>,
     expand_memo: FxHashMap<ExprId, ExprId>,
 }
 
@@ -236,6 +238,7 @@ impl Pool {
             names: Vec::new(),
             by_name: FxHashMap::default(),
             diff_memo: FxHashMap::default(),
+            flow_memos: Vec::new(),
             expand_memo: FxHashMap::default(),
         };
         // The constants every construction step asks for get fixed ids, so `zero()`,
