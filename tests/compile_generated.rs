@@ -957,10 +957,11 @@ fn ros2_package_files_are_well_formed() {
                     &["-m", "pycodestyle", "--max-line-length=79", &launch],
                 );
             }
-            // catkin_pkg and PyYAML, when installed, check the manifest and the parameters
-            // more deeply; they are optional.
+            // catkin_pkg (ROS's own manifest parser, which validates format 3) and PyYAML
+            // check the manifest and the parameters more deeply; CI installs both and
+            // requires them, locally they are optional.
             let check = format!(
-                "import importlib.util as u, sys\nif u.find_spec('catkin_pkg'):\n    from catkin_pkg.package import parse_package\n    p = parse_package('.')\n    assert p.package_format == 3 and p.name == '{pkg}', p\nif u.find_spec('yaml'):\n    import yaml\n    d = yaml.safe_load(open('config/{pkg}.yaml'))\n    ps = d['{pkg}']['ros__parameters']\n    assert all(isinstance(v, float) for v in ps.values()), ps\n    print(sorted(ps))\n"
+                "import importlib.util as u, os, sys\nif os.environ.get('BACLNS_REQUIRE_ALL_TOOLS') and not (u.find_spec('catkin_pkg') and u.find_spec('yaml')):\n    sys.exit('catkin_pkg and PyYAML are required (BACLNS_REQUIRE_ALL_TOOLS is set)')\nif u.find_spec('catkin_pkg'):\n    from catkin_pkg.package import parse_package\n    p = parse_package('.')\n    assert p.package_format == 3 and p.name == '{pkg}', p\nif u.find_spec('yaml'):\n    import yaml\n    d = yaml.safe_load(open('config/{pkg}.yaml'))\n    ps = d['{pkg}']['ros__parameters']\n    assert all(isinstance(v, float) for v in ps.values()), ps\n    print(sorted(ps))\n"
             );
             std::fs::write(root.join("check.py"), check).unwrap();
             run(&root, "python3", &["check.py"]);
