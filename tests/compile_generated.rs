@@ -579,60 +579,67 @@ fn rust_output_is_rustfmt_and_clippy_clean() {
         return;
     }
     let libm = libm_rlib();
-    for sys in systems() {
-        for (float, no_std) in [
-            (Float::F64, false),
-            (Float::F32, false),
-            (Float::F64, true),
-            (Float::F32, true),
-        ] {
-            if no_std && libm.is_none() {
-                skip(
-                    test,
-                    "the libm rlib of the dev-dependency was not found next to the test binary",
-                );
-                continue;
-            }
-            let dir = workdir(&format!("{test}-{float:?}-{no_std}"), &sys);
-            let opts = Options {
-                float,
-                no_std,
-                ..Default::default()
-            };
-            let files = generate(&sys.input(), Target::Rust, &opts).unwrap();
-            std::fs::write(dir.join("generated.rs"), &files[0].contents).unwrap();
-            run(
-                &dir,
-                "rustfmt",
-                &["--edition", "2021", "--check", "generated.rs"],
+    let systems = systems();
+    for (float, no_std) in [
+        (Float::F64, false),
+        (Float::F32, false),
+        (Float::F64, true),
+        (Float::F32, true),
+    ] {
+        if no_std && libm.is_none() {
+            skip(
+                test,
+                "the libm rlib of the dev-dependency was not found next to the test binary",
             );
-            let attr = if no_std { "#![no_std]\n" } else { "" };
-            let lib = format!("{attr}//! Generated code under test.\n\n/// The generated file.\n#[path = \"generated.rs\"]\npub mod generated;\n");
-            std::fs::write(dir.join("lib.rs"), lib).unwrap();
-            let mut args = vec![
-                "--edition",
-                "2021",
-                "--crate-type",
-                "lib",
-                "--crate-name",
-                "generated_test",
-                "--emit=metadata",
-                "-D",
-                "warnings",
-                "-W",
-                "missing_docs",
-                "lib.rs",
-            ];
-            let extern_arg;
-            let deps_arg;
-            if no_std {
-                let libm = libm.as_ref().unwrap();
-                extern_arg = format!("libm={}", libm.display());
-                deps_arg = format!("dependency={}", libm.parent().unwrap().display());
-                args.extend(["--extern", &extern_arg, "-L", &deps_arg]);
-            }
-            run(&dir, "clippy-driver", &args);
+            continue;
         }
+        // Every system's module in one library crate: one clippy run per variant.
+        let dir = workdir(&format!("{test}-{float:?}-{no_std}"), &systems[0]);
+        let opts = Options {
+            float,
+            no_std,
+            ..Default::default()
+        };
+        let attr = if no_std { "#![no_std]\n" } else { "" };
+        let mut lib = format!("{attr}//! Generated code under test.\n");
+        let mut sources = Vec::new();
+        for (i, sys) in systems.iter().enumerate() {
+            let files = generate(&sys.input(), Target::Rust, &opts).unwrap();
+            let file = format!("generated{i}.rs");
+            std::fs::write(dir.join(&file), &files[0].contents).unwrap();
+            lib.push_str(&format!(
+                "\n/// The generated file of `{}`.\n#[path = \"{file}\"]\npub mod generated{i};\n",
+                sys.name
+            ));
+            sources.push(file);
+        }
+        let mut fmt_args = vec!["--edition", "2021", "--check"];
+        fmt_args.extend(sources.iter().map(String::as_str));
+        run(&dir, "rustfmt", &fmt_args);
+        std::fs::write(dir.join("lib.rs"), lib).unwrap();
+        let mut args = vec![
+            "--edition",
+            "2021",
+            "--crate-type",
+            "lib",
+            "--crate-name",
+            "generated_test",
+            "--emit=metadata",
+            "-D",
+            "warnings",
+            "-W",
+            "missing_docs",
+            "lib.rs",
+        ];
+        let extern_arg;
+        let deps_arg;
+        if no_std {
+            let libm = libm.as_ref().unwrap();
+            extern_arg = format!("libm={}", libm.display());
+            deps_arg = format!("dependency={}", libm.parent().unwrap().display());
+            args.extend(["--extern", &extern_arg, "-L", &deps_arg]);
+        }
+        run(&dir, "clippy-driver", &args);
     }
 }
 
