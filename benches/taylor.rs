@@ -6,11 +6,20 @@
 //! recursion (`design::backstepping::derive`, without normal form and certificate; up to
 //! n = 14, beyond it grows too big) and of the Taylor lowering (`design::taylor`), each in a
 //! fresh system. `BENCH_SYMBOLIC_MAX_N` overrides the symbolic limit.
+//!
+//! A second table per family runs the whole pipeline, `design::derive` (recursion — stopped
+//! at `design::SYMBOLIC_MAX_NODES`, then the Taylor-mode construction —, normal form,
+//! certificate) and `codegen::lower_input_with`, and prints the operation counts of the
+//! control program of both lowerings, what `--lowering auto` emits, the derive time and how
+//! the certificate was decided; then the growth of the emitted count from n = 8 to n = 16
+//! (the goal is at most ×(16/8)³·1.5 = ×12). `BENCH_PIPELINE_MAX_N` bounds its rows
+//! (default 32).
 
 use std::path::Path;
 use std::time::Instant;
 
-use baclns_codegen::design::{backstepping, taylor, Chain};
+use baclns_codegen::codegen::{lower_input_with, CodegenInput, Lowering};
+use baclns_codegen::design::{self, backstepping, taylor, Chain};
 use baclns_codegen::system::System;
 
 /// A chain as a system file: `eq(i)` for `ẋ_i`, i < n, and `last` for `ẋ_n`.
@@ -65,6 +74,62 @@ fn measure(src: &str, reps: usize, taylor_mode: bool) -> (f64, usize) {
     (best, size)
 }
 
+/// One row of the pipeline table: derive, then lower both ways.
+fn pipeline_row(src: &str) -> (Option<usize>, usize, usize, f64, String) {
+    let mut sys =
+        System::from_str(src, Path::new("chain.toml")).expect("the benchmark chain is valid");
+    let start = Instant::now();
+    let law = design::derive(&mut sys).expect("the law");
+    let derive_ms = start.elapsed().as_secs_f64() * 1e3;
+    let how = match (&law.symbolic_skipped, law.certificate.exact()) {
+        (Some(_), _) if law.certificate.exact_skipped.is_some() => {
+            "Taylor law; numeric certificate only"
+        }
+        (Some(_), Some(true)) => "Taylor law (symbolic stopped); certificate exact",
+        (None, Some(true)) => "symbolic law; certificate exact",
+        _ => "certificate NOT decided exactly",
+    }
+    .to_string();
+    let input = CodegenInput::from_law(&mut sys, &law);
+    let ops = |l: Lowering| {
+        lower_input_with(&input, l)
+            .ok()
+            .map(|p| p.control.op_count().total())
+    };
+    let symbolic = ops(Lowering::Symbolic);
+    let taylor = ops(Lowering::Taylor).expect("the Taylor-mode program");
+    let auto = ops(Lowering::Auto).expect("the automatic choice");
+    (symbolic, taylor, auto, derive_ms, how)
+}
+
+fn pipeline(name: &str, family: fn(usize) -> String, ns: &[usize]) {
+    let max_n: usize = std::env::var("BENCH_PIPELINE_MAX_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(32);
+    println!(
+        "\n{name} chain: control program operation counts (design::derive, then lower_input_with)"
+    );
+    println!(
+        "| n | symbolic ops | Taylor ops | emitted (auto) | derive (ms) | law and certificate |"
+    );
+    println!("|---|---|---|---|---|---|");
+    let mut emitted: Vec<(usize, usize)> = Vec::new();
+    for &n in ns.iter().filter(|&&n| n <= max_n) {
+        let (symbolic, taylor, auto, ms, how) = pipeline_row(&family(n));
+        let symbolic = symbolic.map_or_else(|| "— (not built)".to_string(), |s| s.to_string());
+        println!("| {n} | {symbolic} | {taylor} | {auto} | {ms:.0} | {how} |");
+        emitted.push((n, auto));
+    }
+    let at = |n: usize| emitted.iter().find(|e| e.0 == n).map(|e| e.1);
+    if let (Some(a), Some(b)) = (at(8), at(16)) {
+        println!(
+            "emitted growth n = 8 -> 16: {a} -> {b} ops, x{:.2} (goal <= x12)",
+            b as f64 / a as f64
+        );
+    }
+}
+
 fn main() {
     let symbolic_max: usize = std::env::var("BENCH_SYMBOLIC_MAX_N")
         .ok()
@@ -105,5 +170,11 @@ fn main() {
                 symbolic.0, symbolic.1
             );
         }
+    }
+    for (name, family) in [
+        ("sin", sin_chain as fn(usize) -> String),
+        ("square", square_chain),
+    ] {
+        pipeline(name, family, &ns);
     }
 }

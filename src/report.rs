@@ -163,6 +163,14 @@ pub fn law_json(sys: &System, law: &Law) -> Value {
             "max_residual": num(c.max_residual),
         }),
     );
+    if let (Some(why), Some(Value::Object(cert))) = (&c.exact_skipped, obj.get_mut("certificate")) {
+        cert.insert("numeric_only".into(), json!(true));
+        cert.insert("exact_skipped".into(), json!(why));
+    }
+    if let Some(why) = &law.symbolic_skipped {
+        obj.insert("construction".into(), json!("taylor"));
+        obj.insert("symbolic_skipped".into(), json!(why));
+    }
     if let Some(lin) = &law.linearization {
         obj.insert(
             "origin_linearization".into(),
@@ -225,6 +233,9 @@ pub fn law_text(sys: &System, law: &Law) -> String {
         or_omitted(expr_text(sys, law.lyapunov_derivative))
     ));
     out.push_str(&format!("# certificate: {}\n", law.certificate.summary()));
+    if let Some(why) = &law.symbolic_skipped {
+        out.push_str(&format!("# construction: Taylor mode ({why})\n"));
+    }
     if let Some(lin) = &law.linearization {
         out.push_str(&format!("# {}\n", linearization_line(lin)));
     }
@@ -317,6 +328,9 @@ pub fn check_summary(sys: &System, law: &Law) -> String {
         sys.n(),
         law.certificate.summary()
     );
+    if let Some(why) = &law.symbolic_skipped {
+        out.push_str(&format!("  construction: Taylor mode ({why})\n"));
+    }
     if let Some(lin) = &law.linearization {
         out.push_str(&format!("  {}\n", linearization_line(lin)));
     }

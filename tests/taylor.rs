@@ -462,6 +462,8 @@ fn taylor_as_law(sys: &mut System, method: Method) -> Law {
         reference_derivatives: Vec::new(),
         linearization: None,
         certificate_ms: 0.0,
+        control_taylor: None,
+        symbolic_skipped: None,
     }
 }
 

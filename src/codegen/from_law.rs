@@ -16,18 +16,28 @@ impl<'a> CodegenInput<'a> {
     /// Everything the back ends need from a system and its law.
     ///
     /// The law is offered in both its factored (DAG) and expanded forms, and so is every plant
-    /// equation, so the lowering can emit whichever costs fewer operations. `t` becomes an
+    /// equation, so the lowering can emit whichever costs fewer operations; the Taylor-mode
+    /// construction of the law ([`Law::control_taylor`]) is offered too. `t` becomes an
     /// argument when the law or the plant depends on it; an external reference adds `yr`.
     pub fn from_law(sys: &'a mut System, law: &Law) -> CodegenInput<'a> {
         let dynamics_expanded: Vec<_> = sys
             .dynamics
             .clone()
             .into_iter()
-            .map(|d| sys.pool.expand_bounded(d, DYNAMICS_EXPANSION_MAX_TERMS).ok().filter(|&e| e != d))
+            .map(|d| {
+                sys.pool
+                    .expand_bounded(d, DYNAMICS_EXPANSION_MAX_TERMS)
+                    .ok()
+                    .filter(|&e| e != d)
+            })
             .collect();
         let sys: &'a System = sys;
         let t = sys.time;
-        let uses_time = sys.pool.depends_on(law.control, t) || sys.dynamics.iter().any(|&d| sys.pool.depends_on(d, t));
+        let uses_time = sys.pool.depends_on(law.control, t)
+            || law
+                .control_taylor
+                .is_some_and(|c| sys.pool.depends_on(c, t))
+            || sys.dynamics.iter().any(|&d| sys.pool.depends_on(d, t));
         let law_text = match report::control_text(sys, law) {
             Some(text) if text.len() <= HEADER_LAW_MAX_CHARS => format!("{} = {text}", sys.input.name),
             _ => format!(
@@ -46,8 +56,16 @@ impl<'a> CodegenInput<'a> {
             law_text,
             states: sys.states.iter().map(|s| (s.name.clone(), s.sym)).collect(),
             input: (sys.input.name.clone(), sys.input.sym),
-            parameters: sys.parameters.iter().map(|p| (p.name.clone(), p.sym, p.value)).collect(),
-            gains: sys.gains.iter().map(|g| (g.name.clone(), g.sym, g.value)).collect(),
+            parameters: sys
+                .parameters
+                .iter()
+                .map(|p| (p.name.clone(), p.sym, p.value))
+                .collect(),
+            gains: sys
+                .gains
+                .iter()
+                .map(|g| (g.name.clone(), g.sym, g.value))
+                .collect(),
             time: uses_time.then_some(t),
             reference: match &sys.reference {
                 Reference::External { yr } => Some(yr.clone()),
@@ -57,6 +75,8 @@ impl<'a> CodegenInput<'a> {
             control_expanded: law.control_normal,
             dynamics: sys.dynamics.clone(),
             dynamics_expanded,
+            control_taylor: law.control_taylor,
+            symbolic_unavailable: law.symbolic_skipped.clone(),
         }
     }
 }

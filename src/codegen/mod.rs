@@ -89,6 +89,199 @@ pub struct CodegenInput<'a> {
     pub dynamics: Vec<ExprId>,
     /// Alternative forms of the `dynamics` entries (empty, or one `Option` per state).
     pub dynamics_expanded: Vec<Option<ExprId>>,
+    /// The same law built by the Taylor-mode construction
+    /// ([`design::taylor`](crate::design::taylor)), lowered too and emitted instead when
+    /// it takes fewer operations (see [`Lowering`]); `None` when there is none.
+    pub control_taylor: Option<ExprId>,
+    /// Why `control` is not the symbolic recursion's DAG, when it is not: the recursion was
+    /// stopped as too large and `control` is the Taylor-mode DAG itself.
+    pub symbolic_unavailable: Option<String>,
+}
+
+/// Which construction of the control law the generated code (and the simulation)
+/// evaluates.
+///
+/// Both compute the same function: the symbolic recursion differentiates the DAG of each
+/// virtual control (its size roughly doubles per state), the Taylor-mode construction
+/// carries truncated Taylor series along the flow (its size grows like `n³`).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, Default)]
+pub enum Lowering {
+    /// Lower both and emit the one with fewer operations (the symbolic one on a tie).
+    #[default]
+    Auto,
+    /// The symbolic law: its factored DAG or its expanded normal form, whichever is cheaper.
+    Symbolic,
+    /// The Taylor-mode DAG.
+    Taylor,
+}
+
+impl Lowering {
+    /// Every choice, in command-line order.
+    pub const ALL: [Lowering; 3] = [Lowering::Auto, Lowering::Symbolic, Lowering::Taylor];
+
+    /// The name used on the command line (`auto`, `symbolic`, `taylor`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Lowering::Auto => "auto",
+            Lowering::Symbolic => "symbolic",
+            Lowering::Taylor => "taylor",
+        }
+    }
+}
+
+impl fmt::Display for Lowering {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A lowering name that is not one of [`Lowering::ALL`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown lowering `{0}`, expected one of auto, symbolic, taylor")]
+pub struct UnknownLowering(pub String);
+
+impl FromStr for Lowering {
+    type Err = UnknownLowering;
+    fn from_str(s: &str) -> Result<Lowering, UnknownLowering> {
+        Lowering::ALL
+            .into_iter()
+            .find(|l| l.name() == s)
+            .ok_or_else(|| UnknownLowering(s.to_string()))
+    }
+}
+
+/// Which lowering of the control law a [`Programs`] holds, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Selection {
+    /// What was asked for.
+    pub requested: Lowering,
+    /// What was emitted: [`Lowering::Symbolic`] or [`Lowering::Taylor`], never `Auto`.
+    pub chosen: Lowering,
+    /// Total operations of the symbolic program, when it was lowered.
+    pub symbolic_ops: Option<usize>,
+    /// Total operations of the Taylor-mode program, when it was lowered.
+    pub taylor_ops: Option<usize>,
+    /// Why there is no symbolic law, when there is none.
+    pub symbolic_unavailable: Option<String>,
+}
+
+impl Selection {
+    /// One line saying which lowering was emitted and why, e.g.
+    /// `taylor: 812 ops vs symbolic 4007 ops`.
+    pub fn reason(&self) -> String {
+        let ops = |o: Option<usize>| o.map_or_else(|| "?".to_string(), |o| o.to_string());
+        let (mine, other_name, other) = match self.chosen {
+            Lowering::Taylor => (self.taylor_ops, "symbolic", self.symbolic_ops),
+            _ => (self.symbolic_ops, "taylor", self.taylor_ops),
+        };
+        let head = format!("{}: {} ops", self.chosen, ops(mine));
+        if self.requested != Lowering::Auto {
+            return format!("{head} (requested with --lowering {})", self.requested);
+        }
+        match (other, &self.symbolic_unavailable) {
+            (_, Some(why)) => format!("{head} (no symbolic law: {why})"),
+            (Some(o), None) if Some(o) == mine => format!("{head}, {other_name} {o} ops (tie)"),
+            (Some(o), None) => format!("{head} vs {other_name} {o} ops"),
+            (None, None) => format!("{head} (no Taylor-mode law for this input)"),
+        }
+    }
+}
+
+/// The forms of a control law offered to [`lower_control`].
+#[derive(Clone, Copy, Debug)]
+pub struct ControlForms<'s> {
+    /// The law as derived ([`CodegenInput::control`]).
+    pub control: ExprId,
+    /// Its expanded normal form ([`CodegenInput::control_expanded`]).
+    pub expanded: Option<ExprId>,
+    /// The Taylor-mode DAG ([`CodegenInput::control_taylor`]).
+    pub taylor: Option<ExprId>,
+    /// Why `control` is not symbolic ([`CodegenInput::symbolic_unavailable`]).
+    pub symbolic_unavailable: Option<&'s str>,
+}
+
+/// Lowers the control law as `lowering` asks: with [`Lowering::Auto`], both the symbolic
+/// law (factored or expanded, whichever is cheaper) and the Taylor-mode DAG, keeping the one
+/// with fewer operations. This is the selection [`lower_input`] makes for the code
+/// generator and the simulation makes for its control evaluator.
+///
+/// # Errors
+/// [`CodegenError::UnknownSymbol`] when the law mentions a symbol that is not in `inputs`;
+/// [`CodegenError::LoweringUnavailable`] when a forced lowering has no law.
+pub fn lower_control(
+    pool: &Pool,
+    inputs: &[SymId],
+    forms: &ControlForms,
+    lowering: Lowering,
+    options: &LowerOptions,
+) -> Result<(Program, Selection), CodegenError> {
+    let unknown = |e: lower::LowerError| match e {
+        lower::LowerError::UnknownSymbol { name } => CodegenError::UnknownSymbol {
+            function: "control law",
+            symbol: name,
+        },
+    };
+    // When the symbolic recursion was stopped, `control` is the Taylor-mode DAG.
+    let symbolic = match forms.symbolic_unavailable {
+        Some(_) => None,
+        None => Some(Output {
+            factored: forms.control,
+            expanded: forms.expanded,
+        }),
+    };
+    let taylor = match forms.symbolic_unavailable {
+        Some(_) => Some(forms.taylor.unwrap_or(forms.control)),
+        None => forms.taylor,
+    };
+    let lower_one = |out: Output| lower::lower_with(pool, inputs, &[out], options).map_err(unknown);
+    let mut selection = Selection {
+        requested: lowering,
+        chosen: Lowering::Symbolic,
+        symbolic_ops: None,
+        taylor_ops: None,
+        symbolic_unavailable: forms.symbolic_unavailable.map(str::to_string),
+    };
+    let unavailable = |reason: String| CodegenError::LoweringUnavailable { lowering, reason };
+    let want_symbolic = matches!(lowering, Lowering::Auto | Lowering::Symbolic);
+    let want_taylor = matches!(lowering, Lowering::Auto | Lowering::Taylor);
+    let sp = match symbolic {
+        Some(out) if want_symbolic => Some(lower_one(out)?),
+        None if lowering == Lowering::Symbolic => {
+            return Err(unavailable(format!(
+                "there is no symbolic law ({})",
+                forms.symbolic_unavailable.unwrap_or("not derived")
+            )))
+        }
+        _ => None,
+    };
+    let tp = match taylor {
+        Some(t) if want_taylor => Some(lower_one(Output::from(t))?),
+        None if lowering == Lowering::Taylor => {
+            return Err(unavailable(
+                "no Taylor-mode law was constructed for this input".into(),
+            ))
+        }
+        _ => None,
+    };
+    selection.symbolic_ops = sp.as_ref().map(|p| p.op_count().total());
+    selection.taylor_ops = tp.as_ref().map(|p| p.op_count().total());
+    let program = match (sp, tp) {
+        (Some(s), Some(t)) => {
+            if t.op_count().total() < s.op_count().total() {
+                selection.chosen = Lowering::Taylor;
+                t
+            } else {
+                s
+            }
+        }
+        (Some(s), None) => s,
+        (None, Some(t)) => {
+            selection.chosen = Lowering::Taylor;
+            t
+        }
+        (None, None) => unreachable!("auto always has the symbolic or the Taylor-mode law"),
+    };
+    Ok((program, selection))
 }
 
 /// A target language.
@@ -172,6 +365,8 @@ pub struct Options {
     /// Emit one self-contained file for standard output (C: a header of `static inline`
     /// functions; MATLAB: the three functions one after another; not possible for ROS 2).
     pub single_file: bool,
+    /// Which construction of the control law to emit (default: the cheaper one).
+    pub lowering: Lowering,
 }
 
 /// One generated file.
@@ -224,6 +419,14 @@ pub enum CodegenError {
         #[source]
         source: std::io::Error,
     },
+    /// The requested lowering of the control law has no law to lower.
+    #[error("the {lowering} lowering is not available: {reason}")]
+    LoweringUnavailable {
+        /// What was asked for.
+        lowering: Lowering,
+        /// Why it is not available.
+        reason: String,
+    },
     /// An output file could not be written.
     #[error("{}: cannot write the file: {source}", path.display())]
     Write {
@@ -251,6 +454,11 @@ impl From<CodegenError> for crate::Error {
                 location: crate::Location::file(&template),
                 message,
                 hint: None,
+            },
+            CodegenError::LoweringUnavailable { lowering, reason } => crate::Error::Invalid {
+                location: crate::Location::default(),
+                message: format!("the {lowering} lowering is not available: {reason}"),
+                hint: Some("--lowering auto emits whichever lowering exists".into()),
             },
             other => crate::Error::Internal(other.to_string()),
         }
@@ -285,20 +493,35 @@ pub struct Programs {
     pub dynamics: Program,
     /// What each input slot of `dynamics` holds: `[t], x, u, parameters`.
     pub dynamics_slots: Vec<Slot>,
+    /// Which lowering of the control law `control` is, and why.
+    pub selection: Selection,
 }
 
 /// Statements never get wider than this (estimated), so every target's lines stay within
 /// PEP 8's 79 and rustfmt's 100 columns.
 const MAX_STATEMENT_WIDTH: usize = 60;
 
-/// Lowers the law and the plant model: the programs [`generate`] prints and the
-/// simulation evaluates.
+/// Lowers the law (with [`Lowering::Auto`]) and the plant model: the programs
+/// [`generate`] prints and the simulation evaluates.
 ///
 /// # Errors
 /// [`CodegenError::UnknownSymbol`] when an expression mentions a symbol that is not an
 /// input of its function, [`CodegenError::Input`] when `dynamics` does not have one entry
 /// per state.
 pub fn lower_input(input: &CodegenInput) -> Result<Programs, CodegenError> {
+    lower_input_with(input, Lowering::Auto)
+}
+
+/// [`lower_input`] with an explicit choice of the control law's lowering
+/// ([`lower_control`]).
+///
+/// # Errors
+/// As [`lower_input`], and [`CodegenError::LoweringUnavailable`] when the forced lowering
+/// has no law.
+pub fn lower_input_with(
+    input: &CodegenInput,
+    lowering: Lowering,
+) -> Result<Programs, CodegenError> {
     let n = input.states.len();
     if input.dynamics.len() != n {
         return Err(CodegenError::Input(format!(
@@ -363,19 +586,21 @@ pub fn lower_input(input: &CodegenInput) -> Result<Programs, CodegenError> {
         }
     };
 
-    let control = lower::lower_with(
+    let (control, selection) = lower_control(
         input.pool,
         &syms(&control_slots),
-        &[Output {
-            factored: input.control,
+        &ControlForms {
+            control: input.control,
             expanded: input.control_expanded,
-        }],
+            taylor: input.control_taylor,
+            symbolic_unavailable: input.symbolic_unavailable.as_deref(),
+        },
+        lowering,
         &LowerOptions {
             max_width: Some(MAX_STATEMENT_WIDTH),
             input_widths: widths(&control_slots),
         },
-    )
-    .map_err(unknown("control law"))?;
+    )?;
     let outputs: Vec<Output> = input
         .dynamics
         .iter()
@@ -400,6 +625,7 @@ pub fn lower_input(input: &CodegenInput) -> Result<Programs, CodegenError> {
         control_slots,
         dynamics,
         dynamics_slots,
+        selection,
     })
 }
 
@@ -465,7 +691,7 @@ pub fn generate(
             hint: Some("a ROS 2 package is a folder of files: pass -o DIR".into()),
         });
     }
-    let programs = lower_input(input)?;
+    let programs = lower_input_with(input, opts.lowering)?;
     let model = Model { input, programs };
     let tera = templates::engine(opts.templates_dir.as_deref())?;
     let jobs = match target {
@@ -564,6 +790,11 @@ impl Model<'_> {
             &format!("Law: {}", one_line(&i.law_text)),
             PREAMBLE_WIDTH,
             "     ",
+        ));
+        lines.extend(wrap(
+            &format!("Lowering: {}", one_line(&self.programs.selection.reason())),
+            PREAMBLE_WIDTH,
+            "  ",
         ));
         lines.push("Operation counts (add/sub, mul, div, function calls):".to_string());
         lines.push(format!("  control   {}", self.programs.control.op_count()));

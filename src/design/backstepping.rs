@@ -18,11 +18,46 @@ use crate::expr::ExprId;
 use crate::system::{Method, System};
 use crate::Result;
 
+/// The symbolic recursion stopped because a virtual control outgrew its node budget.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TooLarge {
+    /// The step `i` whose `α_i` was too large (1-based).
+    pub step: usize,
+    /// The DAG size of that `α_i`.
+    pub nodes: usize,
+    /// The budget it exceeded.
+    pub limit: usize,
+}
+
+impl std::fmt::Display for TooLarge {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the symbolic recursion was stopped at α{} with {} DAG nodes (limit {}); each step roughly doubles it",
+            self.step, self.nodes, self.limit
+        )
+    }
+}
+
 /// Runs the recursion on a detected chain.
 ///
 /// # Errors
 /// When an `α̇_{i−1}` would differentiate a non-smooth function.
 pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
+    Ok(derive_bounded(sys, chain, usize::MAX)?.expect("an unbounded recursion runs to the end"))
+}
+
+/// Runs the recursion while every virtual control `α_1..α_{n−1}` has at most `max_nodes`
+/// DAG nodes; `Ok(Err(_))` says where it stopped (the virtual controls are then left in
+/// the pool, unused).
+///
+/// # Errors
+/// As [`derive`].
+pub fn derive_bounded(
+    sys: &mut System,
+    chain: Chain,
+    max_nodes: usize,
+) -> Result<std::result::Result<Law, TooLarge>> {
     let n = sys.n();
     let yr = reference_derivatives(sys)?;
     let flow = open_loop_flow(sys);
@@ -66,8 +101,42 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
             terms.push(p.neg(cross));
         }
         let num = p.add(&terms);
-        alphas.push(p.div(num, chain.g[i]));
+        let alpha = p.div(num, chain.g[i]);
+        if i + 1 < n && max_nodes < usize::MAX {
+            let nodes = p.dag_size(&[alpha]);
+            if nodes > max_nodes {
+                return Ok(Err(TooLarge {
+                    step: i + 1,
+                    nodes,
+                    limit: max_nodes,
+                }));
+            }
+        }
+        alphas.push(alpha);
     }
+    let control = alphas.pop().expect("n >= 1");
+    Ok(Ok(assemble(sys, chain, errors, alphas, control, yr)))
+}
+
+/// The backstepping [`Law`] of a chain from its errors, virtual controls and control
+/// (from either construction), with `V = ½Σz_i²` and `V̇ = −Σk_i z_i²` in the symbols `z`.
+pub(crate) fn assemble(
+    sys: &mut System,
+    chain: Chain,
+    errors: Vec<ExprId>,
+    alphas: Vec<ExprId>,
+    control: ExprId,
+    yr: Vec<ExprId>,
+) -> Law {
+    let n = sys.n();
+    let gains: Vec<ExprId> = sys
+        .gains
+        .iter()
+        .map(|g| g.sym)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|s| sys.pool.sym(s))
+        .collect();
     let z = super::error_symbols(sys);
     let p = &mut sys.pool;
     let half = p.frac(1, 2);
@@ -82,8 +151,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
     }
     let lyapunov = p.add(&v_terms);
     let lyapunov_derivative = p.add(&vdot_terms);
-    let control = alphas.pop().expect("n >= 1");
-    Ok(Law {
+    Law {
         method: Method::Backstepping,
         warnings: chain.warnings.clone(),
         chain,
@@ -98,5 +166,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         certificate_ms: 0.0,
         linearization: None,
         reference_derivatives: yr,
-    })
+        control_taylor: None,
+        symbolic_skipped: None,
+    }
 }

@@ -109,5 +109,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         certificate_ms: 0.0,
         linearization: None,
         reference_derivatives: vec![p.zero()],
+        control_taylor: None,
+        symbolic_skipped: None,
     })
 }

@@ -22,6 +22,9 @@ pub const EXACT_MAX_TERMS: usize = 20_000;
 pub const NUMERIC_POINTS: usize = 100;
 /// Largest accepted relative residual at a random point.
 pub const NUMERIC_TOLERANCE: f64 = 1e-8;
+/// The largest identity (DAG nodes of both sides) given to the exact test; beyond it only
+/// the numeric check runs, and the certificate says so ([`Certificate::exact_skipped`]).
+pub const EXACT_MAX_NODES: usize = 1_000_000;
 
 /// What was verified about a law.
 #[derive(Debug, Clone)]
@@ -32,8 +35,13 @@ pub struct Certificate {
     pub decision: Decision,
     /// Random points (states, times, parameters within ±20 % of nominal) where it was checked.
     pub points: usize,
-    /// The largest relative residual seen at those points.
+    /// The largest relative residual seen at those points: `|lhs + rhs|` over the sum of
+    /// the magnitudes of `lhs`, `rhs` and the terms that cancel in them (for
+    /// backstepping, every `z_i ż_i`).
     pub max_residual: f64,
+    /// Why the exact test was not run, when it was not (the identity was above
+    /// [`EXACT_MAX_NODES`]): then the numeric check is the whole certificate.
+    pub exact_skipped: Option<String>,
 }
 
 impl Default for Certificate {
@@ -43,6 +51,7 @@ impl Default for Certificate {
             decision: Decision::Undecided,
             points: 0,
             max_residual: 0.0,
+            exact_skipped: None,
         }
     }
 }
@@ -62,6 +71,13 @@ impl Certificate {
 
     /// One line saying what holds and how it was shown.
     pub fn summary(&self) -> String {
+        if let Some(why) = &self.exact_skipped {
+            let verdict = if self.holds() { "holds" } else { "FAILS" };
+            return format!(
+                "{}: NOT proven exactly ({why}); numerical certificate only: it {verdict} at {} random points (max relative residual {:.1e}, accepted up to {NUMERIC_TOLERANCE:.0e})",
+                self.statement, self.points, self.max_residual
+            );
+        }
         let exact = match self.decision {
             Decision::Expansion => "proven exactly (expanded normal form is zero)",
             Decision::Modular => "proven by the randomized identity test over GF(2^61-1) (error probability at most (degree/2^61)^4)",
@@ -112,17 +128,26 @@ pub(crate) fn random_env(sys: &System, rng: &mut SplitMix) -> Vec<f64> {
     env
 }
 
-/// Checks `lhs + rhs ≡ 0` exactly (bounded) and at random points; `scale` expressions give
-/// the magnitude against which the residual is measured.
+/// Checks `lhs + rhs ≡ 0` exactly (bounded by `exact_max_nodes`) and at random points;
+/// `scale` expressions give the magnitude against which the residual is measured.
 fn check_identity(
     sys: &mut System,
     lhs: ExprId,
     rhs: ExprId,
     scale: &[ExprId],
     statement: String,
+    exact_max_nodes: usize,
 ) -> Certificate {
-    let sum = sys.pool.add2(lhs, rhs);
-    let decision = sys.pool.decide_zero(sum, EXACT_MAX_TERMS);
+    let nodes = sys.pool.dag_size(&[lhs, rhs]);
+    let (decision, exact_skipped) = if nodes > exact_max_nodes {
+        let why = format!(
+            "the exact test was skipped: the identity has {nodes} DAG nodes, above the limit of {exact_max_nodes}"
+        );
+        (Decision::Undecided, Some(why))
+    } else {
+        let sum = sys.pool.add2(lhs, rhs);
+        (sys.pool.decide_zero(sum, EXACT_MAX_TERMS), None)
+    };
     let mut roots = vec![lhs, rhs];
     roots.extend_from_slice(scale);
     let tape = sys.pool.tape(&roots);
@@ -147,6 +172,7 @@ fn check_identity(
         decision,
         points,
         max_residual,
+        exact_skipped,
     }
 }
 
@@ -155,6 +181,15 @@ fn check_identity(
 /// # Errors
 /// When the closed-loop derivative needs a non-smooth function.
 pub fn check(sys: &mut System, law: &mut Law) -> Result<Certificate> {
+    check_with(sys, law, EXACT_MAX_NODES)
+}
+
+/// [`check`] with another bound on the identity given to the exact test: above
+/// `exact_max_nodes` DAG nodes only the numeric check runs.
+///
+/// # Errors
+/// As [`check`].
+pub fn check_with(sys: &mut System, law: &mut Law, exact_max_nodes: usize) -> Result<Certificate> {
     let n = sys.n();
     let u = sys.input.sym;
     let time = Some(sys.time);
@@ -211,6 +246,7 @@ pub fn check(sys: &mut System, law: &mut Law) -> Result<Certificate> {
                 sum_kz2,
                 &zz,
                 "dV/dt + sum(k_i*z_i^2) = 0 along the closed loop".into(),
+                exact_max_nodes,
             ))
         }
         Method::Baclns => {
@@ -222,7 +258,14 @@ pub fn check(sys: &mut System, law: &mut Law) -> Result<Certificate> {
             let zn = law.z[n - 1];
             let name = p.name(zn).to_string();
             let stmt = format!("d{name}/dt + k{n}*{name} = 0 along the closed loop (the only identity the BaCLNS recursion imposes)");
-            Ok(check_identity(sys, zdots[n - 1], kz, &[], stmt))
+            Ok(check_identity(
+                sys,
+                zdots[n - 1],
+                kz,
+                &[],
+                stmt,
+                exact_max_nodes,
+            ))
         }
     }
 }

@@ -57,7 +57,21 @@ pub struct Law {
     pub linearization: Option<linearization::Linearization>,
     /// Wall-clock milliseconds spent on the certificate (reported by the benchmark).
     pub certificate_ms: f64,
+    /// The same control law built by the Taylor-mode construction ([`taylor`]): an equal
+    /// function whose DAG grows like `n³`, offered to the lowering selection of code
+    /// generation and simulation. `None` when that construction failed.
+    pub control_taylor: Option<ExprId>,
+    /// Why the symbolic recursion was not run to the end, when it was stopped as too large
+    /// ([`SYMBOLIC_MAX_NODES`]): then `errors`, `virtual_controls` and `control` are the
+    /// Taylor-mode construction's (and `control_taylor` is `control`).
+    pub symbolic_skipped: Option<String>,
 }
+
+/// The largest virtual control (in DAG nodes) the symbolic backstepping recursion builds;
+/// beyond it the law is the Taylor-mode construction's. The symbolic DAG roughly doubles
+/// per state (×2.3 for the benchmark chains: 24k nodes at n = 12, 55k at n = 13), so this
+/// builds it up to n = 12 there; beyond, it would never be the cheaper lowering anyway.
+pub const SYMBOLIC_MAX_NODES: usize = 16_000;
 
 /// The flow used for time derivatives along the dynamics: every chain state with its
 /// equation, and `yr_k → yr_{k+1}` for an external reference.
@@ -162,8 +176,27 @@ pub fn derive(sys: &mut System) -> Result<Law> {
 pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     let chain = Chain::detect(sys)?;
     let mut law = match method {
-        Method::Backstepping => backstepping::derive(sys, chain)?,
-        Method::Baclns => baclns::derive(sys, chain)?,
+        Method::Backstepping => {
+            match backstepping::derive_bounded(sys, chain.clone(), SYMBOLIC_MAX_NODES)? {
+                Ok(law) => law,
+                Err(stopped) => {
+                    let t = taylor::backstepping_errors_and_virtuals(sys, &chain)?;
+                    let yr = reference_derivatives(sys)?;
+                    let mut law = backstepping::assemble(
+                        sys,
+                        chain.clone(),
+                        t.errors,
+                        t.virtual_controls,
+                        t.control,
+                        yr,
+                    );
+                    law.control_taylor = Some(t.control);
+                    law.symbolic_skipped = Some(stopped.to_string());
+                    law
+                }
+            }
+        }
+        Method::Baclns => baclns::derive(sys, chain.clone())?,
     };
     // The bound skips expansions that cannot fit without trying them (they cost most of the
     // derivation time of long chains); 4x leaves room for cancellation.
@@ -191,6 +224,14 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
                 lin.eigenvalues_text()
             ));
         }
+    }
+    // Built last, so the nodes it adds cannot change anything above.
+    if law.control_taylor.is_none() {
+        let t = match method {
+            Method::Backstepping => taylor::backstepping_control(sys, &chain),
+            Method::Baclns => taylor::baclns_control(sys, &chain),
+        };
+        law.control_taylor = t.ok();
     }
     if method == Method::Backstepping && !law.certificate.holds() {
         return Err(Error::Internal(format!(

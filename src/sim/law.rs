@@ -10,6 +10,11 @@
 //! | the reference `y_r(t)` | every stored sample | nominal |
 //!
 //! So a `[simulation.parameters]` table studies the nominal law on a mismatched plant.
+//!
+//! The control is evaluated through the code generator's straight-line program
+//! ([`codegen::lower_control`]) with the same [`Lowering`] selection as the generated code:
+//! by default the cheaper of the symbolic law and its Taylor-mode construction
+//! ([`LawLoop::selection`] says which), so a simulation runs what the generated code runs.
 //! With `reference = "external"` there is no reference signal to simulate with: the run
 //! uses `y_r ≡ 0` (every `yr_k = 0`), which makes it a regulation run, and
 //! [`LawLoop::external_reference`] says so (the command line prints a note).
@@ -37,6 +42,8 @@
 use std::cell::RefCell;
 
 use super::{ClosedLoop, Integrator, RunInfo, SimOptions};
+use crate::codegen::lower::{LowerOptions, Program, Tape};
+use crate::codegen::{self, ControlForms, Lowering, Selection};
 use crate::design::Law;
 use crate::expr::eval::DagTape;
 use crate::expr::{ExprId, Pool, SymId};
@@ -45,18 +52,26 @@ use crate::system::{self, Reference, System};
 
 /// Compiled expressions evaluated at `(t, x[, u])`, with every other symbol bound once.
 ///
-/// This is the one type through which the simulation evaluates expressions: today it
-/// runs the hash-consed DAG flattened into a [`DagTape`] (one slot per distinct node,
-/// evaluated in order); the code generator's straight-line program can replace the tape
-/// here without touching its users. Calls allocate nothing: the symbol environment and
-/// the slots are scratch kept inside (so an `Evaluator` is not `Sync`).
+/// This is the one type through which the simulation evaluates expressions: either the
+/// hash-consed DAG flattened into a [`DagTape`] (one slot per distinct node, evaluated in
+/// order; [`Evaluator::new`]) or a lowered straight-line [`Program`] of the code generator
+/// run through its [`Tape`] ([`Evaluator::from_program`]). Calls allocate nothing: the
+/// symbol environment and the slots are scratch kept inside (so an `Evaluator` is not
+/// `Sync`).
 #[derive(Debug)]
 pub struct Evaluator {
-    tape: DagTape,
-    time: usize,
-    states: Vec<usize>,
+    backend: Backend,
+    /// Where `t` goes in the environment (absent when a program does not read it).
+    time: Option<usize>,
+    states: Vec<Option<usize>>,
     input: Option<usize>,
     scratch: RefCell<Scratch>,
+}
+
+#[derive(Debug)]
+enum Backend {
+    Dag(DagTape),
+    Program(Tape),
 }
 
 #[derive(Debug)]
@@ -84,27 +99,63 @@ impl Evaluator {
         }
         let slots = Vec::with_capacity(tape.len());
         Evaluator {
-            tape,
-            time: time.index(),
-            states: states.iter().map(|s| s.index()).collect(),
+            backend: Backend::Dag(tape),
+            time: Some(time.index()),
+            states: states.iter().map(|s| Some(s.index())).collect(),
             input: input.map(SymId::index),
+            scratch: RefCell::new(Scratch { env, slots }),
+        }
+    }
+
+    /// Runs a lowered program (through its [`Tape`]) whose input slots hold the symbols
+    /// [`Program::inputs`]: `time` and `states` (and `input`, when given) are the arguments
+    /// of [`eval`](Self::eval), each `(symbol, value)` of `constants` is fixed, any other
+    /// slot is NaN.
+    pub fn from_program(
+        program: &Program,
+        time: SymId,
+        states: &[SymId],
+        input: Option<SymId>,
+        constants: &[(SymId, f64)],
+    ) -> Evaluator {
+        let inputs = program.inputs();
+        let slot = |s: SymId| inputs.iter().position(|&i| i == s);
+        let mut env = vec![f64::NAN; inputs.len()];
+        for &(s, v) in constants {
+            if let Some(k) = slot(s) {
+                env[k] = v;
+            }
+        }
+        let tape = program.tape();
+        let slots = vec![0.0; tape.n_regs()];
+        Evaluator {
+            time: slot(time),
+            states: states.iter().map(|&s| slot(s)).collect(),
+            input: input.and_then(slot),
+            backend: Backend::Program(tape),
             scratch: RefCell::new(Scratch { env, slots }),
         }
     }
 
     /// The number of values [`eval`](Self::eval) writes.
     pub fn outputs(&self) -> usize {
-        self.tape.root_count()
+        match &self.backend {
+            Backend::Dag(t) => t.root_count(),
+            Backend::Program(t) => t.n_outputs(),
+        }
     }
 
     /// The number of instructions evaluated per call.
     pub fn len(&self) -> usize {
-        self.tape.len()
+        match &self.backend {
+            Backend::Dag(t) => t.len(),
+            Backend::Program(t) => t.n_regs(),
+        }
     }
 
     /// Whether there is nothing to evaluate.
     pub fn is_empty(&self) -> bool {
-        self.tape.is_empty()
+        self.len() == 0
     }
 
     /// Evaluates the roots at time `t`, state `x` and input `u` (ignored unless the
@@ -118,14 +169,21 @@ impl Evaluator {
     pub fn eval(&self, t: f64, x: &[f64], u: f64, out: &mut [f64]) {
         let mut scratch = self.scratch.borrow_mut();
         let Scratch { env, slots } = &mut *scratch;
-        env[self.time] = t;
+        if let Some(s) = self.time {
+            env[s] = t;
+        }
         for (&s, &xi) in self.states.iter().zip(x) {
-            env[s] = xi;
+            if let Some(s) = s {
+                env[s] = xi;
+            }
         }
         if let Some(s) = self.input {
             env[s] = u;
         }
-        self.tape.eval_into(env, slots, out);
+        match &self.backend {
+            Backend::Dag(tape) => tape.eval_into(env, slots, out),
+            Backend::Program(tape) => tape.eval(env, slots, out),
+        }
     }
 }
 
@@ -141,11 +199,24 @@ pub struct LawLoop {
     reference: Evaluator,
     state_names: Vec<String>,
     external_reference: bool,
+    selection: Selection,
 }
 
 impl LawLoop {
-    /// Compiles `law` and the plant of `sys` (see the [module documentation](self)).
+    /// Compiles `law` and the plant of `sys` (see the [module documentation](self)), the
+    /// control with [`Lowering::Auto`].
     pub fn new(sys: &System, law: &Law) -> LawLoop {
+        LawLoop::with_lowering(sys, law, Lowering::Auto)
+            .expect("the automatic lowering of a derived law always exists")
+    }
+
+    /// [`LawLoop::new`] evaluating the control through the `lowering` the code generator
+    /// would emit with the same option.
+    ///
+    /// # Errors
+    /// When that lowering is not available for `law` (a symbolic law that was not built,
+    /// a Taylor-mode construction that failed).
+    pub fn with_lowering(sys: &System, law: &Law, lowering: Lowering) -> crate::Result<LawLoop> {
         let states = sys.state_syms();
         let mut nominal = sys.constant_values();
         let mut plant: Vec<(SymId, f64)> = sys
@@ -164,8 +235,27 @@ impl LawLoop {
         };
         let pool = &sys.pool;
         let t = sys.time;
-        LawLoop {
-            control: Evaluator::new(pool, &[law.control], t, &states, None, &nominal),
+        // The control program's inputs, as the code generator orders them.
+        let mut inputs = vec![t];
+        inputs.extend(&states);
+        if let Reference::External { yr } = &sys.reference {
+            inputs.extend(yr);
+        }
+        inputs.extend(sys.parameters.iter().chain(&sys.gains).map(|p| p.sym));
+        let (program, selection) = codegen::lower_control(
+            pool,
+            &inputs,
+            &ControlForms {
+                control: law.control,
+                expanded: law.control_normal,
+                taylor: law.control_taylor,
+                symbolic_unavailable: law.symbolic_skipped.as_deref(),
+            },
+            lowering,
+            &LowerOptions::default(),
+        )?;
+        Ok(LawLoop {
+            control: Evaluator::from_program(&program, t, &states, None, &nominal),
             dynamics: Evaluator::new(pool, &sys.dynamics, t, &states, Some(sys.input.sym), &plant),
             errors: Evaluator::new(pool, &law.errors, t, &states, None, &nominal),
             reference: Evaluator::new(
@@ -178,7 +268,13 @@ impl LawLoop {
             ),
             state_names: sys.states.iter().map(|s| s.name.clone()).collect(),
             external_reference,
-        }
+            selection,
+        })
+    }
+
+    /// Which lowering of the control law the loop evaluates, and why.
+    pub fn selection(&self) -> &Selection {
+        &self.selection
     }
 
     /// Whether the system's reference is `"external"`, simulated as `y_r ≡ 0`.

@@ -72,6 +72,8 @@ impl System {
             control_expanded: self.control_expanded,
             dynamics: self.dynamics.clone(),
             dynamics_expanded: Vec::new(),
+            control_taylor: None,
+            symbolic_unavailable: None,
         }
     }
 
