@@ -496,3 +496,65 @@ fn n16_chain_in_closed_loop_through_the_simulation_and_compiled_c() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_taylor_program_runs_in_python_and_agrees() {
+    let test = "a_taylor_program_runs_in_python_and_agrees";
+    if std::env::var_os("BACLNS_TEST_NO_COMPILE").is_some() {
+        eprintln!("SKIPPED {test}: BACLNS_TEST_NO_COMPILE is set");
+        return;
+    }
+    if !codegen_support::have_tool("python3", &["--version"], test) {
+        return;
+    }
+    let mut sys = system(&sin_chain(10));
+    let law = design::derive(&mut sys).unwrap();
+    let input = CodegenInput::from_law(&mut sys, &law);
+    let progs = lower_input_with(&input, Lowering::Auto).unwrap();
+    assert_eq!(progs.selection.chosen, Lowering::Taylor);
+    let files = generate(&input, Target::Python, &Options::default()).unwrap();
+    for f in &files {
+        for (i, line) in f.contents.lines().enumerate() {
+            assert!(
+                line.chars().count() <= 79,
+                "{}:{}: {} columns",
+                f.path.display(),
+                i + 1,
+                line.chars().count()
+            );
+        }
+    }
+    let dir = workdir(test);
+    write::write_files(&dir, &files).unwrap();
+    let mut rng = Rng(0x9e7);
+    let states: Vec<Vec<f64>> = (0..20)
+        .map(|_| (0..10).map(|_| rng.uniform(-1.0, 1.0)).collect())
+        .collect();
+    let mut script = format!(
+        "import sys\nsys.path.insert(0, \".\")\nimport {} as m\n",
+        input.name
+    );
+    for x in &states {
+        let xs: Vec<String> = x.iter().map(|v| format!("{v:?}")).collect();
+        writeln!(
+            script,
+            "print(repr(m.control([{}], m.PARAMS)))",
+            xs.join(", ")
+        )
+        .unwrap();
+    }
+    std::fs::write(dir.join("harness.py"), script).unwrap();
+    let out = run(&dir, "python3", &["harness.py"]);
+    let got: Vec<f64> = out.lines().map(|l| l.trim().parse().unwrap()).collect();
+    assert_eq!(got.len(), states.len());
+    for (x, g) in states.iter().zip(got) {
+        let mut inputs = x.clone();
+        inputs.extend(input.gains.iter().map(|k| k.2));
+        let want = control_value(&progs, &inputs);
+        assert!(
+            (g - want).abs() <= 1e-12 * want.abs().max(1.0),
+            "python {g:e} vs tape {want:e} at {x:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -104,7 +104,11 @@ pub struct CodegenInput<'a> {
 /// Both compute the same function: the symbolic recursion differentiates the DAG of each
 /// virtual control (its size roughly doubles per state), the Taylor-mode construction
 /// carries truncated Taylor series along the flow (its size grows like `n³`).
+///
+/// It parses from `auto`, `symbolic` and `taylor` ([`FromStr`], and `clap::ValueEnum`
+/// with the `cli` feature).
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Lowering {
     /// Lower both and emit the one with fewer operations (the symbolic one on a tie).
     #[default]

@@ -15,6 +15,7 @@
 //! ([`codegen::lower_control`]) with the same [`Lowering`] selection as the generated code:
 //! by default the cheaper of the symbolic law and its Taylor-mode construction
 //! ([`LawLoop::selection`] says which), so a simulation runs what the generated code runs.
+//!
 //! With `reference = "external"` there is no reference signal to simulate with: the run
 //! uses `y_r ≡ 0` (every `yr_k = 0`), which makes it a regulation run, and
 //! [`LawLoop::external_reference`] says so (the command line prints a note).
