@@ -7,6 +7,9 @@
 //!    [`Program`]s (one per output set) with common subexpressions as temporaries,
 //!    powers as multiplications, subtraction for negative coefficients and constants
 //!    folded. The same programs are what the simulation evaluates ([`lower::Tape`]).
+//!    The control law is lowered in both of its constructions, the symbolic recursion's
+//!    DAG and the Taylor-mode one, and the cheaper is kept ([`Lowering`],
+//!    [`lower_control`]); [`Programs::selection`] and every header say which and why.
 //! 2. A back end (one file per target: `c.rs`, `rust.rs`, `python.rs`, `matlab.rs`,
 //!    `ros2.rs`) prints every statement of both programs in its language and fills a
 //!    context of plain strings and lists.
