@@ -52,7 +52,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
 /// the pool, unused).
 ///
 /// # Errors
-/// As [`derive`].
+/// As [`derive()`].
 pub fn derive_bounded(
     sys: &mut System,
     chain: Chain,
