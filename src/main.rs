@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use baclns_codegen::codegen::{self, CodegenError, CodegenInput, Float, Options, Target};
+use baclns_codegen::codegen::{self, CodegenError, CodegenInput, Float, Lowering, Options, Target};
 use baclns_codegen::report::{self, Format};
 use baclns_codegen::system::System;
 use baclns_codegen::{design, Error};
@@ -25,7 +25,7 @@ use clap::{Parser, Subcommand};
     long_about = None,
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true,
-    override_usage = "baclns-codegen --target TARGET [-o DIR] [--float f32|f64] [--templates DIR] [--no-std] SYS.toml\n       baclns-codegen <COMMAND> SYS.toml [OPTIONS]"
+    override_usage = "baclns-codegen --target TARGET [-o DIR] [--float f32|f64] [--templates DIR] [--no-std] [--lowering auto|symbolic|taylor] SYS.toml\n       baclns-codegen <COMMAND> SYS.toml [OPTIONS]"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -55,6 +55,10 @@ struct GenerateArgs {
     /// Rust only: call `libm` instead of `std`, for `#![no_std]` crates.
     #[arg(long, requires = "target")]
     no_std: bool,
+    /// How the law is lowered to straight-line code: the symbolic law, the Taylor-mode
+    /// recurrences, or whichever takes fewer operations.
+    #[arg(long, value_enum, default_value_t = Lowering::Auto, requires = "target")]
+    lowering: Lowering,
     /// The system file.
     #[arg(value_name = "SYS.toml", requires = "target")]
     sys: Option<PathBuf>,
@@ -108,6 +112,9 @@ enum Command {
         /// Derive the law with this method instead of the file's `[controller] method`.
         #[arg(long, value_name = "METHOD", value_parser = simulate::method_parser())]
         method: Option<baclns_codegen::system::Method>,
+        /// How the simulated law is evaluated (the same selection as code generation).
+        #[arg(long, value_enum, default_value_t = Lowering::Auto)]
+        lowering: Lowering,
     },
 }
 
@@ -130,6 +137,7 @@ fn generate(args: GenerateArgs) -> Result<(), Failure> {
         no_std: args.no_std,
         templates_dir: args.templates,
         single_file: args.output.is_none(),
+        lowering: args.lowering,
     };
     let input = CodegenInput::from_law(&mut sys, &law);
     let files = codegen::generate(&input, target, &options).map_err(|e| match e {
@@ -203,7 +211,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             open_loop,
             format,
             method,
-        } => simulate::run(&sys, &output, open_loop, format, method)?,
+            lowering,
+        } => simulate::run(&sys, &output, open_loop, format, method, lowering)?,
     }
     Ok(())
 }
@@ -227,6 +236,7 @@ mod simulate {
     use std::io::IsTerminal;
     use std::path::Path;
 
+    use baclns_codegen::codegen::Lowering;
     use baclns_codegen::sim::{self, ClosedLoop, ExportFormat, LawLoop, Metrics, SimError};
     use baclns_codegen::system::{Method, System};
     use baclns_codegen::{design, Error};
@@ -256,12 +266,13 @@ mod simulate {
         open_loop: bool,
         format: ExportFormat,
         method: Option<Method>,
+        lowering: Lowering,
     ) -> Result<(), Error> {
         let mut sys = System::from_file(path)?;
         let method = method.unwrap_or(sys.method);
         let law = design::derive_with(&mut sys, method)?;
         super::warn(&law);
-        let plant = LawLoop::new(&sys, &law);
+        let plant = LawLoop::with_lowering(&sys, &law, lowering)?;
         if plant.external_reference() {
             eprintln!("note: the reference is external: simulating with y_r(t) = 0 and all its derivatives 0 (regulation)");
         }

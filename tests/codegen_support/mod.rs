@@ -25,6 +25,10 @@ pub struct System {
     pub control_expanded: Option<ExprId>,
     /// Alternative (expanded) forms of the plant equations, as `CodegenInput` takes them.
     pub dynamics_expanded: Vec<Option<ExprId>>,
+    /// The Taylor-mode form of the law, offered to the lowering selection.
+    pub control_taylor: Option<ExprId>,
+    /// Why the law has no symbolic form, when it has none.
+    pub symbolic_unavailable: Option<String>,
     /// The design method named in the header comment.
     pub method: &'static str,
     /// The system file named in the header comment.
@@ -78,6 +82,8 @@ impl System {
             control_expanded: self.control_expanded,
             dynamics: self.dynamics.clone(),
             dynamics_expanded: self.dynamics_expanded.clone(),
+            control_taylor: self.control_taylor,
+            symbolic_unavailable: self.symbolic_unavailable.clone(),
         }
     }
 
@@ -269,6 +275,8 @@ pub fn example(path: &std::path::Path) -> System {
     let (control, control_expanded) = (input.control, input.control_expanded);
     let dynamics = input.dynamics.clone();
     let dynamics_expanded = input.dynamics_expanded.clone();
+    let control_taylor = input.control_taylor;
+    let symbolic_unavailable = input.symbolic_unavailable.clone();
     let method = leak(input.method.clone());
     let source_file = input.source_file.clone();
     System {
@@ -286,6 +294,8 @@ pub fn example(path: &std::path::Path) -> System {
         dynamics,
         control_expanded,
         dynamics_expanded,
+        control_taylor,
+        symbolic_unavailable,
         method,
         source_file,
     }
@@ -356,6 +366,8 @@ pub fn pendulum() -> System {
         dynamics: vec![omega, acc],
         control_expanded: None,
         dynamics_expanded: Vec::new(),
+        control_taylor: None,
+        symbolic_unavailable: None,
         method: "backstepping",
         source_file: "tests/systems/pendulum.toml".into(),
     }
@@ -419,6 +431,8 @@ pub fn tracking() -> System {
         dynamics: vec![x2, x3, x3dot],
         control_expanded: None,
         dynamics_expanded: Vec::new(),
+        control_taylor: None,
+        symbolic_unavailable: None,
         method: "backstepping",
         source_file: "tests/systems/jerk_tracking.toml".into(),
     }
@@ -548,6 +562,8 @@ pub fn coverage() -> System {
         dynamics: vec![d1, d2],
         control_expanded: None,
         dynamics_expanded: Vec::new(),
+        control_taylor: None,
+        symbolic_unavailable: None,
         method: "backstepping",
         source_file: "tests/systems/coverage.toml".into(),
     }
