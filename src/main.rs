@@ -162,10 +162,12 @@ fn generate(args: GenerateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Why a run failed: the input (exit 1) or the way the tool was called (exit 2).
+/// Why a run failed: the input (exit 1) or the way the tool was called (exit 2: a message,
+/// or the help when nothing was asked for).
 enum Failure {
     Input(Error),
     Usage(String),
+    Help(String),
 }
 
 impl From<Error> for Failure {
@@ -177,9 +179,9 @@ impl From<Error> for Failure {
 fn run(cli: Cli) -> Result<(), Failure> {
     let Some(command) = cli.command else {
         if cli.generate.target.is_none() {
-            return Err(Failure::Usage(
-                "nothing to do: pass --target TARGET SYS.toml, or a command (law, check, simulate); see --help".into(),
-            ));
+            // Nothing asked for: the help, on stderr, as clap does for a missing command.
+            let help = <Cli as clap::CommandFactory>::command().render_help();
+            return Err(Failure::Help(help.to_string()));
         }
         return generate(cli.generate);
     };
@@ -380,6 +382,10 @@ fn main() -> ExitCode {
         Err(Failure::Input(e)) => {
             eprintln!("error: {e}");
             ExitCode::from(1)
+        }
+        Err(Failure::Help(help)) => {
+            eprint!("{help}");
+            ExitCode::from(2)
         }
         Err(Failure::Usage(message)) => {
             eprintln!("error: {message}");

@@ -278,7 +278,7 @@ fn target_usage_errors_exit_2_and_input_errors_exit_1() {
         ),
         (&["--target", "c"][..], 2, "SYS.toml"),
         (&["examples/pendulum.toml"][..], 2, "--target"),
-        (&[][..], 2, "nothing to do"),
+        (&[][..], 2, "Usage: baclns-codegen --target TARGET"),
         (
             &["--target", "c", "examples/does_not_exist.toml"][..],
             1,

@@ -432,7 +432,8 @@ fn usage_errors_exit_2() {
     assert_eq!(out.code, Some(2), "{}", out.stderr);
     assert!(out.stdout.is_empty(), "{}", out.stdout);
     assert!(
-        out.stderr.contains("Usage: baclns-codegen <COMMAND>"),
+        out.stderr.contains("Usage: baclns-codegen --target TARGET")
+            && out.stderr.contains("baclns-codegen <COMMAND>"),
         "{}",
         out.stderr
     );
