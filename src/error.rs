@@ -58,7 +58,11 @@ impl fmt::Display for Location {
 ///
 /// `Display` is one lowercase line without a trailing period, followed by an indented
 /// `hint:` line when there is an actionable hint.
-#[derive(Debug, thiserror::Error)]
+///
+/// `Debug` prints the same text, so a build script whose `main` returns
+/// `Result<(), baclns_codegen::Error>` (or that calls `.unwrap()`) shows the message the
+/// command line prints; `{:#?}` shows the variant and its fields.
+#[derive(thiserror::Error)]
 pub enum Error {
     /// The system file could not be read.
     #[error("{}: cannot read the file: {source}", file.display())]
@@ -99,10 +103,60 @@ pub enum Error {
         /// What happened, lowercase, no trailing period.
         message: String,
     },
+    /// A [`Config`](crate::Config) cannot run as set up: for instance it has no output
+    /// folder because `OUT_DIR` is unset outside a build script.
+    #[error("{message}{}", hint.as_ref().map(|h| format!("\n  hint: {h}")).unwrap_or_default())]
+    Config {
+        /// What is wrong, lowercase, no trailing period.
+        message: String,
+        /// What to do about it, when there is something specific.
+        hint: Option<String>,
+    },
     /// An internal invariant failed (for instance a derived law whose certificate does not
     /// hold). This is a bug in baclns-codegen, never a problem of the input.
     #[error("internal error (please report it): {0}")]
     Internal(String),
+}
+
+impl fmt::Debug for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if !f.alternate() {
+            return fmt::Display::fmt(self, f);
+        }
+        match self {
+            Error::Read { file, source } => f
+                .debug_struct("Read")
+                .field("file", file)
+                .field("source", source)
+                .finish(),
+            Error::Write { file, source } => f
+                .debug_struct("Write")
+                .field("file", file)
+                .field("source", source)
+                .finish(),
+            Error::Invalid {
+                location,
+                message,
+                hint,
+            } => f
+                .debug_struct("Invalid")
+                .field("location", location)
+                .field("message", message)
+                .field("hint", hint)
+                .finish(),
+            Error::Simulation { file, message } => f
+                .debug_struct("Simulation")
+                .field("file", file)
+                .field("message", message)
+                .finish(),
+            Error::Config { message, hint } => f
+                .debug_struct("Config")
+                .field("message", message)
+                .field("hint", hint)
+                .finish(),
+            Error::Internal(message) => f.debug_tuple("Internal").field(message).finish(),
+        }
+    }
 }
 
 impl Error {
@@ -131,3 +185,23 @@ impl Error {
 
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn debug_is_the_message_and_alternate_debug_the_fields() {
+        let e = Error::invalid_hint(
+            Location::key("sys.toml", "dynamics.x").at_column(3),
+            "unexpected `)`",
+            "remove it",
+        );
+        let text = "sys.toml: dynamics.x, column 3: unexpected `)`\n  hint: remove it";
+        assert_eq!(e.to_string(), text);
+        assert_eq!(format!("{e:?}"), text);
+        let fields = format!("{e:#?}");
+        assert!(fields.starts_with("Invalid {"), "{fields}");
+        assert!(fields.contains("column: Some(\n"), "{fields}");
+    }
+}

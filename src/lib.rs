@@ -1,7 +1,99 @@
 //! # baclns-codegen
 //!
 //! Turns a control-affine system written in a small TOML file into a verified backstepping
-//! control law (with its Lyapunov certificate) and emits it as source code.
+//! control law (with its Lyapunov certificate) and emits it as source code: C, Rust,
+//! Python, MATLAB or a ROS 2 package. It is a command-line tool and a library; this page
+//! starts with the most common library use, generating Rust controllers from a build
+//! script.
+//!
+//! ## Generating controllers in `build.rs`
+//!
+//! A firmware or robotics crate keeps its system files next to its sources and gets the
+//! controllers compiled into it on every build, the way `prost-build` does for protobuf.
+//!
+//! 1. Add the build dependency. `default-features = false` leaves out the command line,
+//!    the simulation and the plots (clap, indicatif, nalgebra, plotters), so only the
+//!    symbolic core and the code generator are built:
+//!
+//!    ```toml
+//!    [build-dependencies]
+//!    baclns-codegen = { version = "0.1", default-features = false }
+//!    ```
+//!
+//! 2. Keep the system files in the crate, for instance `controllers/pendulum.toml`:
+//!
+//!    ```toml
+//!    name = "pendulum"
+//!    states = ["theta", "omega"]
+//!    input = "tau"
+//!
+//!    [parameters]
+//!    m = 1.0
+//!    l = 1.0
+//!    b = 0.1
+//!    g = 9.81
+//!
+//!    [dynamics]
+//!    theta = "omega"
+//!    omega = "(tau - b*omega - m*g*l*sin(theta)) / (m*l^2)"
+//!
+//!    [controller]
+//!    gains = [2.0, 3.0]
+//!    ```
+//!
+//! 3. Write `build.rs`:
+//!
+//!    ```no_run
+//!    fn main() -> Result<(), baclns_codegen::Error> {
+//!        baclns_codegen::compile(&["controllers/pendulum.toml"], baclns_codegen::Target::Rust)
+//!    }
+//!    ```
+//!
+//!    This derives the law, checks its certificate and writes `$OUT_DIR/pendulum.rs`. It
+//!    also prints `cargo:rerun-if-changed=controllers/pendulum.toml`, so Cargo reruns
+//!    the script when the file changes and at no other time (see
+//!    [`Config::emit_rerun_if_changed`]). The file is only rewritten when its content
+//!    changes, so an unrelated rebuild recompiles nothing.
+//!
+//! 4. Include the generated module where you want it:
+//!
+//!    ```text
+//!    include!(concat!(env!("OUT_DIR"), "/pendulum.rs"));
+//!
+//!    let p = pendulum::Params::NOMINAL;
+//!    let x = [0.5, 0.0];
+//!    let tau = pendulum::control(&x, &p);
+//!    let dx = pendulum::dynamics(&x, tau, &p);
+//!    ```
+//!
+//!    `pendulum::control` is the law and `pendulum::dynamics` the plant model; time, the
+//!    reference `yr` and the parameters come in as documented in the generated file.
+//!
+//! A bad system file fails the build with the same message the command line prints,
+//! naming the file, the TOML key and, for expressions, the column:
+//!
+//! ```text
+//! error: failed to run custom build command for `my-firmware v0.1.0 (/src/my-firmware)`
+//! ...
+//!   --- stderr
+//!   Error: controllers/pendulum.toml: dynamics.omega, column 35: unexpected ')'
+//! ```
+//!
+//! For more control use [`Config`]: the float type ([`Float::F32`]), `no_std` output that
+//! calls `libm` (for `#![no_std]` crates), another design method, another output folder,
+//! custom templates, or [`Config::generate`] to get the files in memory without writing
+//! them. The crate's `examples/downstream` folder is a complete downstream crate, with a
+//! `#![no_std]` firmware crate next to it.
+//!
+//! ## Feature flags
+//!
+//! - `cli` (default): the `baclns-codegen` command line (clap, indicatif).
+//! - `sim` (default): the reference simulation, [`sim`] (nalgebra).
+//! - `plots` (default): SVG plots of a simulation run (plotters); implies `sim`.
+//!
+//! Build scripts want `default-features = false`.
+//!
+//! ## The pipeline
 //!
 //! The pipeline is: [`system`] (parse and validate the system file) → [`design`] (find the
 //! strict-feedback chain, derive the law, certify it) → [`codegen`] (lower the law to straight-line programs and
@@ -10,6 +102,7 @@
 #![warn(missing_docs)]
 
 pub mod codegen;
+pub mod config;
 pub mod design;
 pub mod error;
 pub mod expr;
@@ -18,4 +111,7 @@ pub mod report;
 pub mod sim;
 pub mod system;
 
+pub use codegen::{Float, GeneratedFile, Target};
+pub use config::{compile, Config};
 pub use error::{Error, Location, Result};
+pub use system::Method;
