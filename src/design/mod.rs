@@ -1,6 +1,6 @@
 //! Control design: from a validated [`System`] to a certified [`Law`].
 //!
-//! [`derive`] finds the strict-feedback chain ([`structure::Chain`]), runs the chosen
+//! [`derive()`] finds the strict-feedback chain ([`structure::Chain`]), runs the chosen
 //! recursion ([`backstepping`] or [`baclns`]) and checks the result
 //! ([`certificate::Certificate`]). A backstepping law whose certificate fails is a bug and
 //! is returned as [`Error::Internal`], never silently.
@@ -158,7 +158,7 @@ pub fn derive(sys: &mut System) -> Result<Law> {
 /// Derives the law with an explicit method (overriding the file's).
 ///
 /// # Errors
-/// As for [`derive`].
+/// As for [`derive()`].
 pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     let chain = Chain::detect(sys)?;
     let mut law = match method {
