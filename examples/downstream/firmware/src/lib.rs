@@ -1,7 +1,7 @@
 //! A `#![no_std]` crate with controllers generated at build time in single precision.
 //!
 //! `build.rs` compiles `../controllers/pendulum.toml` and `../controllers/jerk_tracking.toml`
-//! with [`Config::no_std`](https://docs.rs/baclns-codegen) and `Float::F32`: the generated
+//! with `Config::no_std(true)` and `Float::F32` of baclns-codegen: the generated
 //! modules use only `core` and call `libm` for `sin`, so a firmware crate (no allocator, no
 //! standard library) can take them as they are. [`Loop`] is what such firmware would run
 //! at each tick: read the state, compute the input, and (in a hardware-in-the-loop test)
