@@ -4,7 +4,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::codegen::{self, CodegenError, CodegenInput, Float, GeneratedFile, Options, Target};
+use crate::codegen::{
+    self, CodegenError, CodegenInput, Float, GeneratedFile, Lowering, Options, Target,
+};
 use crate::design;
 use crate::system::{Method, System};
 use crate::{Error, Location, Result};
@@ -80,6 +82,13 @@ impl Config {
     /// in a `#![no_std]` crate that depends on `libm` (default `false`).
     pub fn no_std(&mut self, no_std: bool) -> &mut Self {
         self.options.no_std = no_std;
+        self
+    }
+
+    /// How laws are lowered to straight-line code (default [`Lowering::Auto`]: the symbolic
+    /// or the Taylor-mode program, whichever takes fewer operations).
+    pub fn lowering(&mut self, lowering: Lowering) -> &mut Self {
+        self.options.lowering = lowering;
         self
     }
 
