@@ -21,7 +21,7 @@ use std::process::Command;
 use baclns_codegen::codegen::ident::Namer;
 use baclns_codegen::codegen::{generate, lower_input, write, Float, Options, Target};
 use codegen_support::{
-    close, coverage, examples, have_tool, pendulum, skip, tracking, Case, System,
+    close, coverage, example, examples, have_tool, pendulum, skip, tracking, Case, System,
 };
 
 const CASES: usize = 128;
@@ -38,6 +38,27 @@ const C_FLAGS: &[&str] = &[
 fn systems() -> Vec<System> {
     let mut all = vec![pendulum(), tracking(), coverage()];
     all.extend(examples());
+    all
+}
+
+/// The systems of a test at `float`: in double precision also a six-state chain whose
+/// law is emitted as the Taylor-mode program (`tests/systems/sin_chain_6.toml`), so every
+/// target runs that lowering too. It is left out in single precision: its law cancels
+/// terms a few hundred times larger than its value, so `f32` code agrees only to about
+/// 1.5e-5 (observed), not the 1e-5 these tests require.
+fn systems_for(float: Float) -> Vec<System> {
+    let mut all = systems();
+    if float == Float::F64 {
+        let sys = example(Path::new("tests/systems/sin_chain_6.toml"));
+        assert!(
+            generate(&sys.input(), Target::C, &Options::default())
+                .unwrap()
+                .iter()
+                .any(|f| f.contents.contains("Lowering: taylor")),
+            "sin_chain_6 is here for its Taylor-mode program"
+        );
+        all.push(sys);
+    }
     all
 }
 
@@ -300,7 +321,7 @@ fn c_run(test: &str, float: Float, single: bool) {
         Float::F64 => ("double", 1e-12),
         Float::F32 => ("float", 1e-5),
     };
-    for sys in systems() {
+    for sys in systems_for(float) {
         let dir = workdir(test, &sys);
         let opts = Options {
             float,
@@ -526,7 +547,7 @@ fn rust_run(test: &str, float: Float, no_std: bool) {
         Float::F64 => ("f64", 1e-12),
         Float::F32 => ("f32", 1e-5),
     };
-    for sys in systems() {
+    for sys in systems_for(float) {
         let dir = workdir(test, &sys);
         let opts = Options {
             float,
@@ -579,7 +600,7 @@ fn rust_output_is_rustfmt_and_clippy_clean() {
         return;
     }
     let libm = libm_rlib();
-    let systems = systems();
+    let systems = systems_for(Float::F64);
     for (float, no_std) in [
         (Float::F64, false),
         (Float::F32, false),
@@ -697,7 +718,7 @@ fn python_runs_and_agrees() {
     if no_compile(test) || !have_tool("python3", &["--version"], test) {
         return;
     }
-    for sys in systems() {
+    for sys in systems_for(Float::F64) {
         let dir = workdir(test, &sys);
         gen_into(&sys, Target::Python, &Options::default(), &dir);
         std::fs::write(dir.join("harness.py"), python_harness(&sys)).unwrap();
@@ -748,7 +769,7 @@ fn python_is_pep8_clean_and_op_counts_match_the_code() {
         return;
     }
     let pycodestyle = have_tool("python3", &["-m", "pycodestyle", "--version"], test);
-    for sys in systems() {
+    for sys in systems_for(Float::F64) {
         let dir = workdir(test, &sys);
         gen_into(&sys, Target::Python, &Options::default(), &dir);
         let file = format!(
@@ -816,7 +837,7 @@ fn matlab_runs_unchanged_in_octave_and_agrees() {
     if no_compile(test) || !have_tool("octave-cli", &["--version"], test) {
         return;
     }
-    for sys in systems() {
+    for sys in systems_for(Float::F64) {
         let dir = workdir(test, &sys);
         gen_into(&sys, Target::Matlab, &Options::default(), &dir);
         std::fs::write(dir.join("harness.m"), octave_harness(&sys)).unwrap();
@@ -873,7 +894,7 @@ fn ros2_law_header_compiles_with_gxx_and_agrees() {
     if no_compile(test) || !have_tool("g++", &["--version"], test) {
         return;
     }
-    for sys in systems() {
+    for sys in systems_for(Float::F64) {
         let dir = workdir(test, &sys);
         gen_into(&sys, Target::Ros2, &Options::default(), &dir);
         let pkg = format!("{}_controller", sys.name.to_lowercase());
