@@ -509,13 +509,13 @@ fn check_generated(name: &str, x1: &str, x2: &str, extra: &str, limit: Duration)
     run_within(&["check", file.to_str().unwrap()], limit)
 }
 
-/// Well-formed inputs with huge integer powers: whatever the verdict (a law, or an input error),
-/// the binary must neither crash nor hang. Today `Pool::expand_node` allocates
-/// `vec![base; k]` for `(sum)^k` and aborts with "capacity overflow" (exit 101) or an OOM
-/// abort (exit 134), and the constant folding of `1e1000^1000` and the expansion of
-/// `(x1^2 + 1)^1000` run for minutes.
+/// Well-formed inputs with huge powers: whatever the verdict (a law, or an input error), the
+/// binary must neither crash nor hang. `Pool::expand_node` used to allocate `vec![base; k]`
+/// for `(sum)^k` ("capacity overflow", or an OOM abort), recurse without end on a sum to a
+/// power beyond `usize`, fold `1e1000^1000` into a 3-million-bit constant, panic on
+/// `2^(100000.5)` (whose integer part did not fold) and expand `(x1^2 + 1)^1000` term by
+/// term just to learn that it is not zero.
 #[test]
-#[ignore = "crashes/hangs in src/expr (expand_node, constant folding) until fixed"]
 fn huge_powers_neither_crash_nor_hang() {
     let cases = [
         ("sum_to_1e400", "x2 + (x1 + 1)^1e400", "u"),
@@ -524,6 +524,18 @@ fn huge_powers_neither_crash_nor_hang() {
         ("sum_to_1e11", "x2", "u + (x1 + 1)^100000000000"),
         ("constant_1e1000_to_1000", "x2 + 1e1000^1000", "u"),
         ("coefficient_to_1000", "x2*(x1^2 + 1)^1000", "u"),
+        ("half_integer_power_of_2", "x2 + 2^(100000.5)", "u"),
+        (
+            "sum_to_huge_half_integer",
+            "x2 + (x1^2 + 1)^(1e30 + 0.5)",
+            "u",
+        ),
+        (
+            "over_huge_constant",
+            "x2 + 1/(1e1000^1000) + x1/(x1^2 + 1)^1e20",
+            "u",
+        ),
+        ("minus_one_to_1e400", "x2 + (-1)^(1e400 + 1)*x1", "u"),
     ];
     for (name, x1, x2) in cases {
         let out = check_generated(name, x1, x2, "", Duration::from_secs(30));
@@ -536,15 +548,17 @@ fn huge_powers_neither_crash_nor_hang() {
     }
 }
 
-/// Valid systems whose certificate is wrongly reported as failing ("internal error"): the
-/// normal form does not cancel `exp(a)*exp(-a)` or `e*(1/e)`, and non-finite sample values
-/// (a gain of 1e308, a constant of 1e400) make the numeric check fail a proof that holds.
+/// Valid systems whose certificate used to be reported as failing ("internal error"): the
+/// normal form did not cancel `exp(a)*exp(-a)` or `e*(1/e)` (products of exponentials now
+/// merge), and non-finite sample values (a gain of 1e308, a constant of 1e400) made the
+/// numeric check fail a proof that holds (such points are now skipped, and when none is
+/// finite the exact proof decides and the summary says so). Each must be certified.
 #[test]
-#[ignore = "false certificate failures in src/design/certificate.rs and src/expr until fixed"]
 fn certificates_of_valid_systems_hold() {
     let cases = [
         ("exp_coefficient", "x2", "u*exp(-x1^2)", ""),
         ("divided_by_e", "x2", "u/e", ""),
+        ("exp_products", "x2*exp(x1)*exp(2*x1)", "u*exp(-3*x1)", ""),
         (
             "huge_gain",
             "x2",
@@ -556,9 +570,13 @@ fn certificates_of_valid_systems_hold() {
     for (name, x1, x2, extra) in cases {
         let out = check_generated(name, x1, x2, extra, TIME_LIMIT);
         assert!(
-            !out.stderr.contains("internal error") && !out.stderr.contains("panicked"),
-            "{name}: exit {:?}\n{}",
+            out.code == Some(0)
+                && out.stdout.contains("certified")
+                && !out.stderr.contains("internal error")
+                && !out.stderr.contains("panicked"),
+            "{name}: exit {:?}\n{}{}",
             out.code,
+            out.stdout,
             out.stderr
         );
     }

@@ -602,3 +602,71 @@ fn zero_test_with_roots_of_sums() {
     assert_eq!(pool.is_identically_zero(e, 10_000), Some(true));
     assert_eq!(pool.decide_zero(e, 10_000).as_bool(), Some(true));
 }
+
+// ----- exponentials and huge powers ----------------------------------------------------------
+
+expr_case!(canon_exp_product, "exp(x)*exp(y)" => "exp(x + y)");
+expr_case!(canon_exp_product_with_coefficient, "2*exp(x)*y*exp(x^2)" => "2*y*exp(x + x^2)");
+same_case!(same_exp_cancels, "exp(x^2)*exp(-x^2)*y", "y");
+same_case!(same_e_over_e, "e*(1/e)", "1");
+same_case!(same_exp_three_factors, "exp(x)*exp(2*x)*exp(-3*x)", "1");
+
+/// Powers of rationals fold only within `FOLD_MAX_BITS`; larger ones stay symbolic (and the
+/// split of a rational exponent into integer and fractional parts never panics on them).
+#[test]
+fn rational_powers_fold_within_a_bit_budget() {
+    let mut pool = Pool::new();
+    let small = parse_ok(&mut pool, "2^10 + (1/3)^2 + (-1)^(1e400 + 1)");
+    assert_eq!(to_string(&pool, small), "9208/9");
+    for src in ["1e1000^1000", "2^(100000.5)", "(2/3)^(-1e30)"] {
+        let id = parse_ok(&mut pool, src);
+        assert!(pool.as_num(id).is_none(), "{src} folded");
+        assert_round_trip(&mut pool, id);
+    }
+    let root = parse_ok(&mut pool, "2^(7/2)");
+    assert_eq!(to_string(&pool, root), "8*sqrt(2)");
+}
+
+/// The expansion refuses powers of sums it cannot fit before allocating anything, and
+/// expands moderate ones by repeated squaring.
+#[test]
+fn expansion_of_huge_powers_is_refused() {
+    let mut pool = Pool::new();
+    for src in [
+        "(x + 1)^100000000000",
+        "(x + 1)^1e400",
+        "(x + 1)^(1e30 + 1/2)",
+        "y*(x^2 + 1)^1000",
+    ] {
+        let id = parse_ok(&mut pool, src);
+        assert!(pool.expand_bounded(id, 500).is_err(), "{src}");
+    }
+    let id = parse_ok(&mut pool, "(x + 1)^13");
+    let e = pool.expand_bounded(id, 500).expect("14 terms fit");
+    assert_eq!(pool.term_count(e), 14);
+    let want = parse_ok(&mut pool, "(x + 1)^6*(x + 1)^7");
+    assert_eq!(pool.expand(want), e);
+}
+
+/// Exponents beyond `u32` must not be rounded by the exact zero test: `(x+1)^(10^20)` and
+/// `(x+1)^(10^20 + 1)` used to become the same power and compare equal.
+#[test]
+fn zero_test_does_not_round_huge_exponents() {
+    let mut pool = Pool::new();
+    let d = parse_ok(&mut pool, "(x + 1)^1e20 - (x + 1)^(1e20 + 1)");
+    assert_ne!(pool.is_identically_zero(d, 20_000), Some(true));
+    assert_eq!(pool.decide_zero(d, 20_000).as_bool(), None);
+    let d = parse_ok(&mut pool, "1/(x^2 + 1)^1e20 - 1/(x^2 + 1)^(1e20 + 1)");
+    assert_ne!(pool.is_identically_zero(d, 20_000), Some(true));
+}
+
+/// A product (or a positive power) is zero exactly when a factor is, decided without
+/// expanding the product.
+#[test]
+fn zero_test_of_products_decides_factors() {
+    let mut pool = Pool::new();
+    let nonzero = parse_ok(&mut pool, "(x^2 + 1)^1000*(y - 1)");
+    assert_eq!(pool.is_identically_zero(nonzero, 100), Some(false));
+    let zero = parse_ok(&mut pool, "(x^2 + 1)^1000*((y + 1)^2 - y^2 - 2*y - 1)");
+    assert_eq!(pool.is_identically_zero(zero, 100), Some(true));
+}

@@ -23,11 +23,17 @@ impl<'a> CodegenInput<'a> {
             .dynamics
             .clone()
             .into_iter()
-            .map(|d| sys.pool.expand_bounded(d, DYNAMICS_EXPANSION_MAX_TERMS).ok().filter(|&e| e != d))
+            .map(|d| {
+                sys.pool
+                    .expand_bounded(d, DYNAMICS_EXPANSION_MAX_TERMS)
+                    .ok()
+                    .filter(|&e| e != d)
+            })
             .collect();
         let sys: &'a System = sys;
         let t = sys.time;
-        let uses_time = sys.pool.depends_on(law.control, t) || sys.dynamics.iter().any(|&d| sys.pool.depends_on(d, t));
+        let uses_time = sys.pool.depends_on(law.control, t)
+            || sys.dynamics.iter().any(|&d| sys.pool.depends_on(d, t));
         let law_text = match report::control_text(sys, law) {
             Some(text) if text.len() <= HEADER_LAW_MAX_CHARS => format!("{} = {text}", sys.input.name),
             _ => format!(
@@ -46,8 +52,16 @@ impl<'a> CodegenInput<'a> {
             law_text,
             states: sys.states.iter().map(|s| (s.name.clone(), s.sym)).collect(),
             input: (sys.input.name.clone(), sys.input.sym),
-            parameters: sys.parameters.iter().map(|p| (p.name.clone(), p.sym, p.value)).collect(),
-            gains: sys.gains.iter().map(|g| (g.name.clone(), g.sym, g.value)).collect(),
+            parameters: sys
+                .parameters
+                .iter()
+                .map(|p| (p.name.clone(), p.sym, p.value))
+                .collect(),
+            gains: sys
+                .gains
+                .iter()
+                .map(|g| (g.name.clone(), g.sym, g.value))
+                .collect(),
             time: uses_time.then_some(t),
             reference: match &sys.reference {
                 Reference::External { yr } => Some(yr.clone()),

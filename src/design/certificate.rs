@@ -34,6 +34,10 @@ pub struct Certificate {
     pub points: usize,
     /// The largest relative residual seen at those points.
     pub max_residual: f64,
+    /// Random points drawn but not counted, because a value, or the magnitude the residual
+    /// is measured against, was not a finite f64 there (outside the law's domain, or
+    /// constants and gains beyond the range of f64 such as `1e400`).
+    pub skipped: usize,
 }
 
 impl Default for Certificate {
@@ -43,6 +47,7 @@ impl Default for Certificate {
             decision: Decision::Undecided,
             points: 0,
             max_residual: 0.0,
+            skipped: 0,
         }
     }
 }
@@ -54,10 +59,15 @@ impl Certificate {
     }
 
     /// Whether nothing refuted the identity and the numeric check passed at enough points.
+    ///
+    /// Every point that could be evaluated must pass. Fewer than [`NUMERIC_POINTS`] of them
+    /// are accepted only when the exact test proved the identity: then the numbers cannot
+    /// be sampled at all in f64 (a gain of `1e308` overflows wherever it is used) and the
+    /// proof, which does not depend on them, decides.
     pub fn holds(&self) -> bool {
         self.exact() != Some(false)
-            && self.points >= NUMERIC_POINTS
             && self.max_residual <= NUMERIC_TOLERANCE
+            && (self.points >= NUMERIC_POINTS || self.exact() == Some(true))
     }
 
     /// One line saying what holds and how it was shown.
@@ -68,10 +78,25 @@ impl Certificate {
             Decision::Refuted => "REFUTED (the expanded normal form is not zero)",
             Decision::Undecided => "not decided exactly (expansion above its size bound)",
         };
-        format!(
-            "{}: {}; checked at {} random points (max relative residual {:.1e})",
-            self.statement, exact, self.points, self.max_residual
-        )
+        let numeric = if self.points >= NUMERIC_POINTS {
+            format!(
+                "checked at {} random points (max relative residual {:.1e})",
+                self.points, self.max_residual
+            )
+        } else {
+            let verdict = if self.exact() == Some(true) {
+                "so the exact proof alone decides"
+            } else {
+                "too few for the numeric check"
+            };
+            format!(
+                "only {} of {} random points evaluate to finite f64 values (max relative residual {:.1e}), {verdict}",
+                self.points,
+                self.points + self.skipped,
+                self.max_residual
+            )
+        };
+        format!("{}: {exact}; {numeric}", self.statement)
     }
 }
 
@@ -128,18 +153,23 @@ fn check_identity(
     let tape = sys.pool.tape(&roots);
     let mut rng = SplitMix(0x0bac_1a5c_0de5_eed5);
     let mut slots = Vec::new();
-    let (mut points, mut max_residual) = (0usize, 0.0f64);
+    let (mut points, mut skipped, mut max_residual) = (0usize, 0usize, 0.0f64);
     for _ in 0..NUMERIC_POINTS * 20 {
         if points == NUMERIC_POINTS {
             break;
         }
         let env = random_env(sys, &mut rng);
         let v = tape.eval(&env, &mut slots);
-        if v.iter().any(|x| !x.is_finite()) {
-            continue; // outside the law's domain (a vanishing g_i, log of a negative, …)
-        }
         let mag: f64 = v.iter().map(|x| x.abs()).sum::<f64>().max(1e-300);
-        max_residual = max_residual.max((v[0] + v[1]).abs() / mag);
+        let residual = (v[0] + v[1]).abs() / mag;
+        // Outside the law's domain (a vanishing g_i, log of a negative, …) or beyond f64
+        // (values, or their sum, overflow): such a point says nothing either way. The
+        // residual is tested too, because a NaN would silently pass `f64::max`.
+        if v.iter().any(|x| !x.is_finite()) || !mag.is_finite() || !residual.is_finite() {
+            skipped += 1;
+            continue;
+        }
+        max_residual = max_residual.max(residual);
         points += 1;
     }
     Certificate {
@@ -147,6 +177,7 @@ fn check_identity(
         decision,
         points,
         max_residual,
+        skipped,
     }
 }
 

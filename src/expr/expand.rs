@@ -15,11 +15,13 @@
 
 use std::collections::{BTreeMap, HashMap};
 
-use num_traits::{One, Signed, ToPrimitive};
+use num_traits::{One, Signed, ToPrimitive, Zero};
 
 use super::{ExprId, Node, Pool, Rational};
 
-/// A size bound was exceeded while expanding.
+/// A size bound was exceeded while expanding, or the expansion was refused because it
+/// could not fit its bound (a power of a sum with more factors than terms allowed) or needs
+/// numbers or exponents beyond what is handled exactly. Callers read it as "not decided".
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TooLarge;
 
@@ -102,47 +104,26 @@ impl Pool {
             }
             Node::Pow(b, e) => {
                 let (eb, ee) = (self.ex(b), self.ex(e));
-                let k = self
-                    .as_num(ee)
-                    .filter(|r| r.is_integer() && r.is_positive())
-                    .and_then(|r| r.to_integer().to_usize());
+                let r = match self.as_num(ee) {
+                    Some(r) if matches!(self[eb], Node::Add(_)) && r > &Rational::one() => {
+                        r.clone()
+                    }
+                    // Only sums to powers above 1 expand; everything else is an atom.
+                    _ => return Ok(self.pow(eb, ee)),
+                };
                 // A sum to a non-integer power above 1 is split into a polynomial part and a
                 // root atom, (b)^(m+f) = expand(b^m) * b^f with 0 < f < 1, so that every
                 // power of the root appears through the same atom b^f.
-                let split = self
-                    .as_num(ee)
-                    .filter(|r| {
-                        !r.is_integer() && *r > &Rational::one() && matches!(self[eb], Node::Add(_))
-                    })
-                    .cloned();
-                if let Some(r) = split {
-                    let m = r.floor();
-                    let f = &r - &m;
-                    let m = m.to_integer().to_usize().unwrap_or(usize::MAX);
-                    if self.term_count(eb).saturating_pow(m.min(8) as u32)
-                        > max_terms.saturating_mul(64)
-                    {
-                        return Err(TooLarge);
-                    }
+                let m = r.floor();
+                let f = &r - &m;
+                let m = self.power_within_bound(eb, &m.to_integer(), max_terms)?;
+                let p = self.expand_power(eb, m, max_terms)?;
+                if f.is_zero() {
+                    p
+                } else {
                     let fe = self.num(f);
                     let root = self.pow(eb, fe);
-                    let mut factors = vec![eb; m];
-                    factors.push(root);
-                    return self.distribute(&factors, max_terms);
-                }
-                match k {
-                    Some(k) if matches!(self[eb], Node::Add(_)) => {
-                        if k > 1
-                            && self.term_count(eb).saturating_pow(k.min(8) as u32)
-                                > max_terms.saturating_mul(64)
-                        {
-                            // Even with collection this will not fit; fail early.
-                            return Err(TooLarge);
-                        }
-                        let factors = vec![eb; k];
-                        self.distribute(&factors, max_terms)?
-                    }
-                    _ => self.pow(eb, ee),
+                    self.distribute(&[p, root], max_terms)?
                 }
             }
             Node::Call(f, args) => {
@@ -150,6 +131,55 @@ impl Pool {
                 self.call(f, &es)
             }
         })
+    }
+
+    /// The integer exponent `k >= 2` of an expanded sum `base`, when its expansion can fit
+    /// `max_terms` terms; `Err(TooLarge)` (before allocating anything) when it cannot.
+    ///
+    /// A power of a sum of at least two monomials has at least `k + 1` terms (map it to one
+    /// variable by a generic weighting: a non-zero root of a polynomial with `T` terms has
+    /// multiplicity below `T`, and `b^k` has one of multiplicity `k`), so `k >= max_terms`
+    /// cannot fit. The bound `T^min(k,8)` refuses cases that even with heavy collection
+    /// will not (like-term merging only matters for few-variable sums).
+    fn power_within_bound(
+        &self,
+        base: ExprId,
+        k: &num_bigint::BigInt,
+        max_terms: usize,
+    ) -> Result<usize, TooLarge> {
+        let k = k.to_usize().filter(|&k| k < max_terms).ok_or(TooLarge)?;
+        if k > 1
+            && self.term_count(base).saturating_pow(k.min(8) as u32) > max_terms.saturating_mul(64)
+        {
+            return Err(TooLarge);
+        }
+        Ok(k)
+    }
+
+    /// `base^k` expanded, by repeated squaring, for an expanded sum `base` and `k >= 1`
+    /// (every intermediate product respects `max_terms`).
+    fn expand_power(
+        &mut self,
+        base: ExprId,
+        mut k: usize,
+        max_terms: usize,
+    ) -> Result<ExprId, TooLarge> {
+        let mut result: Option<ExprId> = None;
+        let mut square = base;
+        loop {
+            if k & 1 == 1 {
+                result = Some(match result {
+                    None => square,
+                    Some(r) => self.distribute(&[r, square], max_terms)?,
+                });
+            }
+            k >>= 1;
+            if k == 0 {
+                break;
+            }
+            square = self.distribute(&[square, square], max_terms)?;
+        }
+        Ok(result.unwrap_or_else(|| self.one()))
     }
 
     /// The expanded product of already expanded factors.
@@ -227,6 +257,32 @@ impl Pool {
         if self.is_zero(e) {
             return Some(true);
         }
+        // Rational functions of the atoms form an integral domain: a product is zero exactly
+        // when a factor is, and `b^k` (k > 0) when `b` is. Deciding the factors keeps
+        // `(x1^2 + 1)^1000` from being expanded just to learn that it is not zero. (A loop,
+        // not a recursion: factors can nest as deep as the expression.)
+        let mut leaves = Vec::new();
+        let mut stack = vec![e];
+        while let Some(f) = stack.pop() {
+            match &self[f] {
+                Node::Mul(fs) => stack.extend(fs.iter().copied()),
+                Node::Pow(b, k) if self.as_num(*k).is_some_and(|k| k.is_positive()) => {
+                    stack.push(*b);
+                }
+                _ => leaves.push(f),
+            }
+        }
+        if leaves != [e] {
+            let mut all_nonzero = true;
+            for f in leaves {
+                match self.is_identically_zero(f, max_terms) {
+                    Some(true) => return Some(true),
+                    Some(false) => {}
+                    None => all_nonzero = false,
+                }
+            }
+            return if all_nonzero { Some(false) } else { None };
+        }
         let mut memo = HashMap::new();
         let f = self.fraction(e, max_terms, &mut memo).ok()?;
         let n = self.expand_bounded(f.num, max_terms).ok()?;
@@ -256,31 +312,29 @@ impl Pool {
         self.mul(&fs)
     }
 
-    fn atom_frac(&mut self, atom: ExprId, k: i64) -> Frac {
+    /// `atom^k` as a fraction; `|k|` fits in `u32` (see [`exponent_of`]).
+    fn atom_frac(&mut self, atom: ExprId, k: i64) -> Result<Frac, TooLarge> {
         if k >= 0 {
-            Frac {
+            return Ok(Frac {
                 num: self.powi(atom, k),
                 den: BTreeMap::new(),
-            }
-        } else {
-            let one = self.one();
-            // A constant denominator is folded into the numerator.
-            if let Some(r) = self.as_num(atom).cloned() {
-                let inv = num_traits::pow::Pow::pow(&r, -k as i32);
-                let c = self.num(inv.recip());
-                return Frac {
-                    num: c,
-                    den: BTreeMap::new(),
-                };
-            }
-            let _ = one;
-            let mut den = BTreeMap::new();
-            den.insert(atom, u32::try_from(-k).unwrap_or(u32::MAX));
-            Frac {
-                num: self.one(),
-                den,
-            }
+            });
         }
+        // A constant denominator is folded into the numerator, when it folds within the bit
+        // budget of constants; a larger one cannot be handled exactly here.
+        if let Some(r) = self.as_num(atom).cloned() {
+            let inv = super::rational_powi(&r, &num_bigint::BigInt::from(k)).ok_or(TooLarge)?;
+            return Ok(Frac {
+                num: self.num(inv),
+                den: BTreeMap::new(),
+            });
+        }
+        let mut den = BTreeMap::new();
+        den.insert(atom, u32::try_from(-k).map_err(|_| TooLarge)?);
+        Ok(Frac {
+            num: self.one(),
+            den,
+        })
     }
 
     fn fraction(
@@ -333,7 +387,8 @@ impl Pool {
                     let p = self.fraction(*x, max_terms, memo)?;
                     nums.push(p.num);
                     for (a, k) in p.den {
-                        *den.entry(a).or_insert(0) += k;
+                        let slot = den.entry(a).or_insert(0);
+                        *slot = slot.checked_add(k).ok_or(TooLarge)?;
                     }
                 }
                 Frac {
@@ -345,21 +400,22 @@ impl Pool {
                 let r = self.as_num(x).cloned();
                 match r {
                     Some(r) if r.is_integer() => {
-                        let k = r.to_integer().to_i64().unwrap_or(i64::MAX);
+                        let k = exponent_of(r.numer())?;
                         let pb = self.fraction(b, max_terms, memo)?;
                         if k >= 0 {
                             let num = self.powi(pb.num, k);
+                            let k = u32::try_from(k).map_err(|_| TooLarge)?;
                             let den = pb
                                 .den
                                 .into_iter()
-                                .map(|(a, j)| (a, j.saturating_mul(k as u32)))
-                                .collect();
+                                .map(|(a, j)| j.checked_mul(k).map(|jk| (a, jk)).ok_or(TooLarge))
+                                .collect::<Result<_, _>>()?;
                             Frac { num, den }
                         } else {
                             // (n/d)^-m = d^m / n^m: the expanded numerator becomes a denominator atom.
                             let m = -k;
                             let atom = self.expand_bounded(pb.num, max_terms)?;
-                            let mut out = self.atom_frac(atom, -m);
+                            let mut out = self.atom_frac(atom, -m)?;
                             let dpow = self.den_expr(&pb.den, m);
                             out.num = self.mul2(out.num, dpow);
                             out
@@ -368,7 +424,7 @@ impl Pool {
                     Some(r) => {
                         // b^(p/q) = (b^(1/q))^p with the atom b^(1/q) over the normalised base.
                         let q = Rational::from_integer(r.denom().clone());
-                        let p = r.numer().to_i64().unwrap_or(i64::MAX);
+                        let p = exponent_of(r.numer())?;
                         let nb = self.normal(b, max_terms, memo)?;
                         let inv_q = self.num(q.recip());
                         let atom = self.pow(nb, inv_q);
@@ -377,7 +433,7 @@ impl Pool {
                             | Node::Sym(_)
                             | Node::Pi
                             | Node::Call(..)
-                            | Node::Add(_) => self.atom_frac(atom, p),
+                            | Node::Add(_) => self.atom_frac(atom, p)?,
                             // The root simplified (e.g. a perfect power); treat the result generally.
                             _ => {
                                 let pe = self.powi(atom, p);
@@ -419,6 +475,15 @@ impl Pool {
         memo.insert(e, f.clone());
         Ok(f)
     }
+}
+
+/// An integer exponent as the `i64` the fraction arithmetic uses, when `|k|` fits in `u32`
+/// (denominator multiplicities are `u32`); larger exponents make the exact test give up
+/// rather than round the exponent, which could equate different powers.
+fn exponent_of(k: &num_bigint::BigInt) -> Result<i64, TooLarge> {
+    k.to_i64()
+        .filter(|k| k.unsigned_abs() <= u64::from(u32::MAX))
+        .ok_or(TooLarge)
 }
 
 impl Pool {

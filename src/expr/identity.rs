@@ -189,9 +189,12 @@ impl Pool {
                 }
                 match self.is_identically_zero(e, max_terms.min(CONFIRM_MAX_TERMS)) {
                     Some(true) => Decision::Expansion,
-                    None => Decision::Modular,
-                    // Cannot happen for a sound modular test; report the deterministic answer.
-                    Some(false) => Decision::Refuted,
+                    // The expansion's atoms are coarser than the modular test's: it keeps
+                    // `c^k` for a constant beyond the folding budget as an atom, and atoms
+                    // whose arguments are equal but normalise differently stay distinct,
+                    // while the modular test evaluates both exactly. Its "not zero" is then a
+                    // failure to prove, not a refutation; the modular proof stands.
+                    None | Some(false) => Decision::Modular,
                 }
             }
             _ => match self.is_identically_zero(e, max_terms) {

@@ -10,7 +10,7 @@
 //! * exact rational constants are folded, like terms collected (`2*x + 3*x = 5*x`) and
 //!   like factors merged (`x*x^2 = x^3`);
 //! * `x^1 = x`, `x^0 = 1`, `0*x = 0`, `(x^a)^k = x^(a*k)` and `(x*y)^k = x^k*y^k` for
-//!   integer `k`, `exp(a)^b = exp(a*b)`, `sqrt(x) = x^(1/2)`, `e = exp(1)`;
+//!   integer `k`, `exp(a)^b = exp(a*b)`, `exp(a)*exp(b) = exp(a + b)`, `sqrt(x) = x^(1/2)`, `e = exp(1)`;
 //! * odd functions pull a negative sign out of their argument, even ones drop it.
 //!
 //! Deeper work is in the submodules: [`diff`] (derivatives), [`expand`] (sum-of-products
@@ -516,6 +516,7 @@ impl Pool {
     pub fn mul(&mut self, factors: &[ExprId]) -> ExprId {
         let mut coeff = Rational::one();
         let mut parts: Vec<(ExprId, ExprId)> = Vec::with_capacity(factors.len());
+        let mut exp_args: Vec<ExprId> = Vec::new();
         let mut stack: Vec<ExprId> = factors.iter().rev().copied().collect();
         while let Some(f) = stack.pop() {
             match &self[f] {
@@ -526,9 +527,24 @@ impl Pool {
                     coeff *= r;
                 }
                 Node::Mul(xs) => stack.extend(xs.iter().rev()),
+                // exp(a)*exp(b) = exp(a + b): merged so that `exp(a)*exp(-a)` and `e*(1/e)`
+                // are 1 by construction (powers of exp are already exp of a product).
+                Node::Call(Func::Exp, args) => exp_args.push(args[0]),
                 _ => {
                     let be = self.split_pow(f);
                     parts.push(be);
+                }
+            }
+        }
+        match exp_args.len() {
+            0 => {}
+            1 => parts.push((self.call(Func::Exp, &exp_args), ONE)),
+            _ => {
+                let arg = self.add(&exp_args);
+                let merged = self.call(Func::Exp, &[arg]);
+                // exp(0) folds to 1; any other argument stays a call.
+                if !self.is_one(merged) {
+                    parts.push((merged, ONE));
                 }
             }
         }
@@ -613,10 +629,10 @@ impl Pool {
             // Pull out the sign and integer part of a rational exponent: 2^(3/2) = 2*2^(1/2).
             if !r.is_integer() && b.is_positive() {
                 let fl = r.floor();
-                if !fl.is_zero() {
+                // (Only when the integer part folds within the bit budget; 2^(10^6 + 1/2)
+                // stays as it is.)
+                if let Some(whole) = rational_pow(&b, &fl).filter(|_| !fl.is_zero()) {
                     let frac_part = &r - &fl;
-                    let whole =
-                        rational_pow(&b, &fl).expect("integer powers of nonzero rationals fold");
                     let fp = self.num(frac_part);
                     let rest = self.add_node(Node::Pow(base, fp));
                     let w = self.num(whole);
@@ -958,15 +974,45 @@ pub fn natural_cmp(a: &str, b: &str) -> Ordering {
     (ab.len() - i).cmp(&(bb.len() - j)).then_with(|| a.cmp(b))
 }
 
-/// `b^r` when it is rational: integer `r` (bounded so constants stay small), or a rational
-/// `r = p/q` with `b` a perfect `q`-th power.
+/// The largest constant (in bits of numerator plus denominator) that folding a power of
+/// a rational may produce. `1e1000^1000` would need 3.3 million bits, and every later
+/// operation on it (coefficients of derivatives, the zero test, printing) would pay for
+/// them; such a power stays a symbolic `Pow` node instead, which every consumer handles.
+pub const FOLD_MAX_BITS: u64 = 16_384;
+
+/// `b^k` for an integer `k` when the result stays within [`FOLD_MAX_BITS`]; `None` for
+/// `0^k` with `k < 0` and for results that would be too large to fold.
+pub fn rational_powi(b: &Rational, k: &BigInt) -> Option<Rational> {
+    if k.is_zero() {
+        return Some(Rational::one());
+    }
+    if b.is_zero() {
+        return k.is_positive().then(Rational::zero);
+    }
+    if b.abs().is_one() {
+        let odd = num_integer::Integer::is_odd(k);
+        return Some(if b.is_negative() && odd {
+            -Rational::one()
+        } else {
+            Rational::one()
+        });
+    }
+    // |b|^k has about k*bits(b) bits.
+    let bits = b.numer().bits() + b.denom().bits() - 1;
+    let k_abs = k.abs().to_u64().filter(|&a| a <= u64::from(u32::MAX))?;
+    if bits.saturating_mul(k_abs) > FOLD_MAX_BITS {
+        return None;
+    }
+    let k_abs = u32::try_from(k_abs).ok()?;
+    let p = num_traits::pow::Pow::pow(b, k_abs);
+    Some(if k.is_negative() { p.recip() } else { p })
+}
+
+/// `b^r` when it is rational: integer `r` (bounded so constants stay small, see
+/// [`FOLD_MAX_BITS`]), or a rational `r = p/q` with `b` a perfect `q`-th power.
 fn rational_pow(b: &Rational, r: &Rational) -> Option<Rational> {
     if r.is_integer() {
-        let k = r.to_integer().to_i32()?;
-        if k.unsigned_abs() > 4096 || (b.is_zero() && k < 0) {
-            return None;
-        }
-        return Some(num_traits::pow::Pow::pow(b, k));
+        return rational_powi(b, &r.to_integer());
     }
     if !b.is_positive() {
         return None;
@@ -980,7 +1026,7 @@ fn rational_pow(b: &Rational, r: &Rational) -> Option<Rational> {
         (num_traits::pow::Pow::pow(&c, q) == *n).then_some(c)
     };
     let base = Rational::new(root(b.numer())?, root(b.denom())?);
-    rational_pow(&base, &Rational::from_integer(r.numer().clone()))
+    rational_powi(&base, r.numer())
 }
 
 /// Exact values of functions at rational points, where they are rational.
