@@ -572,6 +572,7 @@ fn certificates_of_valid_systems_hold() {
         assert!(
             out.code == Some(0)
                 && out.stdout.contains("certified")
+                && !out.stdout.contains("NaN")
                 && !out.stderr.contains("internal error")
                 && !out.stderr.contains("panicked"),
             "{name}: exit {:?}\n{}{}",

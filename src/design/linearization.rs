@@ -117,6 +117,14 @@ pub fn at_origin(sys: &mut System, law: &Law) -> Option<Linearization> {
     }
     let poly = characteristic_polynomial(&jac);
     let mut eigenvalues = roots(&poly);
+    // Finite entries can still overflow in the characteristic polynomial (a gain of 1e308):
+    // then there is nothing to report, rather than NaN eigenvalues read as "undecided".
+    if eigenvalues
+        .iter()
+        .any(|(re, im)| !re.is_finite() || !im.is_finite())
+    {
+        return None;
+    }
     eigenvalues.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     Some(Linearization {
         jacobian: jac,
