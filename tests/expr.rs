@@ -623,6 +623,11 @@ fn rational_powers_fold_within_a_bit_budget() {
         assert!(pool.as_num(id).is_none(), "{src} folded");
         assert_round_trip(&mut pool, id);
     }
+    // Found by fuzzing: the reciprocal of a constant beyond the budget must still fold, or
+    // the printed `p/q` of a folded quotient parses back to a different node.
+    let quotient = parse_ok(&mut pool, "400^10/ 3666629^500 / 3666629^509");
+    assert!(pool.as_num(quotient).is_some());
+    assert_round_trip(&mut pool, quotient);
     let root = parse_ok(&mut pool, "2^(7/2)");
     assert_eq!(to_string(&pool, root), "8*sqrt(2)");
 }

@@ -997,10 +997,12 @@ pub fn rational_powi(b: &Rational, k: &BigInt) -> Option<Rational> {
             Rational::one()
         });
     }
-    // |b|^k has about k*bits(b) bits.
+    // |b|^k has about k*bits(b) bits. A reciprocal is never larger than `b` itself, and
+    // must fold whatever its size: the printed `p/q` of a folded constant parses back
+    // through `q^-1`.
     let bits = b.numer().bits() + b.denom().bits() - 1;
     let k_abs = k.abs().to_u64().filter(|&a| a <= u64::from(u32::MAX))?;
-    if bits.saturating_mul(k_abs) > FOLD_MAX_BITS {
+    if k_abs > 1 && bits.saturating_mul(k_abs) > FOLD_MAX_BITS {
         return None;
     }
     let k_abs = u32::try_from(k_abs).ok()?;
