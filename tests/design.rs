@@ -402,3 +402,23 @@ fn baclns_failures_are_unstable_at_the_origin_and_the_textbook_law_is_not() {
     let law = design::derive(&mut sys).unwrap();
     assert_eq!(law.linearization.unwrap().eigenvalues_text(), "{-3, 1}");
 }
+
+/// The certificate rejects a wrong law, exactly and numerically, also where the evaluation
+/// cancels large terms (the residual is measured against the rounding-error scale there, so
+/// this checks that scale does not swallow a real error).
+#[test]
+fn a_perturbed_law_fails_its_certificate() {
+    let src = "name = \"c\"\nstates = [\"x1\", \"x2\", \"x3\"]\ninput = \"u\"\n[dynamics]\nx1 = \"x2\"\nx2 = \"x3\"\nx3 = \"x1 - x2^62 + u\"\n";
+    let (mut sys, mut law) = derive_src(src);
+    assert!(law.certificate.holds(), "{}", law.certificate.summary());
+    let wrong = parse(&mut sys, "x1/1000");
+    law.control = sys.pool.add2(law.control, wrong);
+    let cert = design::certificate::check(&mut sys, &mut law).unwrap();
+    assert_eq!(cert.exact(), Some(false), "{}", cert.summary());
+    assert!(
+        cert.max_residual > design::certificate::NUMERIC_TOLERANCE,
+        "{}",
+        cert.summary()
+    );
+    assert!(!cert.holds());
+}

@@ -152,15 +152,26 @@ fn check_identity(
     roots.extend_from_slice(scale);
     let tape = sys.pool.tape(&roots);
     let mut rng = SplitMix(0x0bac_1a5c_0de5_eed5);
-    let mut slots = Vec::new();
     let (mut points, mut skipped, mut max_residual) = (0usize, 0usize, 0.0f64);
     for _ in 0..NUMERIC_POINTS * 20 {
         if points == NUMERIC_POINTS {
             break;
         }
         let env = random_env(sys, &mut rng);
-        let v = tape.eval(&env, &mut slots);
-        let mag: f64 = v.iter().map(|x| x.abs()).sum::<f64>().max(1e-300);
+        let vs = tape.eval_with_error_scale(&env);
+        let v: Vec<f64> = vs.iter().map(|&(x, _)| x).collect();
+        // The residual is measured against the values and against the rounding-error scale
+        // of evaluating the two sides: where they cancel internally (a drift `x2^62` that
+        // the law cancels), f64 cannot resolve a residual below that scale, and a correct
+        // law would fail. A wrong law still shows where it differs by more than rounding,
+        // and the exact test does not depend on f64 at all.
+        let rounding = vs[0].1 + vs[1].1;
+        let mag: f64 = v
+            .iter()
+            .map(|x| x.abs())
+            .sum::<f64>()
+            .max(rounding)
+            .max(1e-300);
         let residual = (v[0] + v[1]).abs() / mag;
         // Outside the law's domain (a vanishing g_i, log of a negative, …) or beyond f64
         // (values, or their sum, overflow): such a point says nothing either way. The

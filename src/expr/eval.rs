@@ -221,41 +221,110 @@ impl DagTape {
                 Op::Call(f, a, b) => {
                     let ((x, dx), (y, dy)) = (v[*a as usize], v[*b as usize]);
                     let val = apply(*f, x, y);
-                    let d = match f {
-                        Func::Sin => x.cos() * dx,
-                        Func::Cos => -x.sin() * dx,
-                        Func::Tan => (1.0 + val * val) * dx,
-                        Func::Asin => dx / (1.0 - x * x).sqrt(),
-                        Func::Acos => -dx / (1.0 - x * x).sqrt(),
-                        Func::Atan => dx / (1.0 + x * x),
-                        Func::Sinh => x.cosh() * dx,
-                        Func::Cosh => x.sinh() * dx,
-                        Func::Tanh => (1.0 - val * val) * dx,
-                        Func::Exp => val * dx,
-                        Func::Log => dx / x,
-                        Func::Atan2 => (y * dx - x * dy) / (x * x + y * y),
-                        Func::Abs => x.signum() * dx,
-                        Func::Sign => 0.0,
-                        Func::Min => {
-                            if x <= y {
-                                dx
-                            } else {
-                                dy
-                            }
-                        }
-                        Func::Max => {
-                            if x >= y {
-                                dx
-                            } else {
-                                dy
-                            }
-                        }
-                    };
+                    let (px, py) = partials(*f, x, y, val);
+                    // A zero tangent (or partial) contributes nothing, even where the other is infinite.
+                    let term = |p: f64, d: f64| if d == 0.0 || p == 0.0 { 0.0 } else { p * d };
+                    let d = term(px, dx) + if f.arity() == 2 { term(py, dy) } else { 0.0 };
                     (val, d)
                 }
             };
             v.push(r);
         }
         self.roots.iter().map(|&r| v[r as usize]).collect()
+    }
+
+    /// Evaluates the roots with, for each, a scale of the rounding error of that evaluation:
+    /// a number `a >= |value|` such that the computed value is within a few `ε·a` (times the
+    /// depth) of the exact one, propagated by first-order error analysis (sums add their
+    /// terms' scales, products `Σ a_i Π_{j≠i} |v_j|`, a function its argument's scale times
+    /// its derivative). Where the evaluation cancels (`x2^62 - x2^62 + …`), `a` is much
+    /// larger than the value, which says how small a residual f64 can resolve there.
+    pub fn eval_with_error_scale(&self, env: &[f64]) -> Vec<(f64, f64)> {
+        let mut v: Vec<(f64, f64)> = Vec::with_capacity(self.ops.len());
+        for op in &self.ops {
+            let (val, scale) = match op {
+                Op::Const(c) => (*c, c.abs()),
+                Op::Sym(s) => {
+                    let x = env.get(*s).copied().unwrap_or(f64::NAN);
+                    (x, x.abs())
+                }
+                Op::Add(xs) => xs.iter().fold((0.0, 0.0), |a, &i| {
+                    (a.0 + v[i as usize].0, a.1 + v[i as usize].1)
+                }),
+                Op::Mul(xs) => xs.iter().fold((1.0, 0.0), |a, &i| {
+                    let (b, sb) = v[i as usize];
+                    (a.0 * b, a.1 * b.abs() + a.0.abs() * sb)
+                }),
+                Op::Pow(b, e) => {
+                    let ((x, sx), (y, sy)) = (v[*b as usize], v[*e as usize]);
+                    let p = pow_f64(x, y);
+                    let mut s = 0.0;
+                    if sx != 0.0 {
+                        s += (y * pow_f64(x, y - 1.0) * sx).abs();
+                    }
+                    // A constant exponent has the scale of its value but no error.
+                    if sy != 0.0 && !matches!(self.ops[*e as usize], Op::Const(_)) {
+                        s += (p * x.abs().ln() * sy).abs();
+                    }
+                    (p, s)
+                }
+                Op::Call(f, a, b) => {
+                    let ((x, sx), (y, sy)) = (v[*a as usize], v[*b as usize]);
+                    let val = apply(*f, x, y);
+                    let (px, py) = partials(*f, x, y, val);
+                    let term = |p: f64, s: f64| {
+                        if s == 0.0 || p == 0.0 {
+                            0.0
+                        } else {
+                            (p * s).abs()
+                        }
+                    };
+                    let s = term(px, sx) + if f.arity() == 2 { term(py, sy) } else { 0.0 };
+                    (val, s)
+                }
+            };
+            v.push((val, scale.max(val.abs())));
+        }
+        self.roots.iter().map(|&r| v[r as usize]).collect()
+    }
+}
+
+/// The partial derivatives `(∂f/∂x, ∂f/∂y)` of a grammar function at `(x, y)` whose value is
+/// `val` (`∂f/∂y` is 0 for one-argument functions; the non-smooth ones take the derivative
+/// of the branch they are on).
+fn partials(f: Func, x: f64, y: f64, val: f64) -> (f64, f64) {
+    match f {
+        Func::Sin => (x.cos(), 0.0),
+        Func::Cos => (-x.sin(), 0.0),
+        Func::Tan => (1.0 + val * val, 0.0),
+        Func::Asin => (1.0 / (1.0 - x * x).sqrt(), 0.0),
+        Func::Acos => (-1.0 / (1.0 - x * x).sqrt(), 0.0),
+        Func::Atan => (1.0 / (1.0 + x * x), 0.0),
+        Func::Sinh => (x.cosh(), 0.0),
+        Func::Cosh => (x.sinh(), 0.0),
+        Func::Tanh => (1.0 - val * val, 0.0),
+        Func::Exp => (val, 0.0),
+        Func::Log => (1.0 / x, 0.0),
+        Func::Atan2 => {
+            let r2 = x * x + y * y;
+            // atan2(a, b): ∂/∂a = b/r², ∂/∂b = -a/r² (here a = x, b = y).
+            (y / r2, -x / r2)
+        }
+        Func::Abs => (x.signum(), 0.0),
+        Func::Sign => (0.0, 0.0),
+        Func::Min => {
+            if x <= y {
+                (1.0, 0.0)
+            } else {
+                (0.0, 1.0)
+            }
+        }
+        Func::Max => {
+            if x >= y {
+                (1.0, 0.0)
+            } else {
+                (0.0, 1.0)
+            }
+        }
     }
 }
