@@ -157,7 +157,8 @@ impl Pool {
     }
 
     /// `base^k` expanded, by repeated squaring, for an expanded sum `base` and `k >= 1`
-    /// (every intermediate product respects `max_terms`).
+    /// (every intermediate product respects `max_terms`, and the total number of term
+    /// products `32 * max_terms`).
     fn expand_power(
         &mut self,
         base: ExprId,
@@ -166,17 +167,34 @@ impl Pool {
     ) -> Result<ExprId, TooLarge> {
         let mut result: Option<ExprId> = None;
         let mut square = base;
+        // Term products are the cost (each one canonicalises a product with exact, growing
+        // coefficients): `(x + 1)^100` alone needs ~8000 of them. The budget scales with the
+        // term bound, so a small bound also means a quick refusal.
+        let budget = max_terms.saturating_mul(32);
+        let mut work = 0usize;
+        let mut charge = |pool: &Pool, a: ExprId, b: ExprId| {
+            work = work.saturating_add(pool.term_count(a).saturating_mul(pool.term_count(b)));
+            if work > budget {
+                Err(TooLarge)
+            } else {
+                Ok(())
+            }
+        };
         loop {
             if k & 1 == 1 {
                 result = Some(match result {
                     None => square,
-                    Some(r) => self.distribute(&[r, square], max_terms)?,
+                    Some(r) => {
+                        charge(self, r, square)?;
+                        self.distribute(&[r, square], max_terms)?
+                    }
                 });
             }
             k >>= 1;
             if k == 0 {
                 break;
             }
+            charge(self, square, square)?;
             square = self.distribute(&[square, square], max_terms)?;
         }
         Ok(result.unwrap_or_else(|| self.one()))
