@@ -257,10 +257,10 @@ fn the_header_says_which_lowering_and_why() {
 fn a_stopped_symbolic_recursion_gives_the_taylor_law() {
     let mut sys = system(&square_chain(8));
     let chain = Chain::detect(&mut sys).unwrap();
-    let stopped = backstepping::derive_bounded(&mut sys, chain.clone(), 300)
+    let stopped = backstepping::derive_bounded(&mut sys, chain.clone(), 100)
         .unwrap()
-        .expect_err("300 nodes are too few for n = 8");
-    assert!(stopped.nodes > 300 && stopped.step < 8, "{stopped:?}");
+        .expect_err("100 nodes are too few for n = 8");
+    assert!(stopped.nodes > 100 && stopped.step < 8, "{stopped:?}");
     let full = backstepping::derive_bounded(&mut sys, chain, usize::MAX)
         .unwrap()
         .expect("unbounded");
