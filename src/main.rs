@@ -315,26 +315,14 @@ mod simulate {
         let mut names = Vec::with_capacity(files.len());
         for (name, contents) in &files {
             let file = output.join(name);
-            write_if_changed(&file, contents)?;
+            baclns_codegen::codegen::write::write_if_changed(&file, contents)
+                .map_err(Error::from)?;
             names.push(file.display().to_string());
         }
         let mut text = sim::metrics_table(&traj, &metrics, &info, &law);
         text.push_str(&format!("files: {}\n", names.join(", ")));
         super::print(&text);
         Ok(())
-    }
-
-    /// Writes `contents` to `file` unless it already holds exactly that (so reruns keep
-    /// modification times); returns whether it wrote.
-    fn write_if_changed(file: &Path, contents: &str) -> Result<bool, Error> {
-        if std::fs::read(file).is_ok_and(|old| old == contents.as_bytes()) {
-            return Ok(false);
-        }
-        std::fs::write(file, contents).map_err(|source| Error::Write {
-            file: file.to_path_buf(),
-            source,
-        })?;
-        Ok(true)
     }
 
     /// A closed loop that moves a progress bar every [`PROGRESS_EVERY`] plant evaluations.

@@ -62,14 +62,7 @@ pub fn derive_bounded(
     let yr = reference_derivatives(sys)?;
     let flow = open_loop_flow(sys);
     let time = Some(sys.time);
-    let gains: Vec<ExprId> = sys
-        .gains
-        .iter()
-        .map(|g| g.sym)
-        .collect::<Vec<_>>()
-        .into_iter()
-        .map(|s| sys.pool.sym(s))
-        .collect();
+    let gains = super::gain_exprs(sys);
     let x: Vec<ExprId> = chain.x.iter().map(|&s| sys.pool.sym(s)).collect();
     let mut errors: Vec<ExprId> = Vec::with_capacity(n);
     let mut alphas: Vec<ExprId> = Vec::with_capacity(n);
@@ -129,14 +122,7 @@ pub(crate) fn assemble(
     yr: Vec<ExprId>,
 ) -> Law {
     let n = sys.n();
-    let gains: Vec<ExprId> = sys
-        .gains
-        .iter()
-        .map(|g| g.sym)
-        .collect::<Vec<_>>()
-        .into_iter()
-        .map(|s| sys.pool.sym(s))
-        .collect();
+    let gains = super::gain_exprs(sys);
     let z = super::error_symbols(sys);
     let p = &mut sys.pool;
     let half = p.frac(1, 2);

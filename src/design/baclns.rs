@@ -35,14 +35,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
     let n = sys.n();
     let flow = open_loop_flow(sys);
     let time = Some(sys.time);
-    let gains: Vec<ExprId> = sys
-        .gains
-        .iter()
-        .map(|g| g.sym)
-        .collect::<Vec<_>>()
-        .into_iter()
-        .map(|s| sys.pool.sym(s))
-        .collect();
+    let gains = super::gain_exprs(sys);
     let x: Vec<ExprId> = chain.x.iter().map(|&s| sys.pool.sym(s)).collect();
 
     // errors[0] = z_0 = x_1, errors[i] = z_i; phis[i-1] = φ_i.

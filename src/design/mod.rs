@@ -242,3 +242,9 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     }
     Ok(law)
 }
+
+/// The gains `k_1..k_n` as expressions of the system's pool.
+fn gain_exprs(sys: &mut System) -> Vec<ExprId> {
+    let syms: Vec<_> = sys.gains.iter().map(|g| g.sym).collect();
+    syms.into_iter().map(|s| sys.pool.sym(s)).collect()
+}
