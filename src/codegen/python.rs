@@ -208,7 +208,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         },
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Python context serialises");
-    let module = ident::sanitize(Target::Python, &i.name);
+    let module = ident::python_module(&i.name);
     vec![Job {
         template: "python/NAME.py.tera",
         path: format!("{module}.py"),

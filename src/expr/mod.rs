@@ -37,6 +37,26 @@ use num_traits::{One, Signed, ToPrimitive, Zero};
 /// Exact, arbitrary-precision rational numbers: every constant in an expression is one.
 pub type Rational = num_rational::BigRational;
 
+/// `acc += r`. Integers skip the reduction `num-rational` runs after every operation: its
+/// binary gcd takes time quadratic in the bits even against a denominator of 1, which was
+/// 90 % of expanding a power of a sum with a 10-digit coefficient.
+fn add_assign_exact(acc: &mut Rational, r: &Rational) {
+    if acc.is_integer() && r.is_integer() {
+        *acc = Rational::from_integer(acc.numer() + r.numer());
+    } else {
+        *acc += r;
+    }
+}
+
+/// `acc *= r`, with the same integer shortcut as [`add_assign_exact`].
+fn mul_assign_exact(acc: &mut Rational, r: &Rational) {
+    if acc.is_integer() && r.is_integer() {
+        *acc = Rational::from_integer(acc.numer() * r.numer());
+    } else {
+        *acc *= r;
+    }
+}
+
 /// The name of an expression node inside its [`Pool`].
 ///
 /// Ids are dense indices into the pool's node vector. Because a node can only be added
@@ -473,7 +493,7 @@ impl Pool {
         let mut stack: Vec<ExprId> = terms.iter().rev().copied().collect();
         while let Some(t) = stack.pop() {
             match &self[t] {
-                Node::Num(r) => constant += r,
+                Node::Num(r) => add_assign_exact(&mut constant, r),
                 Node::Add(xs) => stack.extend(xs.iter().rev()),
                 _ => {
                     let (c, rest) = self.split_coeff(t);
@@ -486,7 +506,7 @@ impl Pool {
         let mut merged: Vec<(ExprId, Rational)> = Vec::with_capacity(parts.len());
         for (rest, c) in parts {
             match merged.last_mut() {
-                Some((r, acc)) if *r == rest => *acc += c,
+                Some((r, acc)) if *r == rest => add_assign_exact(acc, &c),
                 _ => merged.push((rest, c)),
             }
         }
@@ -527,7 +547,7 @@ impl Pool {
                     if r.is_zero() {
                         return self.zero();
                     }
-                    coeff *= r;
+                    mul_assign_exact(&mut coeff, r);
                 }
                 Node::Mul(xs) => stack.extend(xs.iter().rev()),
                 // exp(a)*exp(b) = exp(a + b): merged so that `exp(a)*exp(-a)` and `e*(1/e)`

@@ -8,6 +8,8 @@ use baclns_codegen::codegen::{CodegenInput, Slot};
 use baclns_codegen::expr::{ExprId, Func, Node, Pool, SymId};
 use num_traits::ToPrimitive;
 
+pub mod harness;
+
 /// A system with everything `CodegenInput` needs.
 pub struct System {
     pub pool: Pool,
@@ -245,10 +247,25 @@ pub fn close(a: f64, b: f64, tol: f64) -> bool {
 /// An example system file, loaded, derived and bridged exactly as the CLI does
 /// (`CodegenInput::from_law`), with its pool moved into a [`System`].
 pub fn example(path: &std::path::Path) -> System {
-    use baclns_codegen::{design, system};
-    let mut sys =
-        system::System::from_file(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let law = design::derive(&mut sys).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let sys = baclns_codegen::system::System::from_file(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    derived(sys)
+}
+
+/// A system file's contents, loaded as if read from `path`, derived and bridged as
+/// [`example`] does.
+pub fn from_source(src: &str, path: &std::path::Path) -> System {
+    let sys = baclns_codegen::system::System::from_str(src, path)
+        .unwrap_or_else(|e| panic!("{}: {e}\n{src}", path.display()));
+    derived(sys)
+}
+
+/// Derives `sys` and moves it, with its law bridged by `CodegenInput::from_law`, into a
+/// [`System`].
+fn derived(mut sys: baclns_codegen::system::System) -> System {
+    let path = sys.file.clone();
+    let law = baclns_codegen::design::derive(&mut sys)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let leak = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
     let input = CodegenInput::from_law(&mut sys, &law);
     assert!(
