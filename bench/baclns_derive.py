@@ -11,8 +11,8 @@ calls baclns.generic_backstepping_controller on it (states renamed to x1..xn and
 to u, which the package requires) and prints one JSON line:
 {"seconds", "timed_out", "cse_ops", "law_ops", "versions"}, where cse_ops is
 sympy.count_ops over the replacements and reduced expression of sympy.cse(law) and
-law_ops the count of the law as BaCLNS returns it. Run by benches/baclns_derive.rs (see
-bench/baclns_derive.sh), not by hand.
+law_ops the count of the law as BaCLNS returns it. Run by benches/baclns.rs (see
+bench/baclns.sh), not by hand.
 """
 
 import json

@@ -1,4 +1,4 @@
-//! The systems of the BaCLNS derivation benchmark (`benches/baclns_derive.rs`), all with
+//! The systems of the BaCLNS derivation benchmark (`benches/baclns.rs`, `benches/scale.rs`), all with
 //! `method = "baclns"` so that both tools run the same recursion.
 
 use std::path::Path;

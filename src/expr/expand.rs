@@ -17,7 +17,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
-use super::{ExprId, Node, Pool, Rational};
+use super::{ExprId, Node, Pool, Rational, FOLD_MAX_BITS};
 
 /// A size bound was exceeded while expanding, or the expansion was refused because it
 /// could not fit its bound (a power of a sum with more factors than terms allowed) or needs
@@ -214,6 +214,7 @@ impl Pool {
                     let mut next = Vec::with_capacity(acc.len() * ts.len());
                     for &a in &acc {
                         for &t in &ts {
+                            self.coefficients_within_bound(a, t)?;
                             let p = self.mul2(a, t);
                             next.push(self.reexpand(p, max_terms)?);
                         }
@@ -230,12 +231,38 @@ impl Pool {
         let p = self.mul(&plain);
         let mut terms: Vec<ExprId> = Vec::with_capacity(acc.len());
         for a in acc {
+            self.coefficients_within_bound(a, p)?;
             let t = self.mul2(a, p);
             terms.push(self.reexpand(t, max_terms)?);
         }
         // Multiplying by a monomial cannot merge terms, except through atoms such as
         // x^(1/2)*x^(1/2) = x, which `add` collects.
         Ok(self.add(&terms))
+    }
+
+    /// `Err(TooLarge)` when the product of the coefficients of terms `a` and `b` could
+    /// exceed [`FOLD_MAX_BITS`]: exact coefficients are cheap only while they are small
+    /// (`(10^3000 + x)^54` would need half-megabit products and their gcds), and an
+    /// expansion that large is no use to the zero test, which then decides modularly.
+    fn coefficients_within_bound(&self, a: ExprId, b: ExprId) -> Result<(), TooLarge> {
+        if self.coefficient_bits(a).saturating_add(self.coefficient_bits(b)) > FOLD_MAX_BITS {
+            Err(TooLarge)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// The bits of the numerator and denominator of a term's rational coefficient.
+    fn coefficient_bits(&self, term: ExprId) -> u64 {
+        let num = match &self[term] {
+            Node::Num(r) => r,
+            Node::Mul(fs) => match &self[fs[0]] {
+                Node::Num(r) => r,
+                _ => return 0,
+            },
+            _ => return 0,
+        };
+        num.numer().bits().saturating_add(num.denom().bits())
     }
 
     /// Expands a product term again when multiplying merged powers into something that is no

@@ -1,6 +1,7 @@
-//! Derivation against the BaCLNS package: `bash bench/baclns_derive.sh` (or
-//! `cargo bench --bench baclns_derive` with `BACLNS_BENCH_PYTHON` pointing at a Python that
-//! has `baclns` and `sympy`; without it only our side is timed).
+//! baclns-codegen against the BaCLNS package: `bash bench/baclns.sh` (or
+//! `cargo bench --bench baclns` with `BACLNS_BENCH_PYTHON` pointing at a Python that
+//! has `baclns`, `sympy` and `numpy`, or the venv `target/bench-venv` that script makes;
+//! without either only our side is timed).
 //!
 //! Both tools derive the same recursion (`method = "baclns"`) on the paper's six systems and
 //! on two chains for n = 2..8 (`BENCH_MAX_N`): `ẋ_i = x_i² + x_{i+1}`, `ẋ_n = x_1 x_n + u`
@@ -8,10 +9,16 @@
 //! `BACLNS_BENCH_CAP` seconds per case (default 120). Ours is timed from the validated
 //! system to the certified law (best of several runs), its operation count is that of the
 //! lowered control program the back ends print, and BaCLNS's is `sympy.count_ops` over
-//! `sympy.cse` of its law. Prints one markdown table with the ratios.
+//! `sympy.cse` of its law. On the paper's six systems both tools also run the closed loop
+//! at the file's `[simulation]` settings with explicit Euler (BaCLNS's only integrator):
+//! ours through `LawLoop` (best of several runs), BaCLNS through `simulate_system` on the
+//! same law (one run). Prints one markdown table with the ratios, after a line naming the
+//! date, the machine and the BaCLNS side's versions.
 
 #[path = "../bench/derive_support.rs"]
 mod derive_support;
+#[path = "../bench/sim_support.rs"]
+mod sim_support;
 
 use std::io::Write;
 use std::path::Path;
@@ -21,7 +28,9 @@ use std::time::Instant;
 use baclns_codegen::codegen::{lower_input, CodegenInput};
 use baclns_codegen::design;
 use baclns_codegen::expr::print::to_string;
+use baclns_codegen::sim::{Integrator, LawLoop};
 use baclns_codegen::system::System;
+use sim_support::{baclns_python, rate, run_baclns, time_runs, Example};
 
 /// What BaCLNS did on one case.
 struct Theirs {
@@ -31,7 +40,7 @@ struct Theirs {
 }
 
 /// Runs `bench/baclns_derive.py` on `sys` with `python`.
-fn baclns(python: &str, sys: &System, cap: u64) -> Result<Theirs, String> {
+fn baclns(python: &Path, sys: &System, cap: u64) -> Result<Theirs, String> {
     let spec = serde_json::json!({
         "states": sys.states.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
         "input": sys.input.name,
@@ -46,7 +55,7 @@ fn baclns(python: &str, sys: &System, cap: u64) -> Result<Theirs, String> {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| format!("{python}: {e}"))?;
+        .map_err(|e| format!("{}: {e}", python.display()))?;
     child
         .stdin
         .take()
@@ -85,8 +94,64 @@ fn ours(src: &str, reps: usize) -> (f64, usize) {
     (best, ops)
 }
 
+/// The closed-loop columns for a paper system: BaCLNS's steps/s, ours, the ratio, and the
+/// largest difference of the final states (both explicit Euler at the same settings).
+fn simulation(python: Option<&Path>, name: &str, versions: &mut Option<String>) -> [String; 4] {
+    let ex = Example::load(&format!("examples/{name}.toml"));
+    let lp = LawLoop::new(&ex.sys, &ex.law);
+    let (best, traj) = time_runs(&lp, &ex.options(Integrator::Euler));
+    let ours = traj.stats.steps as f64 / best;
+    let dash = || "-".to_string();
+    match python {
+        None => ["not run".into(), rate(ours), dash(), dash()],
+        Some(_) if ex.time_varying() => ["n/a (time-varying)".into(), rate(ours), dash(), dash()],
+        Some(py) => match run_baclns(py, &ex) {
+            Err(e) => {
+                eprintln!("{name}: BaCLNS simulate_system failed: {e}");
+                ["failed".into(), rate(ours), dash(), dash()]
+            }
+            Ok(b) => {
+                let diff = b
+                    .final_state
+                    .iter()
+                    .zip(traj.final_state())
+                    .fold(0.0f64, |m, (a, o)| m.max((a - o).abs()));
+                *versions = Some(b.versions);
+                [
+                    rate(b.steps_per_second),
+                    rate(ours),
+                    format!("{:.0}x", ours / b.steps_per_second),
+                    format!("{diff:.1e}"),
+                ]
+            }
+        },
+    }
+}
+
+/// "Linux, Intel(R) Xeon(R) … (2 cores)" from /proc/cpuinfo where there is one.
+fn machine() -> String {
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let model = cpuinfo
+        .lines()
+        .find_map(|l| l.strip_prefix("model name"))
+        .map(|m| m.trim_start_matches([' ', '\t', ':']).to_string())
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!("{}, {model}, {cores} cores", std::env::consts::OS)
+}
+
+/// Today's date (UTC) from `date`, which every machine this runs on has.
+fn today() -> String {
+    Command::new("date")
+        .args(["-u", "+%Y-%m-%d"])
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default()
+}
+
 fn main() {
-    let python = std::env::var("BACLNS_BENCH_PYTHON").ok();
+    let python = baclns_python();
     let cap: u64 = std::env::var("BACLNS_BENCH_CAP")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -96,6 +161,7 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(8);
     let mut cases = derive_support::paper_systems();
+    let paper = cases.len();
     for n in 2..=max_n {
         cases.push((
             format!("x_i^2 chain n={n}"),
@@ -105,9 +171,9 @@ fn main() {
     for n in 2..=max_n {
         cases.push((format!("sin chain n={n}"), derive_support::sin_chain(n)));
     }
-    println!("| system | BaCLNS derive (s) | ours (ms) | speed-up | BaCLNS cse ops | our ops | ops ratio |");
-    println!("|---|---|---|---|---|---|---|");
-    for (name, src) in cases {
+    let mut rows = Vec::new();
+    let mut versions = None;
+    for (k, (name, src)) in cases.into_iter().enumerate() {
         let (ms, our_ops) = ours(&src, 5);
         let sys = System::from_str(&src, Path::new("bench.toml")).expect("a valid system");
         let (theirs, speedup, their_ops, ratio) = match &python {
@@ -134,6 +200,26 @@ fn main() {
                 ),
             },
         };
-        println!("| {name} | {theirs} | {ms:.2} | {speedup} | {their_ops} | {our_ops} | {ratio} |");
+        let sim = if k < paper {
+            simulation(python.as_deref(), &name, &mut versions)
+        } else {
+            ["-".into(), "-".into(), "-".into(), "-".into()]
+        };
+        rows.push(format!(
+            "| {name} | {theirs} | {ms:.2} | {speedup} | {their_ops} | {our_ops} | {ratio} | {} | {} | {} | {} |",
+            sim[0], sim[1], sim[2], sim[3]
+        ));
+    }
+    println!(
+        "{}, {}; BaCLNS side: {}.",
+        today(),
+        machine(),
+        versions.as_deref().unwrap_or("not run")
+    );
+    println!();
+    println!("| system | BaCLNS derive (s) | ours (ms) | speed-up | BaCLNS cse ops | our ops | ops ratio | BaCLNS sim, euler (steps/s) | ours, euler (steps/s) | sim speed-up | max final-state difference |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for row in rows {
+        println!("{row}");
     }
 }
