@@ -159,4 +159,3 @@ pub fn rate(r: f64) -> String {
         format!("{r:.0}")
     }
 }
-

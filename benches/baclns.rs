@@ -15,8 +15,10 @@
 //! same law (one run). Prints one markdown table with the ratios, after a line naming the
 //! date, the machine and the BaCLNS side's versions.
 
-#[path = "../bench/derive_support.rs"]
-mod derive_support;
+#[path = "../bench/chains.rs"]
+mod chains;
+#[path = "../bench/paper.rs"]
+mod paper;
 #[path = "../bench/sim_support.rs"]
 mod sim_support;
 
@@ -160,16 +162,19 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(8);
-    let mut cases = derive_support::paper_systems();
+    let mut cases = paper::paper_systems();
     let paper = cases.len();
     for n in 2..=max_n {
         cases.push((
             format!("x_i^2 chain n={n}"),
-            derive_support::square_chain(n),
+            chains::with_method(&chains::square_chain(n), "baclns"),
         ));
     }
     for n in 2..=max_n {
-        cases.push((format!("sin chain n={n}"), derive_support::sin_chain(n)));
+        cases.push((
+            format!("sin chain n={n}"),
+            chains::with_method(&chains::sin_chain(n), "baclns"),
+        ));
     }
     let mut rows = Vec::new();
     let mut versions = None;

@@ -4,6 +4,8 @@
 //! `cargo bench --bench codegen_ops` prints one table; there is no statistics harness,
 //! each timing is the median of several runs.
 
+#[path = "../bench/chains.rs"]
+mod chains;
 #[path = "../tests/codegen_support/mod.rs"]
 mod codegen_support;
 
@@ -78,20 +80,6 @@ fn op_row(label: &str, file: &str, text: &str) {
     );
 }
 
-/// The chain `x_i' = sin(x_i) + x_{i+1}`, `x_n' = cos(x_1) x_n + u`.
-fn sin_chain(n: usize) -> String {
-    let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
-    let mut s = format!(
-        "name = \"sin_chain_{n}\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n",
-        states.join(", ")
-    );
-    for i in 1..n {
-        s.push_str(&format!("x{i} = \"sin(x{i}) + x{}\"\n", i + 1));
-    }
-    s.push_str(&format!("x{n} = \"cos(x1)*x{n} + u\"\n"));
-    s
-}
-
 /// The operation counts of the control law: expanded normal form printed without
 /// sharing, the expanded form with common subexpressions shared, and what we emit (the
 /// cheaper of the factored DAG and the expanded form, both with sharing).
@@ -115,7 +103,11 @@ fn op_counts() {
         op_row(&stem, f.to_str().unwrap(), &text);
     }
     for n in 2..=10 {
-        op_row(&format!("sin chain n = {n}"), "chain.toml", &sin_chain(n));
+        op_row(
+            &format!("sin chain n = {n}"),
+            "chain.toml",
+            &chains::sin_chain(n),
+        );
     }
 }
 

@@ -5,26 +5,15 @@
 //! node count of `u`, and the normal-form term count where it was computed (it is skipped
 //! above the bound, which the table says).
 
+#[path = "../bench/chains.rs"]
+mod chains;
+
 use std::path::Path;
 use std::time::Instant;
 
 use baclns_codegen::design::{self, NORMAL_FORM_MAX_TERMS};
 use baclns_codegen::expr::identity::Decision;
 use baclns_codegen::system::System;
-
-/// The benchmark chain as a system file.
-fn chain(n: usize) -> String {
-    let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
-    let mut s = format!(
-        "name = \"chain{n}\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n",
-        states.join(", ")
-    );
-    for i in 1..n {
-        s.push_str(&format!("x{i} = \"sin(x{i}) + x{}\"\n", i + 1));
-    }
-    s.push_str(&format!("x{n} = \"cos(x1)*x{n} + u\"\n"));
-    s
-}
 
 fn main() {
     let max_n: usize = std::env::var("BENCH_MAX_N")
@@ -34,7 +23,7 @@ fn main() {
     println!("| n | derive (ms) | of which certificate (ms) | DAG nodes of u | normal-form terms | exact certificate |");
     println!("|---|---|---|---|---|---|");
     for n in 2..=max_n {
-        let src = chain(n);
+        let src = chains::sin_chain(n);
         let reps = if n <= 6 { 5 } else { 1 };
         let mut best = f64::INFINITY;
         let mut best_cert = 0.0;

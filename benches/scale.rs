@@ -12,10 +12,8 @@
 //! chain, as the exponent `p` of `t ∝ n^p`: polynomial growth keeps `p` bounded as n
 //! grows, exponential growth would make it climb with n.
 
-// Shared with benches/baclns.rs, which also uses its paper systems.
-#[allow(dead_code)]
-#[path = "../bench/derive_support.rs"]
-mod derive_support;
+#[path = "../bench/chains.rs"]
+mod chains;
 
 use std::path::Path;
 use std::process::Command;
@@ -45,11 +43,11 @@ struct Measured {
 /// The system file of `chain` ("square" or "sin") with `n` states under `method`.
 fn source(chain: &str, n: usize, method: &str) -> String {
     let src = match chain {
-        "square" => derive_support::square_chain(n),
-        "sin" => derive_support::sin_chain(n),
+        "square" => chains::square_chain(n),
+        "sin" => chains::sin_chain(n),
         other => panic!("unknown chain {other}"),
     };
-    src.replace("method = \"baclns\"", &format!("method = \"{method}\""))
+    chains::with_method(&src, method)
 }
 
 /// This process's peak resident set (kB).

@@ -15,42 +15,16 @@
 //! (the goal is at most ×(16/8)³·1.5 = ×12). `BENCH_PIPELINE_MAX_N` bounds its rows
 //! (default 32).
 
+#[path = "../bench/chains.rs"]
+mod chains;
+
 use std::path::Path;
 use std::time::Instant;
 
 use baclns_codegen::codegen::{lower_input_with, CodegenInput, Lowering};
 use baclns_codegen::design::{self, backstepping, taylor, Chain};
 use baclns_codegen::system::System;
-
-/// A chain as a system file: `eq(i)` for `ẋ_i`, i < n, and `last` for `ẋ_n`.
-fn chain(n: usize, eq: impl Fn(usize) -> String, last: String) -> String {
-    let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
-    let mut s = format!(
-        "name = \"chain{n}\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n",
-        states.join(", ")
-    );
-    for i in 1..n {
-        s.push_str(&format!("x{i} = \"{}\"\n", eq(i)));
-    }
-    s.push_str(&format!("x{n} = \"{last}\"\n"));
-    s
-}
-
-fn sin_chain(n: usize) -> String {
-    chain(
-        n,
-        |i| format!("sin(x{i}) + x{}", i + 1),
-        format!("cos(x1)*x{n} + u"),
-    )
-}
-
-fn square_chain(n: usize) -> String {
-    chain(
-        n,
-        |i| format!("x{i}^2 + x{}", i + 1),
-        format!("x1*x{n} + u"),
-    )
-}
+use chains::{sin_chain, square_chain};
 
 /// Best-of-`reps` milliseconds and the DAG size of `u` for one lowering.
 fn measure(src: &str, reps: usize, taylor_mode: bool) -> (f64, usize) {

@@ -3,6 +3,10 @@
 //! two chain families up to n = 12, every smooth function of the grammar, and (through the
 //! certificate) chains too long for the symbolic law.
 
+#[path = "../bench/chains.rs"]
+mod chains;
+
+use chains::{sin_chain, square_chain};
 use std::path::{Path, PathBuf};
 
 use baclns_codegen::design::taylor::{self, Series, Source, TaylorFlow, TaylorLaw};
@@ -169,37 +173,6 @@ fn compare_src_with(src: &str, method: Method, exact: Exact, what: &str) -> f64 
     .unwrap_or_else(|e| panic!("{what}: {e}"));
     let t = taylor_law(&mut sys, &chain, method).unwrap_or_else(|e| panic!("{what}: {e}"));
     assert_law_same(&mut sys, &law, &t, exact, what)
-}
-
-/// `ẋ_i = sin(x_i) + x_{i+1}`, `ẋ_n = cos(x_1) x_n + u`.
-fn sin_chain(n: usize) -> String {
-    chain_src(
-        n,
-        |i| format!("sin(x{i}) + x{}", i + 1),
-        format!("cos(x1)*x{n} + u"),
-    )
-}
-
-/// `ẋ_i = x_i² + x_{i+1}`, `ẋ_n = x_1 x_n + u`.
-fn square_chain(n: usize) -> String {
-    chain_src(
-        n,
-        |i| format!("x{i}^2 + x{}", i + 1),
-        format!("x1*x{n} + u"),
-    )
-}
-
-fn chain_src(n: usize, eq: impl Fn(usize) -> String, last: String) -> String {
-    let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
-    let mut s = format!(
-        "name = \"chain{n}\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n",
-        states.join(", ")
-    );
-    for i in 1..n {
-        s.push_str(&format!("x{i} = \"{}\"\n", eq(i)));
-    }
-    s.push_str(&format!("x{n} = \"{last}\"\n"));
-    s
 }
 
 fn example_files() -> Vec<PathBuf> {

@@ -7,7 +7,11 @@
 //! The C test needs `gcc`; without it, it prints why it skipped (it fails instead when
 //! `BACLNS_REQUIRE_ALL_TOOLS=1`).
 
+#[path = "../bench/chains.rs"]
+mod chains;
 mod codegen_support;
+
+use chains::{sin_chain, square_chain};
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -26,37 +30,6 @@ use baclns_codegen::system::{Method, System};
 const TOLERANCE: f64 = 1e-10;
 /// Random states per comparison.
 const POINTS: usize = 50;
-
-fn chain_src(n: usize, eq: impl Fn(usize) -> String, last: String) -> String {
-    let states: Vec<String> = (1..=n).map(|i| format!("\"x{i}\"")).collect();
-    let mut s = format!(
-        "name = \"chain{n}\"\nstates = [{}]\ninput = \"u\"\n[dynamics]\n",
-        states.join(", ")
-    );
-    for i in 1..n {
-        s.push_str(&format!("x{i} = \"{}\"\n", eq(i)));
-    }
-    s.push_str(&format!("x{n} = \"{last}\"\n"));
-    s
-}
-
-/// `ẋ_i = sin(x_i) + x_{i+1}`, `ẋ_n = cos(x_1) x_n + u`.
-fn sin_chain(n: usize) -> String {
-    chain_src(
-        n,
-        |i| format!("sin(x{i}) + x{}", i + 1),
-        format!("cos(x1)*x{n} + u"),
-    )
-}
-
-/// `ẋ_i = x_i² + x_{i+1}`, `ẋ_n = x_1 x_n + u`.
-fn square_chain(n: usize) -> String {
-    chain_src(
-        n,
-        |i| format!("x{i}^2 + x{}", i + 1),
-        format!("x1*x{n} + u"),
-    )
-}
 
 fn system(src: &str) -> System {
     System::from_str(src, Path::new("chain.toml")).unwrap_or_else(|e| panic!("{e}\n{src}"))

@@ -245,7 +245,11 @@ impl Pool {
     /// (`(10^3000 + x)^54` would need half-megabit products and their gcds), and an
     /// expansion that large is no use to the zero test, which then decides modularly.
     fn coefficients_within_bound(&self, a: ExprId, b: ExprId) -> Result<(), TooLarge> {
-        if self.coefficient_bits(a).saturating_add(self.coefficient_bits(b)) > FOLD_MAX_BITS {
+        if self
+            .coefficient_bits(a)
+            .saturating_add(self.coefficient_bits(b))
+            > FOLD_MAX_BITS
+        {
             Err(TooLarge)
         } else {
             Ok(())
