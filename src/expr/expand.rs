@@ -17,7 +17,15 @@ use std::collections::{BTreeMap, HashMap};
 
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
-use super::{ExprId, Node, Pool, Rational, FOLD_MAX_BITS};
+use super::{ExprId, Node, Pool, Rational};
+
+/// The largest coefficient (bits of numerator plus denominator) a term of an expansion may
+/// get. Every coefficient operation reduces by a gcd, and `num-bigint`'s binary gcd costs
+/// time quadratic in the bits, so this bounds what the 32·`max_terms` term products an
+/// expansion may do can cost. Real systems' coefficients (products of a few decimals and
+/// binomials) are far below it; beyond it the zero test decides modularly and the normal
+/// form is not printed.
+pub const EXPANSION_MAX_COEFFICIENT_BITS: u64 = 2048;
 
 /// A size bound was exceeded while expanding, or the expansion was refused because it
 /// could not fit its bound (a power of a sum with more factors than terms allowed) or needs
@@ -241,15 +249,14 @@ impl Pool {
     }
 
     /// `Err(TooLarge)` when the product of the coefficients of terms `a` and `b` could
-    /// exceed [`FOLD_MAX_BITS`]: exact coefficients are cheap only while they are small
-    /// (`(10^3000 + x)^54` would need half-megabit products and their gcds), and an
+    /// exceed [`EXPANSION_MAX_COEFFICIENT_BITS`]: exact coefficients are cheap only while
+    /// they are small (`(10^3000 + x)^54` would need half-megabit products), and an
     /// expansion that large is no use to the zero test, which then decides modularly.
     fn coefficients_within_bound(&self, a: ExprId, b: ExprId) -> Result<(), TooLarge> {
-        if self
+        let bits = self
             .coefficient_bits(a)
-            .saturating_add(self.coefficient_bits(b))
-            > FOLD_MAX_BITS
-        {
+            .saturating_add(self.coefficient_bits(b));
+        if bits > EXPANSION_MAX_COEFFICIENT_BITS {
             Err(TooLarge)
         } else {
             Ok(())
