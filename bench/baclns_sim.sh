@@ -9,11 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-venv=target/bench-venv
-if [ ! -x "$venv/bin/python" ]; then
-  python3 -m venv "$venv"
-  "$venv/bin/pip" install --quiet --disable-pip-version-check "BaCLNS==0.1.1" sympy numpy
-fi
+. bench/venv.sh
 
 # The machine may pin OpenBLAS to a conservative kernel for older numpy builds; that
 # would slow numpy (and so BaCLNS) below what a user sees, so unset both for this run.
