@@ -25,7 +25,7 @@ use super::{ExprId, Node, Pool, Rational};
 /// expansion may do can cost. Real systems' coefficients (products of a few decimals and
 /// binomials) are far below it; beyond it the zero test decides modularly and the normal
 /// form is not printed.
-pub const EXPANSION_MAX_COEFFICIENT_BITS: u64 = 2048;
+pub const EXPANSION_MAX_COEFFICIENT_BITS: u64 = 512;
 
 /// A size bound was exceeded while expanding, or the expansion was refused because it
 /// could not fit its bound (a power of a sum with more factors than terms allowed) or needs
