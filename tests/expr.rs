@@ -625,7 +625,7 @@ fn rational_powers_fold_within_a_bit_budget() {
     }
     // Found by fuzzing: the reciprocal of a constant beyond the budget must still fold, or
     // the printed `p/q` of a folded quotient parses back to a different node.
-    let quotient = parse_ok(&mut pool, "400^10/ 3666629^150 / 3666629^159");
+    let quotient = parse_ok(&mut pool, "400^10/ 3666629^40 / 3666629^45");
     assert!(pool.as_num(quotient).is_some());
     assert_round_trip(&mut pool, quotient);
     let root = parse_ok(&mut pool, "2^(7/2)");

@@ -1001,7 +1001,7 @@ pub fn natural_cmp(a: &str, b: &str) -> Ordering {
 /// a rational may produce. `1e1000^1000` would need 3.3 million bits, and every later
 /// operation on it (coefficients of derivatives, the zero test, printing) would pay for
 /// them; such a power stays a symbolic `Pow` node instead, which every consumer handles.
-pub const FOLD_MAX_BITS: u64 = 4_096;
+pub const FOLD_MAX_BITS: u64 = 1_024;
 
 /// `b^k` for an integer `k` when the result stays within [`FOLD_MAX_BITS`]; `None` for
 /// `0^k` with `k < 0` and for results that would be too large to fold.
