@@ -22,21 +22,9 @@ import time
 from importlib.metadata import version
 
 import sympy as sp
-from sympy.parsing.sympy_parser import (
-    convert_xor,
-    parse_expr,
-    standard_transformations,
-)
 
 import baclns
-
-# The system-file grammar's functions and constants, by their names there.
-FUNCTIONS = {
-    "sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "acos": sp.acos,
-    "atan": sp.atan, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh, "exp": sp.exp,
-    "log": sp.log, "sqrt": sp.sqrt, "abs": sp.Abs, "atan2": sp.atan2, "pow": sp.Pow,
-    "min": sp.Min, "max": sp.Max, "sign": sp.sign, "pi": sp.pi, "e": sp.E,
-}
+from system_grammar import parser
 
 
 class Timeout(Exception):
@@ -50,19 +38,8 @@ def on_alarm(_signum, _frame):
 def main():
     spec = json.load(sys.stdin)
     n = len(spec["states"])
-    x = sp.symbols(f"x1:{n + 1}")
-    u = sp.Symbol("u")
-    names = dict(FUNCTIONS)
-    names.update({c: sp.Symbol(c) for c in spec["symbols"]})
-    names.update({s: sp.Symbol(s) for s in spec["states"]})
-    names[spec["input"]] = sp.Symbol(spec["input"])
-    rename = {sp.Symbol(s): x[i] for i, s in enumerate(spec["states"])}
-    rename[sp.Symbol(spec["input"])] = u
-    tr = standard_transformations + (convert_xor,)
-    equations = [
-        parse_expr(d, local_dict=names, transformations=tr).xreplace(rename)
-        for d in spec["dynamics"]
-    ]
+    _, _, parse = parser(spec["states"], spec["input"], spec["symbols"])
+    equations = [parse(d) for d in spec["dynamics"]]
     gains = [sp.Symbol(f"k{i}") for i in range(1, n + 1)]
 
     signal.signal(signal.SIGALRM, on_alarm)

@@ -26,41 +26,15 @@ os.environ.setdefault("MPLBACKEND", "Agg")  # simulate_system imports pyplot
 
 import numpy as np
 import sympy as sp
-from sympy.parsing.sympy_parser import (
-    convert_xor,
-    parse_expr,
-    standard_transformations,
-)
 
 import baclns
-
-# The system-file grammar's functions and constants, by their names there.
-FUNCTIONS = {
-    "sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "acos": sp.acos,
-    "atan": sp.atan, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh, "exp": sp.exp,
-    "log": sp.log, "sqrt": sp.sqrt, "abs": sp.Abs, "atan2": sp.atan2, "pow": sp.Pow,
-    "min": sp.Min, "max": sp.Max, "sign": sp.sign, "pi": sp.pi, "e": sp.E,
-}
+from system_grammar import parser
 
 
 def main():
     spec = json.load(sys.stdin)
     n = len(spec["states"])
-    x = sp.symbols(f"x1:{n + 1}")
-    u = sp.Symbol("u")
-    # Every name of the system is a plain symbol (so a parameter called `beta` or `S`
-    # does not turn into a sympy function or constant).
-    names = dict(FUNCTIONS)
-    names.update({c: sp.Symbol(c) for c in spec["constants"]})
-    names.update({s: sp.Symbol(s) for s in spec["states"]})
-    names[spec["input"]] = sp.Symbol(spec["input"])
-    rename = {sp.Symbol(s): x[i] for i, s in enumerate(spec["states"])}
-    rename[sp.Symbol(spec["input"])] = u
-    tr = standard_transformations + (convert_xor,)
-
-    def parse(text):
-        return parse_expr(text, local_dict=names, transformations=tr).xreplace(rename)
-
+    x, _, parse = parser(spec["states"], spec["input"], spec["constants"])
     equations = [parse(d) for d in spec["dynamics"]]
     law = parse(spec["law"])
     subs = {sp.Symbol(c): v for c, v in spec["constants"].items()}
