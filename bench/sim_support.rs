@@ -8,11 +8,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use baclns_codegen::design;
-use baclns_codegen::expr::ExprId;
-use baclns_codegen::report;
-use baclns_codegen::sim::{simulate, ClosedLoop, Integrator, LawLoop, SimOptions, Trajectory};
-use baclns_codegen::system::System;
+use baclns_codegen::internal::design;
+use baclns_codegen::internal::expr::ExprId;
+use baclns_codegen::internal::report;
+use baclns_codegen::internal::sim::{
+    simulate, ClosedLoop, Integrator, LawLoop, SimOptions, Trajectory,
+};
+use baclns_codegen::internal::system::System;
 
 /// The best time of a run of `sys` (after a warm-up), and the last trajectory.
 pub fn time_runs(sys: &impl ClosedLoop, options: &SimOptions) -> (f64, Trajectory) {
@@ -52,7 +54,7 @@ impl Example {
     pub fn options(&self, integrator: Integrator) -> SimOptions {
         SimOptions {
             integrator,
-            ..LawLoop::options(&self.sys)
+            ..baclns_codegen::internal::run_options(&self.sys)
         }
     }
 

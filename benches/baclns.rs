@@ -27,11 +27,11 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use baclns_codegen::codegen::{lower_input, CodegenInput};
-use baclns_codegen::design;
-use baclns_codegen::expr::print::to_string;
-use baclns_codegen::sim::{Integrator, LawLoop};
-use baclns_codegen::system::System;
+use baclns_codegen::internal::design;
+use baclns_codegen::internal::expr::print::to_string;
+use baclns_codegen::internal::program::{Construction, lower_law, LawSpec};
+use baclns_codegen::internal::sim::{Integrator, LawLoop};
+use baclns_codegen::internal::system::System;
 use sim_support::{baclns_python, rate, run_baclns, time_runs, Example};
 
 /// What BaCLNS did on one case.
@@ -86,8 +86,8 @@ fn ours(src: &str, reps: usize) -> (f64, usize) {
         let start = Instant::now();
         let law = design::derive(&mut sys).expect("the benchmark systems derive");
         best = best.min(start.elapsed().as_secs_f64() * 1e3);
-        let input = CodegenInput::from_law(&mut sys, &law);
-        ops = lower_input(&input)
+        let input = baclns_codegen::internal::spec(&sys, &law);
+        ops = lower_law(&input, Construction::Auto)
             .expect("a certified law lowers")
             .control
             .op_count()
@@ -100,7 +100,7 @@ fn ours(src: &str, reps: usize) -> (f64, usize) {
 /// largest difference of the final states (both explicit Euler at the same settings).
 fn simulation(python: Option<&Path>, name: &str, versions: &mut Option<String>) -> [String; 4] {
     let ex = Example::load(&format!("examples/{name}.toml"));
-    let lp = LawLoop::new(&ex.sys, &ex.law);
+    let lp = baclns_codegen::internal::law_loop(&ex.sys, &ex.law, Construction::Auto).unwrap();
     let (best, traj) = time_runs(&lp, &ex.options(Integrator::Euler));
     let ours = traj.stats.steps as f64 / best;
     let dash = || "-".to_string();

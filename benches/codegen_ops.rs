@@ -12,9 +12,10 @@ mod codegen_support;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use baclns_codegen::codegen::lower::{self, Op, Output, Program};
-use baclns_codegen::codegen::{generate, lower_input, CodegenInput, Options, Target};
-use baclns_codegen::{design, system};
+use baclns_codegen::internal::codegen::{generate, Options, Target};
+use baclns_codegen::internal::program::{Construction, self, Op, Output, Program};
+use baclns_codegen::internal::program::{lower_law, LawSpec};
+use baclns_codegen::internal::{design, system};
 
 fn median(mut f: impl FnMut(), runs: usize) -> Duration {
     let mut times: Vec<Duration> = (0..runs)
@@ -58,8 +59,8 @@ fn op_row(label: &str, file: &str, text: &str) {
         .pool
         .expand_bounded(law.control, TABLE_EXPANSION_MAX_TERMS)
         .ok();
-    let input = CodegenInput::from_law(&mut sys, &law);
-    let emitted = lower_input(&input).unwrap().control;
+    let input = baclns_codegen::internal::spec(&sys, &law);
+    let emitted = lower_law(&input, Construction::Auto).unwrap().control;
     let slots: Vec<_> = emitted.inputs().to_vec();
     let (plain, cse) = match expanded {
         Some(e) => {
@@ -129,10 +130,10 @@ fn timings() {
         codegen_support::coverage(),
     ] {
         let input = sys.input();
-        let progs = lower_input(&input).unwrap();
+        let progs = lower_law(&input, Construction::Auto).unwrap();
         let lower = median(
             || {
-                black_box(lower_input(black_box(&input)).unwrap());
+                black_box(lower_law(black_box(&input), Construction::Auto).unwrap());
             },
             51,
         );

@@ -11,9 +11,9 @@ mod chains;
 use std::path::Path;
 use std::time::Instant;
 
-use baclns_codegen::design::{self, NORMAL_FORM_MAX_TERMS};
-use baclns_codegen::expr::identity::Decision;
-use baclns_codegen::system::System;
+use baclns_codegen::internal::design::{self, NORMAL_FORM_MAX_TERMS};
+use baclns_codegen::internal::expr::identity::Decision;
+use baclns_codegen::internal::system::System;
 
 fn main() {
     let max_n: usize = std::env::var("BENCH_MAX_N")

@@ -19,9 +19,10 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
-use baclns_codegen::codegen::{generate, lower_input, CodegenInput, Options, Target};
-use baclns_codegen::design;
-use baclns_codegen::system::System;
+use baclns_codegen::internal::codegen::{generate, Options, Target};
+use baclns_codegen::internal::design;
+use baclns_codegen::internal::program::{Construction, lower_law, LawSpec};
+use baclns_codegen::internal::system::System;
 
 /// The environment variable that makes the binary run one case and print its numbers.
 const CHILD: &str = "BACLNS_SCALE_CASE";
@@ -74,9 +75,9 @@ fn child(spec: &str) {
     let law = design::derive(&mut sys).expect("the chains derive");
     let derive_ms = start.elapsed().as_secs_f64() * 1e3;
     let dag_nodes = sys.pool.dag_size(&[law.control]);
-    let input = CodegenInput::from_law(&mut sys, &law);
+    let input = baclns_codegen::internal::spec(&sys, &law);
     let start = Instant::now();
-    let programs = lower_input(&input).expect("a certified law lowers");
+    let programs = lower_law(&input, Construction::Auto).expect("a certified law lowers");
     let lower_ms = start.elapsed().as_secs_f64() * 1e3;
     let start = Instant::now();
     let files = generate(&input, Target::C, &Options::default()).expect("C generation");

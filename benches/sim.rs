@@ -16,7 +16,8 @@
 #[path = "../bench/sim_support.rs"]
 mod sim_support;
 
-use baclns_codegen::sim::{ClosedLoop, Integrator, LawLoop, SimOptions};
+use baclns_codegen::internal::program::Construction;
+use baclns_codegen::internal::sim::{ClosedLoop, Integrator, LawLoop, SimOptions};
 use sim_support::{baclns_python, rate, run_baclns, time_runs, Example};
 
 /// θ' = ω, ω' = (u − b ω − m g l sin θ) / (m l²) under the backstepping law with k = [2, 3].
@@ -128,7 +129,7 @@ fn main() {
         "examples/jerk_tracking.toml",
     ] {
         let ex = Example::load(file);
-        let lp = LawLoop::new(&ex.sys, &ex.law);
+        let lp = baclns_codegen::internal::law_loop(&ex.sys, &ex.law, Construction::Auto).unwrap();
         let [c, d, _, _] = lp.evaluators();
         let (rk4_s, rk4) = time_runs(&lp, &ex.options(Integrator::Rk4));
         let (euler_s, euler) = time_runs(&lp, &ex.options(Integrator::Euler));

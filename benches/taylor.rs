@@ -21,9 +21,9 @@ mod chains;
 use std::path::Path;
 use std::time::Instant;
 
-use baclns_codegen::codegen::{lower_input_with, CodegenInput, Lowering};
-use baclns_codegen::design::{self, backstepping, taylor, Chain};
-use baclns_codegen::system::System;
+use baclns_codegen::internal::design::{self, backstepping, taylor, Chain};
+use baclns_codegen::internal::program::{lower_law, Construction, LawSpec};
+use baclns_codegen::internal::system::System;
 use chains::{sin_chain, square_chain};
 
 /// Best-of-`reps` milliseconds and the DAG size of `u` for one lowering.
@@ -64,15 +64,15 @@ fn pipeline_row(src: &str) -> (Option<usize>, usize, usize, f64, String) {
         _ => "certificate NOT decided exactly",
     }
     .to_string();
-    let input = CodegenInput::from_law(&mut sys, &law);
-    let ops = |l: Lowering| {
-        lower_input_with(&input, l)
+    let input = baclns_codegen::internal::spec(&sys, &law);
+    let ops = |l: Construction| {
+        lower_law(&input, l)
             .ok()
             .map(|p| p.control.op_count().total())
     };
-    let symbolic = ops(Lowering::Symbolic);
-    let taylor = ops(Lowering::Taylor).expect("the Taylor-mode program");
-    let auto = ops(Lowering::Auto).expect("the automatic choice");
+    let symbolic = ops(Construction::Symbolic);
+    let taylor = ops(Construction::Taylor).expect("the Taylor-mode program");
+    let auto = ops(Construction::Auto).expect("the automatic choice");
     (symbolic, taylor, auto, derive_ms, how)
 }
 

@@ -4,12 +4,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::codegen::{
-    self, CodegenError, CodegenInput, Float, GeneratedFile, Lowering, Options, Target,
-};
-use crate::design;
-use crate::system::{Method, System};
-use crate::{Error, Location, Result};
+use crate::codegen::{self, Float, GeneratedFile, Options, Target};
+use crate::law::{Derived, Warning};
+use crate::program::Construction;
+use crate::system::Method;
+use crate::{write, Error, Location, Result};
 
 /// How to turn system files into source code: the target, the float type, the design
 /// method, where the files go and what to tell Cargo.
@@ -85,10 +84,18 @@ impl Config {
         self
     }
 
-    /// How laws are lowered to straight-line code (default [`Lowering::Auto`]: the symbolic
-    /// or the Taylor-mode program, whichever takes fewer operations).
-    pub fn lowering(&mut self, lowering: Lowering) -> &mut Self {
-        self.options.lowering = lowering;
+    /// Which construction of each law to emit (default [`Construction::Auto`]: the
+    /// symbolic or the Taylor-mode program, whichever takes fewer operations).
+    pub fn construction(&mut self, construction: Construction) -> &mut Self {
+        self.options.construction = construction;
+        self
+    }
+
+    /// Emit one self-contained file per system instead of the target's file set (default
+    /// `false`): for C a header of `static inline` functions, for MATLAB the three
+    /// functions one after another; not available for ROS 2, whose package is a folder.
+    pub fn single_file(&mut self, single_file: bool) -> &mut Self {
+        self.options.single_file = single_file;
         self
     }
 
@@ -136,7 +143,7 @@ impl Config {
     /// that cannot be read, [`Error::Invalid`] (file, TOML key and, for expressions,
     /// column) for a file that breaks a rule of the spec or has no backstepping law, or
     /// when two systems would generate the same file (give them distinct `name`s),
-    /// [`Error::Invalid`] also for an option the target does not offer (`F32` for Python).
+    /// [`Error::Unsupported`] for an option the target does not offer (`F32` for Python).
     ///
     /// # Examples
     ///
@@ -254,32 +261,32 @@ impl Config {
         for w in warnings {
             println!("cargo:warning={w}");
         }
-        codegen::write::write_files(&out_dir, &files)?;
+        write::write_files(&out_dir, &files)?;
         Ok(())
     }
 
-    /// [`Config::generate`] with the design warnings, each prefixed with its file.
-    fn generate_with_warnings(
+    /// [`Config::generate`], with the design warnings of every file (a coefficient that
+    /// can vanish, an unstable linearization, …).
+    ///
+    /// # Errors
+    /// As for [`Config::generate`].
+    pub fn generate_with_warnings(
         &self,
         paths: &[impl AsRef<Path>],
-    ) -> Result<(Vec<GeneratedFile>, Vec<String>)> {
+    ) -> Result<(Vec<GeneratedFile>, Vec<Warning>)> {
         let mut files = Vec::new();
         let mut warnings = Vec::new();
         // Output path → the system file that generates it.
         let mut owners: BTreeMap<PathBuf, PathBuf> = BTreeMap::new();
         for path in paths {
             let path = path.as_ref();
-            let mut sys = System::from_file(path)?;
-            let method = self.method.unwrap_or(sys.method);
-            let law = design::derive_with(&mut sys, method)?;
-            warnings.extend(
-                law.warnings
-                    .iter()
-                    .map(|w| format!("{}: {w}", path.display())),
-            );
-            let input = CodegenInput::from_law(&mut sys, &law);
-            let generated = codegen::generate(&input, self.target, &self.options)
-                .map_err(|e| codegen_error(path, e))?;
+            let derived = Derived::load(path, self.method)?;
+            warnings.extend(derived.warnings());
+            let lowered = derived
+                .lower(self.options.construction)
+                .map_err(|e| e.in_file(path))?;
+            let generated = codegen::generate(&lowered, self.target, &self.options)
+                .map_err(|e| Error::from(e).in_file(path))?;
             for f in generated {
                 if let Some(first) = owners.get(&f.path) {
                     return Err(Error::invalid_hint(
@@ -297,22 +304,6 @@ impl Config {
             }
         }
         Ok((files, warnings))
-    }
-}
-
-/// A code generation error, located in the system file it came from where it has no
-/// location of its own.
-fn codegen_error(file: &Path, e: CodegenError) -> Error {
-    match e {
-        CodegenError::Unsupported { target, what, hint } => Error::Invalid {
-            location: Location::file(file),
-            message: format!("{what} is not available for the {target} target"),
-            hint,
-        },
-        CodegenError::UnknownSymbol { .. } | CodegenError::Input(_) => {
-            Error::invalid(Location::file(file), e.to_string())
-        }
-        other => other.into(),
     }
 }
 
@@ -408,7 +399,7 @@ mod tests {
             .to_string();
         assert!(
             err.starts_with(&format!(
-                "{}: single precision (--float f32) is not available for the python target",
+                "{}: single precision is not available for the python target",
                 a.display()
             )),
             "{err}"

@@ -3,6 +3,9 @@
 use std::fmt;
 use std::path::PathBuf;
 
+use crate::codegen::CodegenError;
+use crate::program::ProgramError;
+
 /// Where in a system file something went wrong: the file, the TOML key (dotted, e.g.
 /// `dynamics.x2`) and, for expressions, the 1-based character column inside the string.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -103,6 +106,19 @@ pub enum Error {
         /// What happened, lowercase, no trailing period.
         message: String,
     },
+    /// An option the target does not offer (single precision for Python, one
+    /// self-contained file for ROS 2).
+    #[error("{}{capability} is not available for the {target} target{}", location.as_ref().map(|l| format!("{l}: ")).unwrap_or_default(), hint.as_ref().map(|h| format!("\n  hint: {h}")).unwrap_or_default())]
+    Unsupported {
+        /// The system file it was asked for, when there is one.
+        location: Option<Location>,
+        /// The target.
+        target: crate::Target,
+        /// What was asked for.
+        capability: crate::Capability,
+        /// What to do instead.
+        hint: Option<String>,
+    },
     /// A [`Config`](crate::Config) cannot run as set up: for instance it has no output
     /// folder because `OUT_DIR` is unset outside a build script.
     #[error("{message}{}", hint.as_ref().map(|h| format!("\n  hint: {h}")).unwrap_or_default())]
@@ -149,6 +165,18 @@ impl fmt::Debug for Error {
                 .field("file", file)
                 .field("message", message)
                 .finish(),
+            Error::Unsupported {
+                location,
+                target,
+                capability,
+                hint,
+            } => f
+                .debug_struct("Unsupported")
+                .field("location", location)
+                .field("target", target)
+                .field("capability", capability)
+                .field("hint", hint)
+                .finish(),
             Error::Config { message, hint } => f
                 .debug_struct("Config")
                 .field("message", message)
@@ -179,6 +207,77 @@ impl Error {
             location,
             message: message.into(),
             hint: Some(hint.into()),
+        }
+    }
+}
+
+impl From<CodegenError> for Error {
+    fn from(e: CodegenError) -> Error {
+        match e {
+            CodegenError::ReadTemplate { path, source } => Error::Read { file: path, source },
+            CodegenError::Unsupported {
+                target,
+                capability,
+                hint,
+            } => Error::Unsupported {
+                location: None,
+                target,
+                capability,
+                hint,
+            },
+            CodegenError::Template { template, message } => Error::Invalid {
+                location: Location::file(&template),
+                message,
+                hint: None,
+            },
+        }
+    }
+}
+
+impl From<ProgramError> for Error {
+    fn from(e: ProgramError) -> Error {
+        match e {
+            ProgramError::ConstructionUnavailable { .. } => Error::Invalid {
+                location: Location::default(),
+                message: e.to_string(),
+                hint: Some("the automatic choice emits whichever construction exists".into()),
+            },
+            // A derived law only mentions its own symbols: anything else is a bug.
+            ProgramError::UnknownSymbol { .. } | ProgramError::Input(_) => {
+                Error::Internal(e.to_string())
+            }
+        }
+    }
+}
+
+impl Error {
+    /// The error located in the system file `file`, where it has no location of its own.
+    pub(crate) fn in_file(self, file: &std::path::Path) -> Error {
+        match self {
+            Error::Invalid {
+                location,
+                message,
+                hint,
+            } if location.file.as_os_str().is_empty() => Error::Invalid {
+                location: Location {
+                    file: file.to_path_buf(),
+                    ..location
+                },
+                message,
+                hint,
+            },
+            Error::Unsupported {
+                location: None,
+                target,
+                capability,
+                hint,
+            } => Error::Unsupported {
+                location: Some(Location::file(file)),
+                target,
+                capability,
+                hint,
+            },
+            other => other,
         }
     }
 }

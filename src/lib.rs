@@ -88,30 +88,82 @@
 //! ## Feature flags
 //!
 //! - `cli` (default): the `baclns-codegen` command line (clap, indicatif).
-//! - `sim` (default): the reference simulation, [`sim`] (nalgebra).
+//! - `sim` (default): the reference simulation, [`Simulation`] (nalgebra).
 //! - `plots` (default): SVG plots of a simulation run (plotters); implies `sim`.
 //!
 //! Build scripts want `default-features = false`.
 //!
 //! ## The pipeline
 //!
-//! The pipeline is: [`system`] (parse and validate the system file) → [`design`] (find the
-//! strict-feedback chain, derive the law, certify it) → [`codegen`] (lower the law to straight-line programs and
-//! print them in each target language).
-//! The symbolic core every stage uses is [`expr`].
+//! A system file is parsed and validated, the design derives its law and certifies it,
+//! the law and its plant are lowered into straight-line programs, and those programs are
+//! either printed in a target language ([`Config`]) or run ([`Simulation`]): the
+//! simulation evaluates exactly what the generated code computes. [`law()`] and
+//! [`check()`] render a derived law for people and tools. `docs/architecture.md` in the
+//! repository describes the stages.
 #![warn(missing_docs)]
 
-pub mod codegen;
-pub mod config;
-pub mod design;
-pub mod error;
-pub mod expr;
-pub mod report;
+mod codegen;
+mod config;
+mod design;
+mod error;
+mod expr;
+mod law;
+mod program;
+mod report;
 #[cfg(feature = "sim")]
-pub mod sim;
-pub mod system;
+mod sim;
+#[cfg(feature = "sim")]
+mod simulate;
+mod system;
+mod write;
 
-pub use codegen::{Float, GeneratedFile, Target};
+pub use codegen::{Capability, Float, GeneratedFile, Target, UnknownTarget};
 pub use config::{compile, Config};
 pub use error::{Error, Location, Result};
+pub use law::{check, law, LawFormat, Report, Warning};
+pub use program::{Construction, UnknownConstruction};
+#[cfg(feature = "sim")]
+pub use sim::{ExportFormat, Integrator, Metrics, SimOptions};
+#[cfg(feature = "sim")]
+pub use simulate::{SimRequest, SimRun, Simulation};
 pub use system::Method;
+pub use write::{write_files, write_if_changed, WriteReport};
+
+/// The crate's internals, for its own tests, benchmarks and fuzz targets. Not part of the
+/// API: anything here may change in any release.
+#[doc(hidden)]
+pub mod internal {
+    /// See [`crate::codegen`].
+    pub mod codegen {
+        pub use crate::codegen::*;
+    }
+    /// See [`crate::design`].
+    pub mod design {
+        pub use crate::design::*;
+    }
+    /// See [`crate::expr`].
+    pub mod expr {
+        pub use crate::expr::*;
+    }
+    /// See [`crate::program`].
+    pub mod program {
+        pub use crate::program::*;
+    }
+    /// See [`crate::report`].
+    pub mod report {
+        pub use crate::report::*;
+    }
+    /// See [`crate::sim`].
+    #[cfg(feature = "sim")]
+    pub mod sim {
+        pub use crate::sim::*;
+    }
+    /// See [`crate::system`].
+    pub mod system {
+        pub use crate::system::*;
+    }
+    pub use crate::law::{spec, Derived};
+    #[cfg(feature = "sim")]
+    pub use crate::simulate::{law_loop, run_options};
+}

@@ -7,10 +7,10 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use baclns_codegen::codegen::{self, CodegenError, CodegenInput, Float, Lowering, Options, Target};
-use baclns_codegen::report::{self, Format};
-use baclns_codegen::system::System;
-use baclns_codegen::{design, Error};
+use baclns_codegen::{
+    Capability, Config, Construction, Error, Float, LawFormat, Method, Target, Warning,
+};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
 
 /// Verified backstepping control laws from a TOML system file.
@@ -57,22 +57,44 @@ struct GenerateArgs {
     no_std: bool,
     /// How the law is lowered to straight-line code: the symbolic law, the Taylor-mode
     /// recurrences, or whichever takes fewer operations.
-    #[arg(long, value_enum, default_value_t = Lowering::Auto, requires = "target")]
-    lowering: Lowering,
+    #[arg(long, value_name = "auto|symbolic|taylor", value_parser = construction_parser(), default_value = "auto", requires = "target")]
+    lowering: Construction,
     /// The system file.
     #[arg(value_name = "SYS.toml", requires = "target")]
     sys: Option<PathBuf>,
 }
 
-fn target_parser() -> impl clap::builder::TypedValueParser<Value = Target> {
-    use clap::builder::TypedValueParser;
-    clap::builder::PossibleValuesParser::new(Target::ALL.map(Target::name))
-        .map(|s| s.parse::<Target>().expect("one of the possible values"))
+/// A value parser over the names of `all`.
+fn names_parser<T: Copy + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+) -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(all.iter().map(|&v| name(v))).map(move |s| {
+        all.iter()
+            .copied()
+            .find(|&v| name(v) == s)
+            .expect("one of the possible values")
+    })
 }
 
-fn float_parser() -> impl clap::builder::TypedValueParser<Value = Float> {
-    use clap::builder::TypedValueParser;
-    clap::builder::PossibleValuesParser::new(["f32", "f64"]).map(|s| match s.as_str() {
+fn target_parser() -> impl TypedValueParser<Value = Target> {
+    names_parser(&Target::ALL, Target::name)
+}
+
+fn construction_parser() -> impl TypedValueParser<Value = Construction> {
+    names_parser(&Construction::ALL, Construction::name)
+}
+
+fn format_parser() -> impl TypedValueParser<Value = LawFormat> {
+    names_parser(&LawFormat::ALL, LawFormat::name)
+}
+
+fn method_parser() -> impl TypedValueParser<Value = Method> {
+    names_parser(&Method::ALL, Method::name)
+}
+
+fn float_parser() -> impl TypedValueParser<Value = Float> {
+    PossibleValuesParser::new(["f32", "f64"]).map(|s| match s.as_str() {
         "f32" => Float::F32,
         _ => Float::F64,
     })
@@ -85,8 +107,8 @@ enum Command {
         /// The system file.
         sys: PathBuf,
         /// Output format.
-        #[arg(long, value_enum, default_value_t = Format::Text)]
-        format: Format,
+        #[arg(long, value_name = "FORMAT", value_parser = format_parser(), default_value = "text")]
+        format: LawFormat,
     },
     /// Validate the system file, derive the law and verify its certificate.
     Check {
@@ -107,21 +129,15 @@ enum Command {
         #[arg(long)]
         open_loop: bool,
         /// The data file format.
-        #[arg(long, value_enum, default_value_t = baclns_codegen::sim::ExportFormat::Csv)]
-        format: baclns_codegen::sim::ExportFormat,
+        #[arg(long, value_enum, default_value_t = baclns_codegen::ExportFormat::Csv)]
+        format: baclns_codegen::ExportFormat,
         /// Derive the law with this method instead of the file's `[controller] method`.
-        #[arg(long, value_name = "METHOD", value_parser = simulate::method_parser())]
-        method: Option<baclns_codegen::system::Method>,
+        #[arg(long, value_name = "METHOD", value_parser = method_parser())]
+        method: Option<Method>,
         /// How the simulated law is evaluated (the same selection as code generation).
-        #[arg(long, value_enum, default_value_t = Lowering::Auto)]
-        lowering: Lowering,
+        #[arg(long, value_name = "auto|symbolic|taylor", value_parser = construction_parser(), default_value = "auto")]
+        lowering: Construction,
     },
-}
-
-fn load_and_derive(path: &PathBuf) -> Result<(System, design::Law), Error> {
-    let mut sys = System::from_file(path)?;
-    let law = design::derive(&mut sys)?;
-    Ok((sys, law))
 }
 
 /// `--target`: derive the law, lower it and print or write the target's files.
@@ -130,27 +146,25 @@ fn generate(args: GenerateArgs) -> Result<(), Failure> {
         (Some(t), Some(p)) => (t, p),
         _ => unreachable!("clap requires --target and SYS.toml together"),
     };
-    let (mut sys, law) = load_and_derive(&path)?;
-    warn(&law);
-    let options = Options {
-        float: args.float,
-        no_std: args.no_std,
-        templates_dir: args.templates,
-        single_file: args.output.is_none(),
-        lowering: args.lowering,
-    };
-    let input = CodegenInput::from_law(&mut sys, &law);
-    let files = codegen::generate(&input, target, &options).map_err(|e| match e {
-        CodegenError::Unsupported { .. } => Failure::Usage(e.to_string()),
-        other => Failure::Input(Error::from(other)),
-    })?;
+    let mut config = Config::new();
+    config
+        .target(target)
+        .float(args.float)
+        .no_std(args.no_std)
+        .construction(args.lowering)
+        .single_file(args.output.is_none());
+    if let Some(dir) = args.templates {
+        config.templates_dir(dir);
+    }
+    let (files, warnings) = config.generate_with_warnings(&[&path])?;
+    warn(&warnings);
     match args.output {
         None => {
             let text: String = files.iter().map(|f| f.contents.as_str()).collect();
             print(&text);
         }
         Some(dir) => {
-            let report = codegen::write::write_files(&dir, &files).map_err(Error::from)?;
+            let report = baclns_codegen::write_files(&dir, &files)?;
             for f in &report.changed {
                 eprintln!("wrote {}", f.display());
             }
@@ -171,8 +185,34 @@ enum Failure {
 }
 
 impl From<Error> for Failure {
+    /// An option the target lacks is a usage error, said with the flag that asked for it.
     fn from(e: Error) -> Failure {
-        Failure::Input(e)
+        match e {
+            Error::Unsupported {
+                target,
+                capability,
+                hint,
+                ..
+            } => {
+                let (what, hint) = match capability {
+                    Capability::SinglePrecision => ("single precision (--float f32)", hint),
+                    Capability::SingleFile => (
+                        "writing to standard output",
+                        Some(format!(
+                            "the {target} target writes a folder of files: pass -o DIR"
+                        )),
+                    ),
+                    // A capability added later is reported as the library words it.
+                    #[allow(unreachable_patterns)]
+                    _ => ("this option", hint),
+                };
+                let hint = hint.map(|h| format!("\n  hint: {h}")).unwrap_or_default();
+                Failure::Usage(format!(
+                    "{what} is not available for the {target} target{hint}"
+                ))
+            }
+            e => Failure::Input(e),
+        }
     }
 }
 
@@ -187,24 +227,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
     };
     match command {
         Command::Law { sys, format } => {
-            let (sys, law) = load_and_derive(&sys)?;
-            warn(&law);
-            let out = match format {
-                Format::Text => report::law_text(&sys, &law),
-                Format::Latex => report::law_latex(&sys, &law),
-                Format::Json => {
-                    let mut s = serde_json::to_string_pretty(&report::law_json(&sys, &law))
-                        .expect("a JSON value always serialises");
-                    s.push('\n');
-                    s
-                }
-            };
-            print(&out);
+            let report = baclns_codegen::law(&sys, None, format)?;
+            warn(&report.warnings);
+            print(&report.text);
         }
         Command::Check { sys } => {
-            let (sys, law) = load_and_derive(&sys)?;
-            warn(&law);
-            print(&report::check_summary(&sys, &law));
+            let report = baclns_codegen::check(&sys)?;
+            warn(&report.warnings);
+            print(&report.text);
         }
         #[cfg(feature = "sim")]
         Command::Simulate {
@@ -214,14 +244,23 @@ fn run(cli: Cli) -> Result<(), Failure> {
             format,
             method,
             lowering,
-        } => simulate::run(&sys, &output, open_loop, format, method, lowering)?,
+        } => simulate::run(
+            &sys,
+            &output,
+            &baclns_codegen::SimRequest {
+                open_loop,
+                format,
+                method,
+                construction: lowering,
+            },
+        )?,
     }
     Ok(())
 }
 
-fn warn(law: &design::Law) {
-    for w in &law.warnings {
-        eprintln!("warning: {w}");
+fn warn(warnings: &[Warning]) {
+    for w in warnings {
+        eprintln!("warning: {}", w.message);
     }
 }
 
@@ -234,132 +273,56 @@ fn print(s: &str) {
 /// `simulate`: derive, run, write the files, print the metrics.
 #[cfg(feature = "sim")]
 mod simulate {
-    use std::cell::Cell;
     use std::io::IsTerminal;
     use std::path::Path;
 
-    use baclns_codegen::codegen::Lowering;
-    use baclns_codegen::sim::{self, ClosedLoop, ExportFormat, LawLoop, Metrics, SimError};
-    use baclns_codegen::system::{Method, System};
-    use baclns_codegen::{design, Error};
-    use clap::builder::{PossibleValuesParser, TypedValueParser};
+    use baclns_codegen::{Error, SimRequest, Simulation};
     use indicatif::{ProgressBar, ProgressStyle};
-
-    /// `--method`: the names of [`Method::ALL`].
-    pub fn method_parser() -> impl TypedValueParser<Value = Method> {
-        PossibleValuesParser::new(Method::ALL.map(Method::name)).map(|s| {
-            Method::ALL
-                .into_iter()
-                .find(|m| m.name() == s)
-                .expect("one of the possible values")
-        })
-    }
 
     /// Runs with more fixed steps (or output samples) than this show a progress bar, when
     /// standard error is a terminal.
     const PROGRESS_MIN_STEPS: f64 = 200_000.0;
 
-    /// Plant evaluations between two progress updates.
-    const PROGRESS_EVERY: u32 = 10_000;
-
-    pub fn run(
-        path: &Path,
-        output: &Path,
-        open_loop: bool,
-        format: ExportFormat,
-        method: Option<Method>,
-        lowering: Lowering,
-    ) -> Result<(), Error> {
-        let mut sys = System::from_file(path)?;
-        let method = method.unwrap_or(sys.method);
-        let law = design::derive_with(&mut sys, method)?;
-        super::warn(&law);
-        let plant = LawLoop::with_lowering(&sys, &law, lowering)?;
-        if plant.external_reference() {
-            eprintln!("note: the reference is external: simulating with y_r(t) = 0 and all its derivatives 0 (regulation)");
+    pub fn run(path: &Path, output: &Path, request: &SimRequest) -> Result<(), Error> {
+        let sim = Simulation::load(path, request)?;
+        super::warn(sim.warnings());
+        for note in sim.notes() {
+            eprintln!("note: {note}");
         }
-        let mut options = LawLoop::options(&sys);
-        options.open_loop = open_loop;
-        let fail = |e: SimError| Error::Simulation {
-            file: sys.file.clone(),
-            message: e.to_string(),
-        };
+        let options = sim.options();
         let long = options.t_final / options.dt > PROGRESS_MIN_STEPS;
-        let traj = if long && std::io::stderr().is_terminal() {
+        let run = if long && std::io::stderr().is_terminal() {
             let bar = ProgressBar::new(1000).with_style(
                 ProgressStyle::with_template(
                     "simulating {bar:40} {percent:>3}% t = {msg} (eta {eta})",
                 )
                 .expect("a valid template"),
             );
-            let watched = Progress {
-                inner: &plant,
-                bar: &bar,
-                t_final: options.t_final,
-                calls: Cell::new(0),
+            let t_final = options.t_final;
+            let report = |t: f64| {
+                bar.set_position((1000.0 * t / t_final) as u64);
+                bar.set_message(format!("{t:.2}"));
             };
-            let run = sim::simulate(&watched, &options);
+            let run = sim.run(Some(&report));
             bar.finish_and_clear();
             run
         } else {
-            sim::simulate(&plant, &options)
-        }
-        .map_err(fail)?;
-        let metrics = Metrics::compute(&traj);
-        let info = LawLoop::run_info(&sys, &law);
-        let files = sim::run_files(&traj, &metrics, &info, format).map_err(fail)?;
+            sim.run(None)
+        }?;
         std::fs::create_dir_all(output).map_err(|source| Error::Write {
             file: output.to_path_buf(),
             source,
         })?;
-        let mut names = Vec::with_capacity(files.len());
-        for (name, contents) in &files {
-            let file = output.join(name);
-            baclns_codegen::codegen::write::write_if_changed(&file, contents)
-                .map_err(Error::from)?;
+        let mut names = Vec::with_capacity(run.files.len());
+        for f in &run.files {
+            let file = output.join(&f.path);
+            baclns_codegen::write_if_changed(&file, &f.contents)?;
             names.push(file.display().to_string());
         }
-        let mut text = sim::metrics_table(&traj, &metrics, &info, &law);
+        let mut text = run.table;
         text.push_str(&format!("files: {}\n", names.join(", ")));
         super::print(&text);
         Ok(())
-    }
-
-    /// A closed loop that moves a progress bar every [`PROGRESS_EVERY`] plant evaluations.
-    struct Progress<'a, C> {
-        inner: &'a C,
-        bar: &'a ProgressBar,
-        t_final: f64,
-        calls: Cell<u32>,
-    }
-
-    impl<C: ClosedLoop> ClosedLoop for Progress<'_, C> {
-        fn n(&self) -> usize {
-            self.inner.n()
-        }
-        fn control(&self, t: f64, x: &[f64]) -> f64 {
-            self.inner.control(t, x)
-        }
-        fn dynamics(&self, t: f64, x: &[f64], u: f64, dx: &mut [f64]) {
-            self.inner.dynamics(t, x, u, dx);
-            let calls = self.calls.get() + 1;
-            if calls >= PROGRESS_EVERY {
-                self.calls.set(0);
-                self.bar.set_position((1000.0 * t / self.t_final) as u64);
-                self.bar.set_message(format!("{t:.2}"));
-            } else {
-                self.calls.set(calls);
-            }
-        }
-        fn reference(&self, t: f64) -> f64 {
-            self.inner.reference(t)
-        }
-        fn errors(&self, t: f64, x: &[f64], z: &mut [f64]) {
-            self.inner.errors(t, x, z)
-        }
-        fn state_name(&self, i: usize) -> String {
-            self.inner.state_name(i)
-        }
     }
 }
 

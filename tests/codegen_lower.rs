@@ -3,9 +3,10 @@
 
 mod codegen_support;
 
-use baclns_codegen::codegen::lower::{lower, BinOp, Form, Fun, Op, OpCount, Output, Program};
-use baclns_codegen::codegen::{generate, lower_input, CodegenError, Options, Target};
-use baclns_codegen::expr::{ExprId, Func, Pool, SymId};
+use baclns_codegen::internal::codegen::{generate, Options, Target};
+use baclns_codegen::internal::expr::{ExprId, Func, Pool, SymId};
+use baclns_codegen::internal::program::lower_law;
+use baclns_codegen::internal::program::{Construction, ProgramError, lower, BinOp, Form, Fun, Op, OpCount, Output, Program};
 use codegen_support::{close, coverage, eval, pendulum, tracking};
 
 fn syms(pool: &Pool, names: &[&str]) -> Vec<SymId> {
@@ -255,14 +256,14 @@ fn unknown_symbols_are_reported() {
     let err = lower(&p, &syms(&p, &["x"]), &[e.into()]).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "symbol `y` is not an input of the generated function"
+        "the expression mentions `y`, which is not one of its inputs"
     );
 
     let sys = pendulum();
     let mut input = sys.input();
     input.parameters.pop(); // forget g
-    match lower_input(&input) {
-        Err(CodegenError::UnknownSymbol { function, symbol }) => {
+    match lower_law(&input, Construction::Auto) {
+        Err(ProgramError::UnknownSymbol { function, symbol }) => {
             assert_eq!((function, symbol.as_str()), ("control law", "g"));
         }
         other => panic!("expected an unknown symbol, got {other:?}"),
@@ -273,7 +274,7 @@ fn unknown_symbols_are_reported() {
 fn tape_matches_direct_evaluation() {
     for sys in [pendulum(), tracking(), coverage()] {
         let input = sys.input();
-        let progs = lower_input(&input).unwrap();
+        let progs = lower_law(&input, Construction::Auto).unwrap();
         let (ct, dt) = (progs.control.tape(), progs.dynamics.tape());
         let mut cregs = vec![0.0; ct.n_regs()];
         let mut dregs = vec![0.0; dt.n_regs()];
@@ -336,7 +337,7 @@ fn printed_code_has_the_counted_operations() {
     // The op count is exactly the operators and calls of the body: every temporary is
     // computed once and every other node appears once.
     for sys in [pendulum(), tracking(), coverage()] {
-        let progs = lower_input(&sys.input()).unwrap();
+        let progs = lower_law(&sys.input(), Construction::Auto).unwrap();
         for prog in [&progs.control, &progs.dynamics] {
             let mut uses = vec![0usize; prog.len()];
             for op in prog.nodes() {
@@ -365,11 +366,11 @@ fn printed_code_has_the_counted_operations() {
 #[test]
 fn generation_is_deterministic() {
     for t in Target::ALL {
-        let a = generate(&pendulum().input(), t, &Options::default()).unwrap();
-        let b = generate(&pendulum().input(), t, &Options::default()).unwrap();
+        let a = generate(&pendulum().lowered(), t, &Options::default()).unwrap();
+        let b = generate(&pendulum().lowered(), t, &Options::default()).unwrap();
         assert_eq!(a, b, "{t}");
-        let a = generate(&coverage().input(), t, &Options::default()).unwrap();
-        let b = generate(&coverage().input(), t, &Options::default()).unwrap();
+        let a = generate(&coverage().lowered(), t, &Options::default()).unwrap();
+        let b = generate(&coverage().lowered(), t, &Options::default()).unwrap();
         assert_eq!(a, b, "{t}");
     }
 }
@@ -378,19 +379,19 @@ fn generation_is_deterministic() {
 fn options_a_target_lacks_are_errors() {
     let sys = pendulum();
     let f32 = Options {
-        float: baclns_codegen::codegen::Float::F32,
+        float: baclns_codegen::internal::codegen::Float::F32,
         ..Default::default()
     };
     for t in [Target::Python, Target::Matlab, Target::Ros2] {
-        let e = generate(&sys.input(), t, &f32).unwrap_err();
+        let e = generate(&sys.lowered(), t, &f32).unwrap_err();
         assert!(e.to_string().contains("single precision"), "{e}");
     }
     let single = Options {
         single_file: true,
         ..Default::default()
     };
-    let e = generate(&sys.input(), Target::Ros2, &single).unwrap_err();
-    assert!(e.to_string().contains("-o DIR"), "{e}");
+    let e = generate(&sys.lowered(), Target::Ros2, &single).unwrap_err();
+    assert!(e.to_string().contains("a folder of files"), "{e}");
 }
 
 #[test]
@@ -406,21 +407,21 @@ fn templates_can_be_overridden() {
         templates_dir: Some(dir.clone()),
         ..Default::default()
     };
-    let files = generate(&pendulum().input(), Target::Python, &opts).unwrap();
+    let files = generate(&pendulum().lowered(), Target::Python, &opts).unwrap();
     assert_eq!(
         files[0].contents,
         "# custom 2 Total ops: 16 (5 add/sub, 10 mul, 0 div, 1 call)\n"
     );
     // A template error names the template.
     std::fs::write(dir.join("python/NAME.py.tera"), "{{ no_such_variable }}\n").unwrap();
-    let e = generate(&pendulum().input(), Target::Python, &opts).unwrap_err();
+    let e = generate(&pendulum().lowered(), Target::Python, &opts).unwrap_err();
     assert!(e.to_string().contains("python/NAME.py.tera"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
     let missing = Options {
         templates_dir: Some(dir),
         ..Default::default()
     };
-    assert!(generate(&pendulum().input(), Target::Python, &missing).is_err());
+    assert!(generate(&pendulum().lowered(), Target::Python, &missing).is_err());
 }
 
 #[test]
@@ -430,12 +431,12 @@ fn single_file_modes() {
         single_file: true,
         ..Default::default()
     };
-    let c = generate(&sys.input(), Target::C, &single).unwrap();
+    let c = generate(&sys.lowered(), Target::C, &single).unwrap();
     assert_eq!(c.len(), 1);
     assert!(c[0]
         .contents
         .contains("static inline double pendulum_control("));
-    let m = generate(&sys.input(), Target::Matlab, &single).unwrap();
+    let m = generate(&sys.lowered(), Target::Matlab, &single).unwrap();
     assert_eq!(m.len(), 1);
     for f in [
         "pendulum_control.m",
@@ -444,7 +445,7 @@ fn single_file_modes() {
     ] {
         assert!(m[0].contents.contains(&format!("% ==== {f} ====")), "{f}");
     }
-    let files = generate(&sys.input(), Target::C, &Options::default()).unwrap();
+    let files = generate(&sys.lowered(), Target::C, &Options::default()).unwrap();
     let paths: Vec<_> = files
         .iter()
         .map(|f| f.path.to_str().unwrap().to_string())
@@ -456,7 +457,7 @@ fn single_file_modes() {
 fn every_file_opens_with_the_preamble() {
     for sys in [pendulum(), tracking()] {
         for t in Target::ALL {
-            for f in generate(&sys.input(), t, &Options::default()).unwrap() {
+            for f in generate(&sys.lowered(), t, &Options::default()).unwrap() {
                 let head: String = f.contents.lines().take(5).collect::<Vec<_>>().join("\n");
                 let marker = format!(
                     "@generated by baclns-codegen from tests/systems/{}.toml",

@@ -4,15 +4,15 @@
 
 mod codegen_support;
 
-use baclns_codegen::codegen::{generate, Float, Options, Target};
+use baclns_codegen::internal::codegen::{generate, Float, Options, Target};
 use codegen_support::{coverage, example, example_files, pendulum, tracking, System};
 
 fn snapshot(sys: &System, target: Target, opts: &Options, variant: &str) {
-    snapshot_named(sys.name, sys, target, opts, variant);
+    snapshot_named(&sys.name, sys, target, opts, variant);
 }
 
 fn snapshot_named(name: &str, sys: &System, target: Target, opts: &Options, variant: &str) {
-    let files = generate(&sys.input(), target, opts).unwrap();
+    let files = generate(&sys.lowered(), target, opts).unwrap();
     let mut text = String::new();
     for f in &files {
         text.push_str(&format!("// ==== {} ====\n", f.path.display()));

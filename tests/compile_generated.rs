@@ -6,7 +6,7 @@
 //! system file (`examples/*.toml`, derived as the CLI derives it) and each target,
 //! a small harness in the target language reads 128 random cases, calls the generated
 //! `control` and `dynamics`, and prints the results, which must agree with the
-//! [`Tape`](baclns_codegen::codegen::lower::Tape) and with direct evaluation of the
+//! [`Tape`](baclns_codegen::internal::program::Tape) and with direct evaluation of the
 //! canonical expressions to a relative 1e-12 (1e-5 for `f32`).
 //!
 //! A missing tool skips its test with a printed reason; with `BACLNS_REQUIRE_ALL_TOOLS=1`
@@ -17,7 +17,7 @@ mod codegen_support;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use baclns_codegen::codegen::{generate, Float, Options, Target};
+use baclns_codegen::internal::codegen::{generate, Float, Options, Target};
 use codegen_support::harness::{
     c_harness, check, fields, gen_into, no_compile, python_harness, run, workdir, write_cases,
     Layout, C_FLAGS,
@@ -42,7 +42,7 @@ fn systems_for(float: Float) -> Vec<System> {
     if float == Float::F64 {
         let sys = example(Path::new("tests/systems/sin_chain_6.toml"));
         assert!(
-            generate(&sys.input(), Target::C, &Options::default())
+            generate(&sys.lowered(), Target::C, &Options::default())
                 .unwrap()
                 .iter()
                 .any(|f| f.contents.contains("Lowering: taylor")),
@@ -71,14 +71,14 @@ fn c_run(test: &str, float: Float, single: bool) {
             ..Default::default()
         };
         gen_into(&sys, Target::C, &opts, &dir);
-        let header = format!("{}.h", sys.name);
+        let header = format!("{}.h", &sys.name);
         std::fs::write(dir.join("harness.c"), c_harness(&sys, &header, ty)).unwrap();
         let mut args: Vec<&str> = C_FLAGS.to_vec();
         if float == Float::F32 {
             args.push("-Wdouble-promotion");
         }
         args.extend(["-O2", "-o", "harness", "harness.c"]);
-        let c_file = format!("{}.c", sys.name);
+        let c_file = format!("{}.c", &sys.name);
         if !single {
             args.push(&c_file);
         }
@@ -159,7 +159,7 @@ fn c_f32_compiles_for_cortex_m4_without_double_math() {
             gen_into(&sys, Target::C, &opts, &dir);
             let src = if single {
                 // Instantiate the static inline functions.
-                let n = sys.name;
+                let n = &sys.name;
                 let upper = n.to_uppercase();
                 let t = if sys.time { "0.5f, " } else { "" };
                 let yr = if sys.reference {
@@ -174,7 +174,7 @@ fn c_f32_compiles_for_cortex_m4_without_double_math() {
                 std::fs::write(dir.join("use.c"), use_c).unwrap();
                 "use.c".to_string()
             } else {
-                format!("{}.c", sys.name)
+                format!("{}.c", &sys.name)
             };
             let mut args: Vec<&str> = C_FLAGS.to_vec();
             args.push("-Wdouble-promotion");
@@ -209,7 +209,7 @@ fn c_f32_compiles_for_cortex_m4_without_double_math() {
 
 fn rust_harness(sys: &System, ty: &str) -> String {
     let l = Layout::of(sys);
-    let module = baclns_codegen::codegen::ident::sanitize(Target::Rust, sys.name);
+    let module = baclns_codegen::internal::codegen::ident::sanitize(Target::Rust, &sys.name);
     let mut s = format!("#[path = \"generated.rs\"]\nmod generated;\nuse generated::{module} as sys;\n\nfn main() {{\n");
     s.push_str("    let text = std::fs::read_to_string(\"cases.txt\").unwrap();\n    for line in text.lines() {\n");
     s.push_str("        let v: Vec<f64> = line.split_whitespace().map(|s| s.parse().unwrap()).collect();\n");
@@ -296,7 +296,7 @@ fn rust_run(test: &str, float: Float, no_std: bool) {
             no_std,
             ..Default::default()
         };
-        let files = generate(&sys.input(), Target::Rust, &opts).unwrap();
+        let files = generate(&sys.lowered(), Target::Rust, &opts).unwrap();
         assert_eq!(files.len(), 1);
         std::fs::write(dir.join("generated.rs"), &files[0].contents).unwrap();
         std::fs::write(dir.join("harness.rs"), rust_harness(&sys, ty)).unwrap();
@@ -367,7 +367,7 @@ fn rust_output_is_rustfmt_and_clippy_clean() {
         let mut lib = format!("{attr}//! Generated code under test.\n");
         let mut sources = Vec::new();
         for (i, sys) in systems.iter().enumerate() {
-            let files = generate(&sys.input(), Target::Rust, &opts).unwrap();
+            let files = generate(&sys.lowered(), Target::Rust, &opts).unwrap();
             let file = format!("generated{i}.rs");
             std::fs::write(dir.join(&file), &files[0].contents).unwrap();
             lib.push_str(&format!(
@@ -470,7 +470,7 @@ fn python_is_pep8_clean_and_op_counts_match_the_code() {
         gen_into(&sys, Target::Python, &Options::default(), &dir);
         let file = format!(
             "{}.py",
-            baclns_codegen::codegen::ident::python_module(sys.name)
+            baclns_codegen::internal::codegen::ident::python_module(&sys.name)
         );
         std::fs::write(dir.join("count.py"), OP_COUNTER).unwrap();
         let out = run(&dir, "python3", &["count.py", &file]);
@@ -489,7 +489,7 @@ fn python_is_pep8_clean_and_op_counts_match_the_code() {
 
 fn octave_harness(sys: &System) -> String {
     let l = Layout::of(sys);
-    let name = baclns_codegen::codegen::ident::sanitize(Target::Matlab, sys.name);
+    let name = baclns_codegen::internal::codegen::ident::sanitize(Target::Matlab, &sys.name);
     let n = l.n;
     let mut s = String::from("cases = load('cases.txt');\nfid = fopen('out.txt', 'w');\nfor r = 1:size(cases, 1)\n  v = cases(r, :);\n");
     writeln!(s, "  p = {name}_params();").unwrap();
@@ -779,7 +779,7 @@ fn node_driver(sys: &System) -> String {
     )
     .unwrap();
     if let (Some(p0), Some(f0)) = (names.first(), fields.first()) {
-        if sys.parameters.first().map(|q| q.0) == Some(p0.as_str()) {
+        if sys.parameters.first().map(|q| q.0.as_str()) == Some(p0.as_str()) {
             writeln!(s, "  CHECK(rclcpp::set_parameters({{rclcpp::Parameter(\"{p0}\", 1.5 * p.{f0})}}).successful);\n  p.{f0} = 1.5 * p.{f0};").unwrap();
         }
     }
@@ -828,6 +828,6 @@ fn ros2_node_runs_against_an_rclcpp_stand_in() {
             ],
         );
         let out = run(&dir, dir.join("driver").to_str().unwrap(), &[]);
-        assert_eq!(out.trim(), "ok", "{}", sys.name);
+        assert_eq!(out.trim(), "ok", "{}", &sys.name);
     }
 }

@@ -3,10 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use baclns_codegen::design::{self, Law};
-use baclns_codegen::expr::ExprId;
-use baclns_codegen::report;
-use baclns_codegen::system::{Method, System};
+use baclns_codegen::internal::design::{self, Law};
+use baclns_codegen::internal::expr::ExprId;
+use baclns_codegen::internal::report;
+use baclns_codegen::internal::system::{Method, System};
 
 fn example(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -205,7 +205,7 @@ fn external_reference_law_is_in_yr0_to_yr3_and_matches_the_expression_reference(
     assert!(!free.contains(&"yr4".to_string()));
     // Substituting y_r = 0.5 sin t and its derivatives gives the law of jerk_tracking.
     let (tsys, tlaw) = derive("jerk_tracking");
-    let tracking_text = baclns_codegen::expr::print::to_string(&tsys.pool, tlaw.control);
+    let tracking_text = baclns_codegen::internal::expr::print::to_string(&tsys.pool, tlaw.control);
     let derivs = ["0.5*sin(t)", "0.5*cos(t)", "-0.5*sin(t)", "-0.5*cos(t)"];
     let map: Vec<_> = derivs
         .iter()
@@ -234,7 +234,7 @@ fn chain_is_found_when_states_are_out_of_order() {
     assert_eq!(chain, ["x1", "x2", "x3"]);
     let in_order = src.replace("[\"x3\", \"x1\", \"x2\"]", "[\"x1\", \"x2\", \"x3\"]");
     let (osys, olaw) = derive_src(&in_order);
-    let other = baclns_codegen::expr::print::to_string(&osys.pool, olaw.control);
+    let other = baclns_codegen::internal::expr::print::to_string(&osys.pool, olaw.control);
     let mut sys = sys;
     assert_same_normal_form(&mut sys, law.control, &other);
 }

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use baclns_codegen::expr::parse::MAX_DEPTH;
+use baclns_codegen::internal::expr::parse::MAX_DEPTH;
 
 /// The committed bad inputs, relative to the crate root (the binary's working directory).
 const BAD_DIR: &str = "tests/systems/bad";

@@ -1,9 +1,9 @@
 //! One-line cases for the expression grammar: parse → canonical form → print, round trips,
 //! shared ids for equal forms, syntax errors with their columns, LaTeX, and the limits.
 
-use baclns_codegen::expr::parse::{parse_spanned, MAX_DEPTH};
-use baclns_codegen::expr::print::{to_latex, to_string};
-use baclns_codegen::expr::{ExprId, Pool};
+use baclns_codegen::internal::expr::parse::{parse_spanned, MAX_DEPTH};
+use baclns_codegen::internal::expr::print::{to_latex, to_string};
+use baclns_codegen::internal::expr::{ExprId, Pool};
 
 fn parse_ok(pool: &mut Pool, src: &str) -> ExprId {
     pool.parse(src)

@@ -14,10 +14,11 @@ mod codegen_support;
 
 use std::path::Path;
 
-use baclns_codegen::codegen::{Options, Target};
-use baclns_codegen::design;
-use baclns_codegen::sim::{simulate, Integrator, LawLoop, SimOptions};
-use baclns_codegen::system::System;
+use baclns_codegen::internal::program::Construction;
+use baclns_codegen::internal::codegen::{Options, Target};
+use baclns_codegen::internal::design;
+use baclns_codegen::internal::sim::{simulate, Integrator, SimOptions};
+use baclns_codegen::internal::system::System;
 use codegen_support::harness::{
     c_harness, check, gen_into, no_compile, python_harness, run, workdir, write_cases, C_FLAGS,
 };
@@ -193,7 +194,7 @@ proptest! {
     ) {
         let mut sys = System::from_str(&src, Path::new("random.toml")).expect("the generator writes valid files");
         let law = design::derive(&mut sys).unwrap_or_else(|e| panic!("{e}\n{src}"));
-        let lp = LawLoop::new(&sys, &law);
+        let lp = baclns_codegen::internal::law_loop(&sys, &law, Construction::Auto).unwrap();
         // The drifts vanish at 0, so x = 0 is the equilibrium and a small x0 is a small z0.
         // V̇ = -Σ k_i z_i² ≤ -2 min(k) V with min(k) ≥ 0.5, so V(30) ≤ e^{-30} V(0) ≈ 1e-13 V(0)
         // in exact arithmetic; demanding 1e-8 leaves a wide margin. Far from 0 these laws

@@ -7,7 +7,7 @@ mod sim_support;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use baclns_codegen::sim::{simulate, Integrator, SimOptions};
+use baclns_codegen::internal::sim::{simulate, Integrator, SimOptions};
 
 /// Counts allocations (and reallocations) made through the global allocator.
 struct Counting;

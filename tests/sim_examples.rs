@@ -7,10 +7,11 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use baclns_codegen::design;
-use baclns_codegen::sim::plots::color;
-use baclns_codegen::sim::{simulate, ClosedLoop, LawLoop, Metrics, SimError, Trajectory};
-use baclns_codegen::system::{Method, Reference, System};
+use baclns_codegen::internal::program::Construction;
+use baclns_codegen::internal::design;
+use baclns_codegen::internal::sim::plots::color;
+use baclns_codegen::internal::sim::{simulate, ClosedLoop, Metrics, SimError, Trajectory};
+use baclns_codegen::internal::system::{Method, Reference, System};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -27,9 +28,9 @@ fn load_with(rel: &str, extra: &str) -> System {
 
 fn run(sys: &mut System, method: Method, open_loop: bool) -> Result<Trajectory, SimError> {
     let law = design::derive_with(sys, method).unwrap();
-    let mut options = LawLoop::options(sys);
+    let mut options = baclns_codegen::internal::run_options(&sys);
     options.open_loop = open_loop;
-    simulate(&LawLoop::new(sys, &law), &options)
+    simulate(&baclns_codegen::internal::law_loop(&sys, &law, Construction::Auto).unwrap(), &options)
 }
 
 fn examples() -> Vec<String> {
@@ -104,10 +105,10 @@ fn an_external_reference_is_simulated_as_zero() {
         "\n[simulation]\ninitial_state = [0.3, -0.1, 0.2]\n",
     );
     let law = design::derive(&mut sys).unwrap();
-    let lp = LawLoop::new(&sys, &law);
+    let lp = baclns_codegen::internal::law_loop(&sys, &law, Construction::Auto).unwrap();
     assert!(lp.external_reference());
     assert_eq!(lp.reference(1.5), 0.0);
-    let traj = simulate(&lp, &LawLoop::options(&sys)).unwrap();
+    let traj = simulate(&lp, &baclns_codegen::internal::run_options(&sys)).unwrap();
     assert!(traj.reference.iter().all(|&r| r == 0.0));
     assert!(max_abs(traj.final_state()) < 1e-6);
     assert!(Metrics::compute(&traj).lyapunov.non_increasing);
@@ -122,7 +123,7 @@ fn the_nominal_law_on_a_mismatched_plant() {
     );
     let law_n = design::derive(&mut nominal).unwrap();
     let law_h = design::derive(&mut heavy).unwrap();
-    let (ln, lh) = (LawLoop::new(&nominal, &law_n), LawLoop::new(&heavy, &law_h));
+    let (ln, lh) = (baclns_codegen::internal::law_loop(&nominal, &law_n, Construction::Auto).unwrap(), baclns_codegen::internal::law_loop(&heavy, &law_h, Construction::Auto).unwrap());
     // The law keeps the nominal parameters; only the plant changes.
     let (x, u) = ([0.3, -0.2], 1.25);
     assert_eq!(ln.control(0.0, &x), lh.control(0.0, &x));
@@ -133,7 +134,7 @@ fn the_nominal_law_on_a_mismatched_plant() {
     assert!((dh[1] - expected).abs() < 1e-12, "{dh:?}");
     assert_ne!(dn[1], dh[1]);
 
-    let options = LawLoop::options(&heavy);
+    let options = baclns_codegen::internal::run_options(&heavy);
     let (tn, th) = (
         simulate(&ln, &options).unwrap(),
         simulate(&lh, &options).unwrap(),

@@ -3,7 +3,7 @@
 
 mod sim_support;
 
-use baclns_codegen::sim::{
+use baclns_codegen::internal::sim::{
     simulate, to_csv, to_json, Integrator, Metrics, RunInfo, SimError, SimOptions, Trajectory,
 };
 use serde_json::Value;

@@ -3,7 +3,9 @@
 
 mod sim_support;
 
-use baclns_codegen::sim::{simulate, ClosedLoop, Integrator, Metrics, SimError, SimOptions};
+use baclns_codegen::internal::sim::{
+    simulate, ClosedLoop, Integrator, Metrics, SimError, SimOptions,
+};
 use sim_support::{double_integrator, exact, triple_integrator_tracking, Closures};
 
 fn options(integrator: Integrator, t_final: f64, dt: f64, x0: &[f64]) -> SimOptions {
@@ -257,7 +259,9 @@ fn scalar(f: fn(f64, f64) -> f64) -> impl ClosedLoop {
     }
 }
 
-fn diverged_at(r: Result<baclns_codegen::sim::Trajectory, SimError>) -> (f64, String, f64) {
+fn diverged_at(
+    r: Result<baclns_codegen::internal::sim::Trajectory, SimError>,
+) -> (f64, String, f64) {
     match r {
         Err(SimError::Diverged {
             t, state, value, ..

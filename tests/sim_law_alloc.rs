@@ -6,9 +6,10 @@ use std::alloc::{GlobalAlloc, Layout, System as Sys};
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use baclns_codegen::design;
-use baclns_codegen::sim::{simulate, ClosedLoop, Integrator, LawLoop, SimOptions};
-use baclns_codegen::system::System;
+use baclns_codegen::internal::program::Construction;
+use baclns_codegen::internal::design;
+use baclns_codegen::internal::sim::{simulate, ClosedLoop, Integrator, SimOptions};
+use baclns_codegen::internal::system::System;
 
 struct Counting;
 
@@ -37,7 +38,7 @@ fn law_loop_calls_and_runs_do_not_allocate_per_step() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/jerk_tracking.toml");
     let mut sys = System::from_file(&path).unwrap();
     let law = design::derive(&mut sys).unwrap();
-    let lp = LawLoop::new(&sys, &law);
+    let lp = baclns_codegen::internal::law_loop(&sys, &law, Construction::Auto).unwrap();
 
     let (x, mut dx, mut z) = ([0.1, -0.2, 0.3], [0.0; 3], [0.0; 3]);
     let before = ALLOCATIONS.load(Ordering::Relaxed);
@@ -61,7 +62,7 @@ fn law_loop_calls_and_runs_do_not_allocate_per_step() {
             t_final,
             integrator,
             output_every: 10,
-            ..LawLoop::options(&sys)
+            ..baclns_codegen::internal::run_options(&sys)
         };
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         let run = simulate(&lp, &options).unwrap();

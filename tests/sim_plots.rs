@@ -7,8 +7,10 @@ mod sim_support;
 
 use std::collections::BTreeSet;
 
-use baclns_codegen::sim::plots::{color, render};
-use baclns_codegen::sim::{simulate, ClosedLoop, Integrator, RunInfo, SimOptions, Trajectory};
+use baclns_codegen::internal::sim::plots::{color, render};
+use baclns_codegen::internal::sim::{
+    simulate, ClosedLoop, Integrator, RunInfo, SimOptions, Trajectory,
+};
 use sim_support::{double_integrator, triple_integrator_tracking, Closures};
 
 fn run(sys: &impl ClosedLoop, x0: &[f64], integrator: Integrator, open_loop: bool) -> Trajectory {

@@ -9,11 +9,11 @@ mod chains;
 use chains::{sin_chain, square_chain};
 use std::path::{Path, PathBuf};
 
-use baclns_codegen::design::taylor::{self, Series, Source, TaylorFlow, TaylorLaw};
-use baclns_codegen::design::{self, backstepping, baclns, certificate, Chain, Law};
-use baclns_codegen::expr::identity::Decision;
-use baclns_codegen::expr::{ExprId, Pool};
-use baclns_codegen::system::{Method, Reference, System};
+use baclns_codegen::internal::design::taylor::{self, Series, Source, TaylorFlow, TaylorLaw};
+use baclns_codegen::internal::design::{self, backstepping, baclns, certificate, Chain, Law};
+use baclns_codegen::internal::expr::identity::Decision;
+use baclns_codegen::internal::expr::{ExprId, Pool};
+use baclns_codegen::internal::system::{Method, Reference, System};
 use baclns_codegen::Error;
 
 /// Relative agreement required between the two lowerings at a random point.
@@ -437,6 +437,7 @@ fn taylor_as_law(sys: &mut System, method: Method) -> Law {
         certificate_ms: 0.0,
         control_taylor: None,
         symbolic_skipped: None,
+        dynamics_expanded: Vec::new(),
     }
 }
 

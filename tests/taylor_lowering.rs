@@ -17,14 +17,14 @@ use codegen_support::harness::run;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use baclns_codegen::codegen::{
-    generate, lower_input_with, write, CodegenError, CodegenInput, Lowering, Options, Programs,
-    Slot, Target,
+use baclns_codegen::internal::codegen::{generate, Options, Target};
+use baclns_codegen::internal::design::{self, backstepping, certificate, Chain, Law};
+use baclns_codegen::internal::program::{
+    lower_law, Construction, LawSpec, Lowered, ProgramError, Slot,
 };
-use baclns_codegen::design::{self, backstepping, certificate, Chain, Law};
-use baclns_codegen::report;
-use baclns_codegen::sim::{simulate, ClosedLoop, Integrator, LawLoop, SimOptions};
-use baclns_codegen::system::{Method, System};
+use baclns_codegen::internal::report;
+use baclns_codegen::internal::sim::{simulate, ClosedLoop, Integrator, SimOptions};
+use baclns_codegen::internal::system::{Method, System};
 
 /// Relative agreement required between the two programs.
 const TOLERANCE: f64 = 1e-10;
@@ -51,7 +51,7 @@ impl Rng {
 
 /// A random input vector for the control program: states in ±1, `t` in [0, 10],
 /// reference values in ±1, parameters and gains within ±20 % of nominal.
-fn random_inputs(input: &CodegenInput, progs: &Programs, rng: &mut Rng) -> Vec<f64> {
+fn random_inputs(input: &LawSpec, progs: &Lowered, rng: &mut Rng) -> Vec<f64> {
     progs
         .control_slots
         .iter()
@@ -64,7 +64,7 @@ fn random_inputs(input: &CodegenInput, progs: &Programs, rng: &mut Rng) -> Vec<f
         .collect()
 }
 
-fn control_value(progs: &Programs, inputs: &[f64]) -> f64 {
+fn control_value(progs: &Lowered, inputs: &[f64]) -> f64 {
     let tape = progs.control.tape();
     let mut regs = vec![0.0; tape.n_regs()];
     let mut out = [0.0];
@@ -81,19 +81,19 @@ fn check_both_lowerings(sys: &mut System, law: &Law, what: &str) -> (usize, usiz
         "{what}: the symbolic law is built"
     );
     let taylor = law.control_taylor.expect("the Taylor-mode law is built");
-    let input = CodegenInput::from_law(sys, law);
-    let ps = lower_input_with(&input, Lowering::Symbolic).expect("symbolic");
-    let pt = lower_input_with(&input, Lowering::Taylor).expect("taylor");
-    let pa = lower_input_with(&input, Lowering::Auto).expect("auto");
+    let input = baclns_codegen::internal::spec(sys, law);
+    let ps = lower_law(&input, Construction::Symbolic).expect("symbolic");
+    let pt = lower_law(&input, Construction::Taylor).expect("taylor");
+    let pa = lower_law(&input, Construction::Auto).expect("auto");
     assert_eq!(ps.control_slots, pt.control_slots, "{what}");
     let (so, to) = (ps.control.op_count().total(), pt.control.op_count().total());
     assert_eq!(pa.control.op_count().total(), so.min(to), "{what}: auto");
     assert_eq!(pa.selection.symbolic_ops, Some(so), "{what}");
     assert_eq!(pa.selection.taylor_ops, Some(to), "{what}");
     let chosen = if to < so {
-        Lowering::Taylor
+        Construction::Taylor
     } else {
-        Lowering::Symbolic
+        Construction::Symbolic
     };
     assert_eq!(pa.selection.chosen, chosen, "{what}");
     let mut rng = Rng(0x5eed ^ so as u64);
@@ -168,12 +168,12 @@ fn both_lowerings_agree_on_the_square_chains_n_2_to_12() {
 
 #[test]
 fn lowering_names_parse() {
-    for l in Lowering::ALL {
-        assert_eq!(l.name().parse::<Lowering>().unwrap(), l);
+    for l in Construction::ALL {
+        assert_eq!(l.name().parse::<Construction>().unwrap(), l);
         assert_eq!(l.to_string(), l.name());
     }
-    assert_eq!(Lowering::default(), Lowering::Auto);
-    let err = "fast".parse::<Lowering>().unwrap_err();
+    assert_eq!(Construction::default(), Construction::Auto);
+    let err = "fast".parse::<Construction>().unwrap_err();
     assert_eq!(
         err.to_string(),
         "unknown lowering `fast`, expected one of auto, symbolic, taylor"
@@ -184,8 +184,8 @@ fn lowering_names_parse() {
 fn the_header_says_which_lowering_and_why() {
     let mut sys = system(&sin_chain(10));
     let law = design::derive(&mut sys).unwrap();
-    let input = CodegenInput::from_law(&mut sys, &law);
-    let progs = lower_input_with(&input, Lowering::Auto).unwrap();
+    let input = baclns_codegen::internal::spec(&sys, &law);
+    let progs = lower_law(&input, Construction::Auto).unwrap();
     let (so, to) = (
         progs.selection.symbolic_ops.unwrap(),
         progs.selection.taylor_ops.unwrap(),
@@ -193,7 +193,7 @@ fn the_header_says_which_lowering_and_why() {
     let reason = format!("taylor: {to} ops vs symbolic {so} ops");
     assert_eq!(progs.selection.reason(), reason);
     for target in Target::ALL {
-        let files = generate(&input, target, &Options::default()).unwrap();
+        let files = generate(&lower_law(&input, Construction::Auto).unwrap(), target, &Options::default()).unwrap();
         let with_line = files
             .iter()
             .filter(|f| f.contents.contains(&format!("Lowering: {reason}")))
@@ -201,26 +201,27 @@ fn the_header_says_which_lowering_and_why() {
         assert!(with_line >= 1, "{target}: no lowering line in {files:?}");
     }
     // Forced lowerings are emitted as asked and say so.
-    for (l, ops) in [(Lowering::Symbolic, so), (Lowering::Taylor, to)] {
-        let opts = Options {
-            lowering: l,
-            ..Options::default()
-        };
-        let c = generate(&input, Target::C, &opts).unwrap();
-        let line = format!("Lowering: {l}: {ops} ops (requested with --lowering {l})");
+    for (l, ops) in [(Construction::Symbolic, so), (Construction::Taylor, to)] {
+        let c = generate(
+            &lower_law(&input, l).unwrap(),
+            Target::C,
+            &Options::default(),
+        )
+        .unwrap();
+        let line = format!("Lowering: {l}: {ops} ops (requested)");
         assert!(c.iter().any(|f| f.contents.contains(&line)), "{line}");
     }
     // A hand-built input without a Taylor-mode law keeps the symbolic one.
     let hand = codegen_support::pendulum();
-    let progs = lower_input_with(&hand.input(), Lowering::Auto).unwrap();
-    assert_eq!(progs.selection.chosen, Lowering::Symbolic);
+    let progs = lower_law(&hand.input(), Construction::Auto).unwrap();
+    assert_eq!(progs.selection.chosen, Construction::Symbolic);
     assert!(progs
         .selection
         .reason()
         .ends_with("(no Taylor-mode law for this input)"));
-    match lower_input_with(&hand.input(), Lowering::Taylor) {
-        Err(CodegenError::LoweringUnavailable { lowering, .. }) => {
-            assert_eq!(lowering, Lowering::Taylor)
+    match lower_law(&hand.input(), Construction::Taylor) {
+        Err(ProgramError::ConstructionUnavailable { construction: lowering, .. }) => {
+            assert_eq!(lowering, Construction::Taylor)
         }
         other => panic!("{other:?}"),
     }
@@ -245,9 +246,9 @@ fn a_stopped_symbolic_recursion_gives_the_taylor_law() {
     let mut law = design::derive(&mut sys).unwrap();
     law.control = law.control_taylor.unwrap();
     law.symbolic_skipped = Some("stopped for this test".into());
-    let input = CodegenInput::from_law(&mut sys, &law);
-    let progs = lower_input_with(&input, Lowering::Auto).unwrap();
-    assert_eq!(progs.selection.chosen, Lowering::Taylor);
+    let input = baclns_codegen::internal::spec(&sys, &law);
+    let progs = lower_law(&input, Construction::Auto).unwrap();
+    assert_eq!(progs.selection.chosen, Construction::Taylor);
     assert_eq!(
         progs.selection.reason(),
         format!(
@@ -255,10 +256,10 @@ fn a_stopped_symbolic_recursion_gives_the_taylor_law() {
             progs.control.op_count().total()
         )
     );
-    let err = lower_input_with(&input, Lowering::Symbolic).unwrap_err();
+    let err = lower_law(&input, Construction::Symbolic).unwrap_err();
     assert!(
         err.to_string()
-            .contains("the symbolic lowering is not available"),
+            .contains("the symbolic construction of the law is not available"),
         "{err}"
     );
     drop(input);
@@ -367,10 +368,10 @@ fn n16_chain_in_closed_loop_through_the_simulation_and_compiled_c() {
     );
 
     // The simulation evaluates the automatic choice: the Taylor-mode program.
-    let lp = LawLoop::new(&sys, &law);
+    let lp = baclns_codegen::internal::law_loop(&sys, &law, Construction::Auto).unwrap();
     assert_eq!(
         lp.selection().chosen,
-        Lowering::Taylor,
+        Construction::Taylor,
         "{:?}",
         lp.selection()
     );
@@ -379,7 +380,7 @@ fn n16_chain_in_closed_loop_through_the_simulation_and_compiled_c() {
         dt: DT,
         integrator: Integrator::Rk4,
         initial_state: x0(n),
-        ..LawLoop::options(&sys)
+        ..baclns_codegen::internal::run_options(&sys)
     };
     let run_sim = simulate(&lp, &options).expect("the simulation runs");
     let sim_final = run_sim.final_state().to_vec();
@@ -393,8 +394,8 @@ fn n16_chain_in_closed_loop_through_the_simulation_and_compiled_c() {
         "simulation: final |x| = {sim_max:e} (peak {peak:e})"
     );
     // The loop's control is the generated program's.
-    let input = CodegenInput::from_law(&mut sys, &law);
-    let progs = lower_input_with(&input, Lowering::Auto).unwrap();
+    let input = baclns_codegen::internal::spec(&sys, &law);
+    let progs = lower_law(&input, Construction::Auto).unwrap();
     assert_eq!(progs.selection, *lp.selection());
     let x: Vec<f64> = x0(n);
     let mut inputs = x.clone();
@@ -409,7 +410,7 @@ fn n16_chain_in_closed_loop_through_the_simulation_and_compiled_c() {
     if !codegen_support::have_tool("gcc", &["--version"], test) {
         return;
     }
-    let files = generate(&input, Target::C, &Options::default()).unwrap();
+    let files = generate(&lower_law(&input, Construction::Auto).unwrap(), Target::C, &Options::default()).unwrap();
     let header = &files
         .iter()
         .find(|f| f.path.extension().is_some_and(|e| e == "h"))
@@ -417,7 +418,7 @@ fn n16_chain_in_closed_loop_through_the_simulation_and_compiled_c() {
         .contents;
     assert!(header.contains("// Lowering: taylor: "), "{header}");
     let dir = workdir(test);
-    write::write_files(&dir, &files).unwrap();
+    baclns_codegen::write_files(&dir, &files).unwrap();
     std::fs::write(dir.join("main.c"), c_closed_loop(&sys.name, &x0(n))).unwrap();
     let c_file = format!("{}.c", sys.name);
     run(
@@ -465,10 +466,10 @@ fn a_taylor_program_runs_in_python_and_agrees() {
     }
     let mut sys = system(&sin_chain(10));
     let law = design::derive(&mut sys).unwrap();
-    let input = CodegenInput::from_law(&mut sys, &law);
-    let progs = lower_input_with(&input, Lowering::Auto).unwrap();
-    assert_eq!(progs.selection.chosen, Lowering::Taylor);
-    let files = generate(&input, Target::Python, &Options::default()).unwrap();
+    let input = baclns_codegen::internal::spec(&sys, &law);
+    let progs = lower_law(&input, Construction::Auto).unwrap();
+    assert_eq!(progs.selection.chosen, Construction::Taylor);
+    let files = generate(&lower_law(&input, Construction::Auto).unwrap(), Target::Python, &Options::default()).unwrap();
     for f in &files {
         for (i, line) in f.contents.lines().enumerate() {
             assert!(
@@ -481,7 +482,7 @@ fn a_taylor_program_runs_in_python_and_agrees() {
         }
     }
     let dir = workdir(test);
-    write::write_files(&dir, &files).unwrap();
+    baclns_codegen::write_files(&dir, &files).unwrap();
     let mut rng = Rng(0x9e7);
     let states: Vec<Vec<f64>> = (0..20)
         .map(|_| (0..10).map(|_| rng.uniform(-1.0, 1.0)).collect())

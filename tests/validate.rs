@@ -3,9 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use baclns_codegen::expr::parse::parse;
-use baclns_codegen::expr::Rational;
-use baclns_codegen::system::{Integrator, Method, Reference, System};
+use baclns_codegen::internal::expr::parse::parse;
+use baclns_codegen::internal::expr::Rational;
+use baclns_codegen::internal::system::{Integrator, Method, Reference, System};
 
 /// A valid two-state system the error tests edit.
 const BASE: &str = r#"name = "s"

@@ -3,12 +3,13 @@
 
 use serde::Serialize;
 
-use super::lower::{Fun, Program};
 use super::{
     body, control_doc, dynamics_doc, float_digits, output_names, Field, Float, Function, Job, Lang,
     Model,
 };
-use super::{Names, Options, Slot, Target};
+use super::{Names, Options, Slot};
+use crate::expr::Func;
+use crate::program::{Fun, Program};
 
 /// C or C++ spelling of the law's expressions.
 pub(super) struct CLang<'a> {
@@ -77,10 +78,10 @@ impl Lang for CLang<'_> {
 
     fn call(&self, f: Fun, args: &[String]) -> String {
         let base = match f {
-            Fun::Sign => return format!("{}({})", self.sign, args.join(", ")),
-            Fun::Abs => "fabs",
-            Fun::Min => "fmin",
-            Fun::Max => "fmax",
+            Fun::Func(Func::Sign) => return format!("{}({})", self.sign, args.join(", ")),
+            Fun::Func(Func::Abs) => "fabs",
+            Fun::Func(Func::Min) => "fmin",
+            Fun::Func(Func::Max) => "fmax",
             _ => f.name(),
         };
         let suffix = if self.float == Float::F32 && !self.cpp {
@@ -137,19 +138,18 @@ pub(super) fn functions(
     prefix: &str,
 ) -> (Function, Function) {
     let (cn, dn) = output_names(m);
-    let p = &m.programs;
     let ty = lang.ty();
     let cb = body(
-        &p.control,
-        &p.control_slots,
+        &m.control,
+        &m.input.control_slots,
         lang,
         true,
         &lang.names.states,
         &cn,
     );
     let db = body(
-        &p.dynamics,
-        &p.dynamics_slots,
+        &m.dynamics,
+        &m.input.dynamics_slots,
         lang,
         false,
         &lang.names.states,
@@ -221,11 +221,11 @@ fn unused(m: &Model, cpp: bool, b: &super::Body, control: bool) -> Vec<String> {
 }
 
 pub(super) fn uses_sign(p: &Program) -> bool {
-    p.calls(Fun::Sign)
+    p.calls(Fun::Func(Func::Sign))
 }
 
 pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
-    let names = Names::new(Target::C, m.input);
+    let names = m.names();
     let name = m.input.name.clone();
     let upper = name.to_uppercase();
     let lang = CLang {
@@ -237,8 +237,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     let n_macro = format!("{upper}_N");
     let params_ty = format!("{name}_params_t");
     let (control, dynamics) = functions(m, &lang, &n_macro, &params_ty, &format!("{name}_"));
-    let sign = (uses_sign(&m.programs.control) || uses_sign(&m.programs.dynamics))
-        .then(|| lang.sign.clone());
+    let sign = (uses_sign(&m.control) || uses_sign(&m.dynamics)).then(|| lang.sign.clone());
     let ctx = Context {
         preamble: m.preamble(),
         header: format!("{name}.h"),

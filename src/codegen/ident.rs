@@ -10,12 +10,23 @@
 
 use super::Target;
 
+/// How one target turns user names into identifiers (an entry of the backend table).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Rules {
+    /// The target's keywords and the names its generated code calls, in lists.
+    pub(super) keywords: &'static [&'static [&'static str]],
+    /// Whether `_X…` and `__…` are reserved (C and C++).
+    pub(super) reserve_c_prefixes: bool,
+    /// Whether an identifier may start with `_` (not in MATLAB).
+    pub(super) leading_underscore: bool,
+}
+
 /// Names every target's generated code uses for itself: arguments, locals, helpers.
 const GENERATED: &[&str] = &[
     "x", "p", "u", "t", "yr", "dx", "N", "Params", "PARAMS", "control", "dynamics", "sign",
 ];
 
-const C_KEYWORDS: &[&str] = &[
+pub(super) const C_KEYWORDS: &[&str] = &[
     "auto",
     "break",
     "case",
@@ -60,7 +71,7 @@ const C_KEYWORDS: &[&str] = &[
 ];
 
 /// C++ keywords beyond C's (for the ROS 2 header and node).
-const CPP_KEYWORDS: &[&str] = &[
+pub(super) const CPP_KEYWORDS: &[&str] = &[
     "alignas",
     "alignof",
     "and",
@@ -123,14 +134,14 @@ const CPP_KEYWORDS: &[&str] = &[
 ];
 
 /// `<math.h>` names the C output calls, and macros it may use.
-const C_MATH: &[&str] = &[
+pub(super) const C_MATH: &[&str] = &[
     "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "exp", "log", "fabs",
     "sqrt", "atan2", "fmin", "fmax", "pow", "sinf", "cosf", "tanf", "asinf", "acosf", "atanf",
     "sinhf", "coshf", "tanhf", "expf", "logf", "fabsf", "sqrtf", "atan2f", "fminf", "fmaxf",
     "powf", "INFINITY", "NAN", "HUGE_VAL",
 ];
 
-const RUST_KEYWORDS: &[&str] = &[
+pub(super) const RUST_KEYWORDS: &[&str] = &[
     "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
     "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
     "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
@@ -139,14 +150,14 @@ const RUST_KEYWORDS: &[&str] = &[
     "f64", "core", "std", "libm", "Default", "NOMINAL",
 ];
 
-const PYTHON_KEYWORDS: &[&str] = &[
+pub(super) const PYTHON_KEYWORDS: &[&str] = &[
     "False", "None", "True", "and", "as", "assert", "async", "await", "break", "class", "continue",
     "def", "del", "elif", "else", "except", "finally", "for", "from", "global", "if", "import",
     "in", "is", "lambda", "nonlocal", "not", "or", "pass", "raise", "return", "try", "while",
     "with", "yield", "math", "abs", "min", "max", "float", "list", "print", "_sign",
 ];
 
-const MATLAB_KEYWORDS: &[&str] = &[
+pub(super) const MATLAB_KEYWORDS: &[&str] = &[
     "break",
     "case",
     "catch",
@@ -211,19 +222,14 @@ const MATLAB_KEYWORDS: &[&str] = &[
 
 /// The keywords and reserved names of a target (generated names excluded).
 pub fn keywords(target: Target) -> Vec<&'static str> {
-    match target {
-        Target::C => [C_KEYWORDS, C_MATH].concat(),
-        Target::Ros2 => [C_KEYWORDS, C_MATH, CPP_KEYWORDS].concat(),
-        Target::Rust => RUST_KEYWORDS.to_vec(),
-        Target::Python => PYTHON_KEYWORDS.to_vec(),
-        Target::Matlab => MATLAB_KEYWORDS.to_vec(),
-    }
+    target.backend().ident.keywords.concat()
 }
 
 /// Whether `name` is reserved in `target`: a keyword, a called function, a generated name
 /// (including the temporaries `_tmpK` / `tmpK`), or an identifier the language reserves.
 pub fn is_reserved(target: Target, name: &str) -> bool {
-    if keywords(target).contains(&name) || GENERATED.contains(&name) {
+    let rules = target.backend().ident;
+    if rules.keywords.iter().any(|list| list.contains(&name)) || GENERATED.contains(&name) {
         return true;
     }
     let tmp = name
@@ -232,11 +238,7 @@ pub fn is_reserved(target: Target, name: &str) -> bool {
     if tmp.is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit())) {
         return true;
     }
-    match target {
-        // C and C++ reserve `_X…` and `__…`.
-        Target::C | Target::Ros2 => reserved_c_prefix(name),
-        _ => false,
-    }
+    rules.reserve_c_prefixes && reserved_c_prefix(name)
 }
 
 fn reserved_c_prefix(name: &str) -> bool {
@@ -246,11 +248,12 @@ fn reserved_c_prefix(name: &str) -> bool {
 
 /// The spelling of `name` in `target`, ignoring collisions with other user names.
 pub fn sanitize(target: Target, name: &str) -> String {
+    let rules = target.backend().ident;
     let mut s = name.to_string();
-    if target == Target::Matlab && s.starts_with('_') {
+    if !rules.leading_underscore && s.starts_with('_') {
         s.insert(0, 'v');
     }
-    if matches!(target, Target::C | Target::Ros2) && reserved_c_prefix(&s) {
+    if rules.reserve_c_prefixes && reserved_c_prefix(&s) {
         s.insert(0, 'v');
     }
     while is_reserved(target, &s) {
@@ -266,7 +269,7 @@ pub fn sanitize(target: Target, name: &str) -> String {
 ///
 /// # Examples
 /// ```
-/// use baclns_codegen::codegen::ident::python_module;
+/// use baclns_codegen::internal::codegen::ident::python_module;
 ///
 /// assert_eq!(python_module("pendulum"), "pendulum");
 /// assert_eq!(python_module("random"), "random_");
@@ -506,8 +509,8 @@ const PYTHON_STDLIB_MODULES: &[&str] = &[
 ///
 /// # Examples
 /// ```
-/// use baclns_codegen::codegen::ident::Namer;
-/// use baclns_codegen::codegen::Target;
+/// use baclns_codegen::internal::codegen::ident::Namer;
+/// use baclns_codegen::Target;
 ///
 /// let mut n = Namer::new(Target::Python);
 /// assert_eq!(n.name("theta"), "theta");

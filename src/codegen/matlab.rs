@@ -2,12 +2,12 @@
 
 use serde::Serialize;
 
-use super::lower::{BinOp, Fun};
 use super::{
     body, control_doc, dynamics_doc, float_digits, ident, output_names, Field, Function, Job, Lang,
     Model,
 };
-use super::{Float, Names, Options, Slot, Target};
+use super::{Float, Names, Options, Slot};
+use crate::program::{BinOp, Fun};
 
 struct MatLang<'a> {
     names: &'a Names,
@@ -96,28 +96,27 @@ struct Context {
 }
 
 pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
-    let names = Names::new(Target::Matlab, m.input);
+    let names = m.names();
     let lang = MatLang { names: &names };
     let (cn, dn) = output_names(m);
-    let p = &m.programs;
     let cb = body(
-        &p.control,
-        &p.control_slots,
+        &m.control,
+        &m.input.control_slots,
         &lang,
         true,
         &names.states,
         &cn,
     );
     let db = body(
-        &p.dynamics,
-        &p.dynamics_slots,
+        &m.dynamics,
+        &m.input.dynamics_slots,
         &lang,
         false,
         &names.states,
         &dn,
     );
     let i = m.input;
-    let name = ident::sanitize(Target::Matlab, &i.name);
+    let name = ident::sanitize(m.target, &i.name);
     let upper = name.to_uppercase();
 
     let mut cargs = Vec::new();

@@ -2,11 +2,12 @@
 
 use serde::Serialize;
 
-use super::lower::{Fun, Op};
 use super::{
     body, control_doc, dynamics_doc, float_digits, ident, output_names, Function, Job, Lang, Model,
 };
-use super::{Float, Names, Options, Slot, Target};
+use super::{Float, Names, Options, Slot};
+use crate::expr::Func;
+use crate::program::{Fun, Op};
 
 struct PyLang<'a> {
     names: &'a Names,
@@ -39,8 +40,10 @@ impl Lang for PyLang<'_> {
     fn call(&self, f: Fun, args: &[String]) -> String {
         let args = args.join(", ");
         match f {
-            Fun::Abs | Fun::Min | Fun::Max => format!("{}({args})", f.name()),
-            Fun::Sign => format!("_sign({args})"),
+            Fun::Func(Func::Abs) | Fun::Func(Func::Min) | Fun::Func(Func::Max) => {
+                format!("{}({args})", f.name())
+            }
+            Fun::Func(Func::Sign) => format!("_sign({args})"),
             _ => format!("math.{}({args})", f.name()),
         }
     }
@@ -106,22 +109,26 @@ fn docstring(lines: &[String], indent: &str) -> String {
 
 fn uses_math(p: &super::Program) -> bool {
     p.nodes().iter().any(|op| match op {
-        Op::Call1(f, _) | Op::Call2(f, _, _) => {
-            !matches!(f, Fun::Abs | Fun::Min | Fun::Max | Fun::Sign)
-        }
+        Op::Call1(f, _) | Op::Call2(f, _, _) => !matches!(
+            f,
+            Fun::Func(Func::Abs)
+                | Fun::Func(Func::Min)
+                | Fun::Func(Func::Max)
+                | Fun::Func(Func::Sign)
+        ),
         Op::Const(c) => !c.is_finite(),
         _ => false,
     })
 }
 
 pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
-    let names = Names::new(Target::Python, m.input);
+    let names = m.names();
     let i = m.input;
     let keys: Vec<String> = i
         .parameters
         .iter()
-        .map(|p| p.0.clone())
-        .chain(i.gains.iter().map(|g| g.0.clone()))
+        .map(|p| p.name.clone())
+        .chain(i.gains.iter().map(|g| g.name.clone()))
         .collect();
     let lang = PyLang {
         names: &names,
@@ -129,18 +136,17 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         n_params: i.parameters.len(),
     };
     let (cn, dn) = output_names(m);
-    let p = &m.programs;
     let cb = body(
-        &p.control,
-        &p.control_slots,
+        &m.control,
+        &m.input.control_slots,
         &lang,
         true,
         &names.states,
         &cn,
     );
     let db = body(
-        &p.dynamics,
-        &p.dynamics_slots,
+        &m.dynamics,
+        &m.input.dynamics_slots,
         &lang,
         false,
         &names.states,
@@ -154,7 +160,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     let mut cdoc = control_doc(m, "x", m.has_reference().then_some("yr"));
     cdoc[0] = format!(
         "Return the {} control law: the input {} at state x.",
-        i.method, i.input.0
+        i.method, i.input
     );
     cdoc.push("p: parameters and gains by name (default PARAMS)".into());
     let mut ddoc = dynamics_doc(m, "x");
@@ -165,13 +171,13 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         .parameters
         .iter()
         .map(|q| Item {
-            key: q.0.clone(),
-            value: lang.literal(q.2),
+            key: q.name.clone(),
+            value: lang.literal(q.value),
             kind: "parameter",
         })
         .chain(i.gains.iter().map(|g| Item {
-            key: g.0.clone(),
-            value: lang.literal(g.2),
+            key: g.name.clone(),
+            value: lang.literal(g.value),
             kind: "gain",
         }))
         .collect();
@@ -190,8 +196,8 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         dynamics_doc: docstring(&ddoc, "    "),
         n: m.n(),
         params,
-        uses_math: uses_math(&p.control) || uses_math(&p.dynamics),
-        sign: p.control.calls(Fun::Sign) || p.dynamics.calls(Fun::Sign),
+        uses_math: uses_math(&m.control) || uses_math(&m.dynamics),
+        sign: m.control.calls(Fun::Func(Func::Sign)) || m.dynamics.calls(Fun::Func(Func::Sign)),
         control_args,
         dynamics_args,
         control: Function {

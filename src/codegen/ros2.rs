@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::c::{functions, uses_sign, CLang};
-use super::{Field, Float, Function, Job, Model, Names, Options, Target};
+use super::{Field, Float, Function, Job, Model, Options};
 
 #[derive(Serialize)]
 struct Context {
@@ -50,7 +50,7 @@ fn camel(s: &str) -> String {
 }
 
 pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
-    let names = Names::new(Target::Ros2, m.input);
+    let names = m.names();
     let lang = CLang {
         names: &names,
         float: Float::F64,
@@ -96,11 +96,11 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         description,
         n: m.n(),
         states: m.state_list(),
-        input: i.input.0.clone(),
+        input: i.input.clone(),
         fields: names.fields(i, |v| super::Lang::literal(&lang, v)),
         has_time: m.has_time(),
         has_reference: m.has_reference(),
-        sign: uses_sign(&m.programs.control) || uses_sign(&m.programs.dynamics),
+        sign: uses_sign(&m.control) || uses_sign(&m.dynamics),
         control,
         dynamics,
         control_call: format!("control({})", call_args.join(", ")),

@@ -2,12 +2,13 @@
 
 use serde::Serialize;
 
-use super::lower::{BinOp, Fun};
 use super::{
     body, control_doc, dynamics_doc, float_digits, ident, output_names, Field, Float, Function,
     Job, Lang,
 };
-use super::{Model, Names, Options, Slot, Target};
+use super::{Model, Names, Options, Slot};
+use crate::expr::Func;
+use crate::program::{BinOp, Fun};
 
 struct RustLang<'a> {
     names: &'a Names,
@@ -50,21 +51,21 @@ impl Lang for RustLang<'_> {
 
     fn call(&self, f: Fun, args: &[String]) -> String {
         let args = args.join(", ");
-        if f == Fun::Sign {
+        if f == Fun::Func(Func::Sign) {
             return format!("sign({args})");
         }
         if self.no_std {
             let base = match f {
-                Fun::Abs => "fabs",
-                Fun::Min => "fmin",
-                Fun::Max => "fmax",
+                Fun::Func(Func::Abs) => "fabs",
+                Fun::Func(Func::Min) => "fmin",
+                Fun::Func(Func::Max) => "fmax",
                 _ => f.name(),
             };
             let suffix = if self.float == Float::F32 { "f" } else { "" };
             format!("libm::{base}{suffix}({args})")
         } else {
             let method = match f {
-                Fun::Log => "ln",
+                Fun::Func(Func::Log) => "ln",
                 Fun::Pow => "powf",
                 _ => f.name(),
             };
@@ -119,7 +120,7 @@ struct Context {
 const STRUCT_LIT_WIDTH: usize = 18;
 
 pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
-    let names = Names::new(Target::Rust, m.input);
+    let names = m.names();
     let lang = RustLang {
         names: &names,
         float: opts.float,
@@ -127,18 +128,17 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     };
     let ty = lang.ty();
     let (cn, dn) = output_names(m);
-    let p = &m.programs;
     let cb = body(
-        &p.control,
-        &p.control_slots,
+        &m.control,
+        &m.input.control_slots,
         &lang,
         true,
         &names.states,
         &cn,
     );
     let db = body(
-        &p.dynamics,
-        &p.dynamics_slots,
+        &m.dynamics,
+        &m.input.dynamics_slots,
         &lang,
         false,
         &names.states,
@@ -203,7 +203,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         doc.push(String::new());
         doc.push(d);
     }
-    let module = ident::sanitize(Target::Rust, &i.name);
+    let module = ident::sanitize(m.target, &i.name);
     let ctx = Context {
         preamble: m.preamble(),
         doc,
@@ -212,7 +212,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         float: ty,
         fields,
         nominal_inline,
-        sign: p.control.calls(Fun::Sign) || p.dynamics.calls(Fun::Sign),
+        sign: m.control.calls(Fun::Func(Func::Sign)) || m.dynamics.calls(Fun::Func(Func::Sign)),
         control,
         dynamics,
         module: module.clone(),

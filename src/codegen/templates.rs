@@ -8,42 +8,15 @@
 //! [`Options::templates_dir`]: super::Options::templates_dir
 
 use std::path::Path;
+use std::sync::OnceLock;
 
+use super::backend::{Backend, BACKENDS, COMMON_TEMPLATES};
 use super::CodegenError;
 
-macro_rules! embedded {
-    ($($name:literal),* $(,)?) => {
-        &[$(($name, include_str!(concat!("../../templates/", $name)))),*]
-    };
-}
-
-/// Every template, by name (its path under `templates/`).
-pub(crate) const TEMPLATES: &[(&str, &str)] = embedded![
-    "common/macros.tera",
-    "c/macros.tera",
-    "c/NAME.h.tera",
-    "c/NAME.c.tera",
-    "c/NAME_inline.h.tera",
-    "rust/macros.tera",
-    "rust/NAME.rs.tera",
-    "python/macros.tera",
-    "python/NAME.py.tera",
-    "matlab/macros.tera",
-    "matlab/NAME_control.m.tera",
-    "matlab/NAME_dynamics.m.tera",
-    "matlab/NAME_params.m.tera",
-    "ros2/macros.tera",
-    "ros2/package.xml.tera",
-    "ros2/CMakeLists.txt.tera",
-    "ros2/README.md.tera",
-    "ros2/include/NAME_controller/NAME.hpp.tera",
-    "ros2/src/NAME_controller_node.cpp.tera",
-    "ros2/launch/NAME_controller.launch.py.tera",
-    "ros2/config/NAME_controller.yaml.tera",
-];
-
-/// The engine of the embedded templates, parsed once per process.
-static EMBEDDED: std::sync::OnceLock<tera::Tera> = std::sync::OnceLock::new();
+/// The engines of the embedded templates, one per target, each parsed once per process
+/// and only when its target is generated.
+static EMBEDDED: [OnceLock<tera::Tera>; BACKENDS.len()] =
+    [const { OnceLock::new() }; BACKENDS.len()];
 
 /// An engine: the shared one of the embedded templates, or one with overrides.
 pub(crate) enum Engine {
@@ -61,23 +34,30 @@ impl std::ops::Deref for Engine {
     }
 }
 
-/// The engine with every template, `dir` overriding embedded ones of the same name.
-pub(crate) fn engine(dir: Option<&Path>) -> Result<Engine, CodegenError> {
+/// The engine with the templates of `backend` (and the common ones), `dir` overriding
+/// embedded ones of the same name.
+pub(crate) fn engine(backend: &Backend, dir: Option<&Path>) -> Result<Engine, CodegenError> {
     match dir {
         None => {
-            if let Some(t) = EMBEDDED.get() {
+            let index = BACKENDS
+                .iter()
+                .position(|b| b.target == backend.target)
+                .expect("the backend is an entry of the table");
+            let cell = &EMBEDDED[index];
+            if let Some(t) = cell.get() {
                 return Ok(Engine::Shared(t));
             }
-            let t = build(None)?;
-            Ok(Engine::Shared(EMBEDDED.get_or_init(|| t)))
+            let t = build(backend, None)?;
+            Ok(Engine::Shared(cell.get_or_init(|| t)))
         }
-        Some(d) => Ok(Engine::Owned(Box::new(build(Some(d))?))),
+        Some(d) => Ok(Engine::Owned(Box::new(build(backend, Some(d))?))),
     }
 }
 
-fn build(dir: Option<&Path>) -> Result<tera::Tera, CodegenError> {
-    let mut sources: Vec<(&str, String)> = Vec::with_capacity(TEMPLATES.len());
-    for (name, text) in TEMPLATES {
+fn build(backend: &Backend, dir: Option<&Path>) -> Result<tera::Tera, CodegenError> {
+    let templates = COMMON_TEMPLATES.iter().chain(backend.templates);
+    let mut sources: Vec<(&str, String)> = Vec::new();
+    for (name, text) in templates {
         let text = match dir {
             Some(d) if d.join(name).is_file() => {
                 let path = d.join(name);

@@ -154,5 +154,6 @@ pub(crate) fn assemble(
         reference_derivatives: yr,
         control_taylor: None,
         symbolic_skipped: None,
+        dynamics_expanded: Vec::new(),
     }
 }

@@ -104,5 +104,6 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         reference_derivatives: vec![p.zero()],
         control_taylor: None,
         symbolic_skipped: None,
+        dynamics_expanded: Vec::new(),
     })
 }

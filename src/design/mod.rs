@@ -65,7 +65,14 @@ pub struct Law {
     /// ([`SYMBOLIC_MAX_NODES`]): then `errors`, `virtual_controls` and `control` are the
     /// Taylor-mode construction's (and `control_taylor` is `control`).
     pub symbolic_skipped: Option<String>,
+    /// The expanded normal form of each plant equation, where it is small and differs
+    /// from the equation ([`DYNAMICS_EXPANSION_MAX_TERMS`]), offered to the lowering with
+    /// the equation itself: one entry per state.
+    pub dynamics_expanded: Vec<Option<ExprId>>,
 }
+
+/// Bound on the expanded form of a plant equation offered to the lowering.
+pub const DYNAMICS_EXPANSION_MAX_TERMS: usize = 200;
 
 /// The largest virtual control (in DAG nodes) the symbolic backstepping recursion builds;
 /// beyond it the law is the Taylor-mode construction's. The symbolic DAG roughly doubles
@@ -233,6 +240,18 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
         };
         law.control_taylor = t.ok();
     }
+    // After everything above, so the nodes it adds cannot change the law.
+    law.dynamics_expanded = sys
+        .dynamics
+        .clone()
+        .into_iter()
+        .map(|d| {
+            sys.pool
+                .expand_bounded(d, DYNAMICS_EXPANSION_MAX_TERMS)
+                .ok()
+                .filter(|&e| e != d)
+        })
+        .collect();
     if method == Method::Backstepping && !law.certificate.holds() {
         return Err(Error::Internal(format!(
             "the backstepping law of {} failed its Lyapunov certificate: {}",

@@ -62,25 +62,23 @@
 //! # Ok::<(), baclns_codegen::sim::SimError>(())
 //! ```
 
-use std::fmt;
-use std::str::FromStr;
-
 use nalgebra::DMatrixView;
 use serde::{Deserialize, Serialize};
 
 mod export;
 mod integrate;
-pub mod law;
+mod law;
 mod metrics;
+mod output;
 #[cfg(feature = "plots")]
 pub mod plots;
-pub mod report;
 
+pub use crate::system::Integrator;
 pub use export::{to_csv, to_json, RunInfo};
 pub use law::{Evaluator, LawLoop};
 pub use metrics::{ControlMetrics, LyapunovMetrics, Metrics, SignalMetrics, V_TOLERANCE_REL};
-use report::Short;
-pub use report::{metrics_table, run_files, ExportFormat};
+use output::Short;
+pub use output::{metrics_table, run_files, ExportFormat};
 
 /// A plant under a law, as the simulation sees it.
 ///
@@ -129,55 +127,6 @@ impl<C: ClosedLoop + ?Sized> ClosedLoop for &C {
     }
     fn state_name(&self, i: usize) -> String {
         (**self).state_name(i)
-    }
-}
-
-/// The integration scheme of a run (`simulation.integrator` in the system file).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Integrator {
-    /// Classical fixed-step fourth-order Runge–Kutta with step `dt`.
-    #[default]
-    Rk4,
-    /// Explicit Euler with step `dt`: `x_{k+1} = x_k + dt · f(t_k, x_k, u(t_k, x_k))`,
-    /// `t_k = k · dt`. This is the update rule of the BaCLNS package, kept for comparison.
-    Euler,
-    /// Adaptive Dormand–Prince 5(4) with error control by `rtol`/`atol`; the trajectory is
-    /// sampled every `dt` through the method's fourth-order dense output.
-    Dopri5,
-}
-
-impl Integrator {
-    /// Every integrator, in the order of the spec.
-    pub const ALL: [Integrator; 3] = [Integrator::Rk4, Integrator::Dopri5, Integrator::Euler];
-
-    /// The name used in the system file (`rk4`, `euler`, `dopri5`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Integrator::Rk4 => "rk4",
-            Integrator::Euler => "euler",
-            Integrator::Dopri5 => "dopri5",
-        }
-    }
-}
-
-impl fmt::Display for Integrator {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Integrator {
-    type Err = SimError;
-
-    fn from_str(s: &str) -> Result<Integrator, SimError> {
-        Integrator::ALL
-            .into_iter()
-            .find(|i| i.name() == s)
-            .ok_or_else(|| SimError::InvalidOption {
-                key: "simulation.integrator",
-                message: format!("unknown integrator `{s}`, expected one of rk4, dopri5, euler"),
-            })
     }
 }
 

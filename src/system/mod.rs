@@ -97,27 +97,54 @@ pub enum Reference {
     },
 }
 
-/// The integrator of `[simulation] integrator`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
+/// The integration scheme of a run (`simulation.integrator` in the system file).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Integrator {
-    /// Classic fixed-step Runge–Kutta of order 4.
+    /// Classical fixed-step fourth-order Runge–Kutta with step `dt`.
     #[default]
     Rk4,
-    /// Adaptive Dormand–Prince 5(4) with `rtol`/`atol`, output every `dt`.
-    Dopri5,
-    /// Explicit Euler, as in the BaCLNS package.
+    /// Explicit Euler with step `dt`: `x_{k+1} = x_k + dt · f(t_k, x_k, u(t_k, x_k))`,
+    /// `t_k = k · dt`. This is the update rule of the BaCLNS package, kept for comparison.
     Euler,
+    /// Adaptive Dormand–Prince 5(4) with error control by `rtol`/`atol`; the trajectory is
+    /// sampled every `dt` through the method's fourth-order dense output.
+    Dopri5,
 }
 
 impl Integrator {
-    /// The name used in the system file (`"rk4"`, `"dopri5"`, `"euler"`).
+    /// Every integrator, in the order of the spec.
+    pub const ALL: [Integrator; 3] = [Integrator::Rk4, Integrator::Dopri5, Integrator::Euler];
+
+    /// The name used in the system file (`rk4`, `euler`, `dopri5`).
     pub fn name(self) -> &'static str {
         match self {
             Integrator::Rk4 => "rk4",
-            Integrator::Dopri5 => "dopri5",
             Integrator::Euler => "euler",
+            Integrator::Dopri5 => "dopri5",
         }
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An integrator name that is not one of [`Integrator::ALL`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown integrator `{0}`, expected one of rk4, dopri5, euler")]
+pub struct UnknownIntegrator(pub String);
+
+impl std::str::FromStr for Integrator {
+    type Err = UnknownIntegrator;
+
+    fn from_str(s: &str) -> Result<Integrator, UnknownIntegrator> {
+        Integrator::ALL
+            .into_iter()
+            .find(|i| i.name() == s)
+            .ok_or_else(|| UnknownIntegrator(s.to_string()))
     }
 }
 

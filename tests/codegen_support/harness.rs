@@ -7,8 +7,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use baclns_codegen::codegen::ident::Namer;
-use baclns_codegen::codegen::{generate, lower_input, write, Options, Target};
+use baclns_codegen::internal::codegen::ident::Namer;
+use baclns_codegen::internal::codegen::{generate, Options, Target};
+use baclns_codegen::internal::program::{lower_law, Construction};
 
 use super::{close, Case, System};
 
@@ -63,8 +64,8 @@ pub fn workdir(test: &str, sys: &System) -> Work {
 }
 
 pub fn gen_into(sys: &System, target: Target, opts: &Options, dir: &Path) {
-    let files = generate(&sys.input(), target, opts).unwrap();
-    write::write_files(dir, &files).unwrap();
+    let files = generate(&sys.lowered(), target, opts).unwrap();
+    baclns_codegen::write_files(dir, &files).unwrap();
 }
 
 /// Runs a command in `dir`, panicking with its output when it fails; returns stdout.
@@ -131,7 +132,7 @@ pub fn write_cases(dir: &Path, cases: &[Case]) {
 
 /// `[u, dx...]` per case from the tape and from direct evaluation.
 pub fn expected(sys: &System, cases: &[Case]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
-    let progs = lower_input(&sys.input()).unwrap();
+    let progs = lower_law(&sys.input(), Construction::Auto).unwrap();
     let (ct, dt) = (progs.control.tape(), progs.dynamics.tape());
     let mut cregs = vec![0.0; ct.n_regs()];
     let mut dregs = vec![0.0; dt.n_regs()];
@@ -224,7 +225,7 @@ pub fn check(sys: &System, label: &str, out: &str, cases: &[Case], tol: f64) {
 pub fn names(sys: &System, target: Target) -> (Vec<String>, Vec<String>) {
     let mut n = Namer::new(target);
     let _states: Vec<String> = sys.states.iter().map(|s| n.name(s)).collect();
-    let params: Vec<String> = sys.parameters.iter().map(|p| n.name(p.0)).collect();
+    let params: Vec<String> = sys.parameters.iter().map(|p| n.name(&p.0)).collect();
     let gains: Vec<String> = sys.gain_names().iter().map(|g| n.name(g)).collect();
     (params, gains)
 }
@@ -236,7 +237,7 @@ pub fn fields(sys: &System, target: Target) -> Vec<String> {
 
 pub fn c_harness(sys: &System, include: &str, ty: &str) -> String {
     let l = Layout::of(sys);
-    let name = sys.name;
+    let name = &sys.name;
     let upper = name.to_uppercase();
     let mut s = format!("#include <stdio.h>\n#include \"{include}\"\n\nint main(void) {{\n");
     writeln!(s, "    FILE *in = fopen(\"cases.txt\", \"r\");\n    double v[{}];\n    if (in == NULL) {{\n        return 1;\n    }}", l.cols()).unwrap();
@@ -273,7 +274,7 @@ pub fn c_harness(sys: &System, include: &str, ty: &str) -> String {
 
 pub fn python_harness(sys: &System) -> String {
     let l = Layout::of(sys);
-    let module = baclns_codegen::codegen::ident::python_module(sys.name);
+    let module = baclns_codegen::internal::codegen::ident::python_module(&sys.name);
     let keys: Vec<String> = sys
         .parameters
         .iter()

@@ -4,8 +4,8 @@
 //! constructors. Each owns its pool; `input()` borrows it as a `CodegenInput`.
 #![allow(dead_code)]
 
-use baclns_codegen::codegen::{CodegenInput, Slot};
-use baclns_codegen::expr::{ExprId, Func, Node, Pool, SymId};
+use baclns_codegen::internal::expr::{ExprId, Func, Node, Pool, SymId};
+use baclns_codegen::internal::program::{lower_law, Construction, LawSpec, Lowered, Slot};
 use num_traits::ToPrimitive;
 
 pub mod harness;
@@ -13,12 +13,13 @@ pub mod harness;
 /// A system with everything `CodegenInput` needs.
 pub struct System {
     pub pool: Pool,
-    pub name: &'static str,
-    pub description: Option<&'static str>,
-    pub law_text: &'static str,
-    pub states: Vec<&'static str>,
-    pub input: &'static str,
-    pub parameters: Vec<(&'static str, f64)>,
+    pub name: String,
+    pub description: Option<String>,
+    /// The law as the header prints it, without `u =`.
+    pub law_text: String,
+    pub states: Vec<String>,
+    pub input: String,
+    pub parameters: Vec<(String, f64)>,
     pub gains: Vec<f64>,
     pub time: bool,
     pub reference: bool,
@@ -32,7 +33,7 @@ pub struct System {
     /// Why the law has no symbolic form, when it has none.
     pub symbolic_unavailable: Option<String>,
     /// The design method named in the header comment.
-    pub method: &'static str,
+    pub method: String,
     /// The system file named in the header comment.
     pub source_file: String,
 }
@@ -48,25 +49,22 @@ impl System {
         (1..=self.gains.len()).map(|i| format!("k{i}")).collect()
     }
 
-    pub fn input(&self) -> CodegenInput<'_> {
+    pub fn input(&self) -> LawSpec<'_> {
         let sym = |n: &str| self.sym(n);
-        CodegenInput {
+        LawSpec {
             pool: &self.pool,
-            name: self.name.to_string(),
-            description: self.description.map(str::to_string),
+            name: self.name.clone(),
+            description: self.description.clone(),
             source_file: self.source_file.clone(),
-            method: self.method.into(),
-            law_text: self.law_text.to_string(),
-            states: self
-                .states
-                .iter()
-                .map(|s| (s.to_string(), sym(s)))
-                .collect(),
-            input: (self.input.to_string(), sym(self.input)),
+            method: self.method.clone(),
+            law_text: Some(self.law_text.clone()),
+            law_nodes: self.pool.dag_size(&[self.control]),
+            states: self.states.iter().map(|s| (s.clone(), sym(s))).collect(),
+            input: (self.input.clone(), sym(&self.input)),
             parameters: self
                 .parameters
                 .iter()
-                .map(|(n, v)| (n.to_string(), sym(n), *v))
+                .map(|(n, v)| (n.clone(), sym(n), *v))
                 .collect(),
             gains: self
                 .gain_names()
@@ -74,7 +72,11 @@ impl System {
                 .zip(&self.gains)
                 .map(|(n, v)| (n.clone(), sym(n), *v))
                 .collect(),
-            time: self.time.then(|| sym("t")),
+            time: self
+                .pool
+                .lookup_symbol("t")
+                .unwrap_or_else(|| sym(&self.input)),
+            uses_time: self.time,
             reference: self.reference.then(|| {
                 (0..=self.states.len())
                     .map(|j| sym(&format!("yr{j}")))
@@ -86,7 +88,19 @@ impl System {
             dynamics_expanded: self.dynamics_expanded.clone(),
             control_taylor: self.control_taylor,
             symbolic_unavailable: self.symbolic_unavailable.clone(),
+            errors: Vec::new(),
+            reference_signal: None,
         }
+    }
+
+    /// The law and the plant lowered with `construction`.
+    pub fn lowered_with(&self, construction: Construction) -> Lowered {
+        lower_law(&self.input(), construction).expect("the test system lowers")
+    }
+
+    /// The law and the plant lowered with the automatic choice.
+    pub fn lowered(&self) -> Lowered {
+        self.lowered_with(Construction::Auto)
     }
 
     /// The value of every slot: `t`, states, `yr`, the input, parameters, gains.
@@ -140,9 +154,9 @@ impl System {
                 env.push((self.sym(&format!("yr{j}")), case.yr[j]));
             }
         }
-        env.push((self.sym(self.input), case.u));
+        env.push((self.sym(&self.input), case.u));
         for (i, p) in self.parameters.iter().enumerate() {
-            env.push((self.sym(p.0), case.params[i]));
+            env.push((self.sym(&p.0), case.params[i]));
         }
         for (i, g) in self.gain_names().iter().enumerate() {
             env.push((self.sym(g), case.params[self.parameters.len() + i]));
@@ -247,7 +261,7 @@ pub fn close(a: f64, b: f64, tol: f64) -> bool {
 /// An example system file, loaded, derived and bridged exactly as the CLI does
 /// (`CodegenInput::from_law`), with its pool moved into a [`System`].
 pub fn example(path: &std::path::Path) -> System {
-    let sys = baclns_codegen::system::System::from_file(path)
+    let sys = baclns_codegen::internal::system::System::from_file(path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     derived(sys)
 }
@@ -255,66 +269,49 @@ pub fn example(path: &std::path::Path) -> System {
 /// A system file's contents, loaded as if read from `path`, derived and bridged as
 /// [`example`] does.
 pub fn from_source(src: &str, path: &std::path::Path) -> System {
-    let sys = baclns_codegen::system::System::from_str(src, path)
+    let sys = baclns_codegen::internal::system::System::from_str(src, path)
         .unwrap_or_else(|e| panic!("{}: {e}\n{src}", path.display()));
     derived(sys)
 }
 
-/// Derives `sys` and moves it, with its law bridged by `CodegenInput::from_law`, into a
-/// [`System`].
-fn derived(mut sys: baclns_codegen::system::System) -> System {
+/// Derives `sys` and moves it, with its law bridged as the library bridges it
+/// (`internal::spec`), into a [`System`].
+fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
     let path = sys.file.clone();
-    let law = baclns_codegen::design::derive(&mut sys)
+    let law = baclns_codegen::internal::design::derive(&mut sys)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let leak = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
-    let input = CodegenInput::from_law(&mut sys, &law);
+    let spec = baclns_codegen::internal::spec(&sys, &law);
     assert!(
-        input
-            .gains
+        spec.gains
             .iter()
             .enumerate()
             .all(|(i, g)| g.0 == format!("k{}", i + 1)),
         "gains are named k1..kn"
     );
-    let name = leak(input.name.clone());
-    let description = input.description.clone().map(leak);
-    let law_text = leak(input.law_text.clone());
-    let states = input.states.iter().map(|s| leak(s.0.clone())).collect();
-    let input_name = leak(input.input.0.clone());
-    let parameters = input
-        .parameters
-        .iter()
-        .map(|p| (leak(p.0.clone()), p.2))
-        .collect();
-    let gains = input.gains.iter().map(|g| g.2).collect();
-    let time = input.time.is_some();
-    let reference = input.reference.is_some();
-    let (control, control_expanded) = (input.control, input.control_expanded);
-    let dynamics = input.dynamics.clone();
-    let dynamics_expanded = input.dynamics_expanded.clone();
-    let control_taylor = input.control_taylor;
-    let symbolic_unavailable = input.symbolic_unavailable.clone();
-    let method = leak(input.method.clone());
-    let source_file = input.source_file.clone();
+    let built = System {
+        name: spec.name.clone(),
+        description: spec.description.clone(),
+        law_text: spec.law_text.clone().unwrap_or_default(),
+        states: spec.states.iter().map(|s| s.0.clone()).collect(),
+        input: spec.input.0.clone(),
+        parameters: spec.parameters.iter().map(|p| (p.0.clone(), p.2)).collect(),
+        gains: spec.gains.iter().map(|g| g.2).collect(),
+        time: spec.uses_time,
+        reference: spec.reference.is_some(),
+        control: spec.control,
+        control_expanded: spec.control_expanded,
+        dynamics: spec.dynamics.clone(),
+        dynamics_expanded: spec.dynamics_expanded.clone(),
+        control_taylor: spec.control_taylor,
+        symbolic_unavailable: spec.symbolic_unavailable.clone(),
+        method: spec.method.clone(),
+        source_file: spec.source_file.clone(),
+        pool: baclns_codegen::internal::expr::Pool::new(),
+    };
+    drop(spec);
     System {
         pool: sys.pool,
-        name,
-        description,
-        law_text,
-        states,
-        input: input_name,
-        parameters,
-        gains,
-        time,
-        reference,
-        control,
-        dynamics,
-        control_expanded,
-        dynamics_expanded,
-        control_taylor,
-        symbolic_unavailable,
-        method,
-        source_file,
+        ..built
     }
 }
 
@@ -370,12 +367,17 @@ pub fn pendulum() -> System {
     let _t = p.symbol("t");
     System {
         pool: p,
-        name: "pendulum",
-        description: Some("Simple pendulum with viscous damping, torque at the pivot"),
-        law_text: "tau = b*omega + m*g*l*sin(theta) - m*l^2*((1 + k1*k2)*theta + (k1 + k2)*omega)",
-        states: vec!["theta", "omega"],
-        input: "tau",
-        parameters: vec![("m", 1.0), ("l", 1.0), ("b", 0.1), ("g", 9.81)],
+        name: "pendulum".into(),
+        description: Some("Simple pendulum with viscous damping, torque at the pivot".into()),
+        law_text: "b*omega + m*g*l*sin(theta) - m*l^2*((1 + k1*k2)*theta + (k1 + k2)*omega)".into(),
+        states: vec!["theta".into(), "omega".into()],
+        input: "tau".into(),
+        parameters: vec![
+            ("m".into(), 1.0),
+            ("l".into(), 1.0),
+            ("b".into(), 0.1),
+            ("g".into(), 9.81),
+        ],
         gains: vec![2.0, 3.0],
         time: false,
         reference: false,
@@ -385,7 +387,7 @@ pub fn pendulum() -> System {
         dynamics_expanded: Vec::new(),
         control_taylor: None,
         symbolic_unavailable: None,
-        method: "backstepping",
+        method: "backstepping".into(),
         source_file: "tests/systems/pendulum.toml".into(),
     }
 }
@@ -435,12 +437,12 @@ pub fn tracking() -> System {
     let control = p.div(v, gt);
     System {
         pool: p,
-        name: "jerk_tracking",
+        name: "jerk_tracking".into(),
         description: None,
-        law_text: "u = (yr3 - (a*x1 - b*x2 - c*x3 - x1^2 - x2^2) - (k1 + k2 + k3)*(x3 - yr2) - (k1*k2 + k2*k3 + k1*k3)*(x2 - yr1) - k1*k2*k3*(x1 - yr0))/(2 + sin(t))",
-        states: vec!["x1", "x2", "x3"],
-        input: "u",
-        parameters: vec![("a", 1.0), ("b", 2.7), ("c", 1.2)],
+        law_text: "(yr3 - (a*x1 - b*x2 - c*x3 - x1^2 - x2^2) - (k1 + k2 + k3)*(x3 - yr2) - (k1*k2 + k2*k3 + k1*k3)*(x2 - yr1) - k1*k2*k3*(x1 - yr0))/(2 + sin(t))".into(),
+        states: vec!["x1".into(), "x2".into(), "x3".into()],
+        input: "u".into(),
+        parameters: vec![("a".into(), 1.0), ("b".into(), 2.7), ("c".into(), 1.2)],
         gains: vec![4.0, 4.0, 4.0],
         time: true,
         reference: true,
@@ -450,7 +452,7 @@ pub fn tracking() -> System {
         dynamics_expanded: Vec::new(),
         control_taylor: None,
         symbolic_unavailable: None,
-        method: "backstepping",
+        method: "backstepping".into(),
         source_file: "tests/systems/jerk_tracking.toml".into(),
     }
 }
@@ -564,14 +566,19 @@ pub fn coverage() -> System {
     let d2 = p.add(&[gu, nlt]);
     System {
         pool: p,
-        name: "coverage",
+        name: "coverage".into(),
         description: Some(
-            "Every function of the grammar, over names that are keywords in some target",
+            "Every function of the grammar, over names that are keywords in some target".into(),
         ),
-        law_text: "u = (a law using every function of the grammar)",
-        states: vec!["x1", "type"],
-        input: "u",
-        parameters: vec![("a", 0.5), ("lambda", 2.0), ("end", 0.3), ("int", 1.5)],
+        law_text: "(a law using every function of the grammar)".into(),
+        states: vec!["x1".into(), "type".into()],
+        input: "u".into(),
+        parameters: vec![
+            ("a".into(), 0.5),
+            ("lambda".into(), 2.0),
+            ("end".into(), 0.3),
+            ("int".into(), 1.5),
+        ],
         gains: vec![1.0, 2.0],
         time: false,
         reference: false,
@@ -581,7 +588,7 @@ pub fn coverage() -> System {
         dynamics_expanded: Vec::new(),
         control_taylor: None,
         symbolic_unavailable: None,
-        method: "backstepping",
+        method: "backstepping".into(),
         source_file: "tests/systems/coverage.toml".into(),
     }
 }

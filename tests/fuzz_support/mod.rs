@@ -8,12 +8,13 @@
 
 use std::path::Path;
 
-use baclns_codegen::codegen::{self, CodegenInput, Options, Target};
-use baclns_codegen::design;
-use baclns_codegen::expr::print::{to_latex, to_string};
-use baclns_codegen::expr::Pool;
-use baclns_codegen::report;
-use baclns_codegen::system::System;
+use baclns_codegen::internal::codegen::{self, Options, Target};
+use baclns_codegen::internal::design;
+use baclns_codegen::internal::expr::print::{to_latex, to_string};
+use baclns_codegen::internal::expr::Pool;
+use baclns_codegen::internal::program::{lower_law, Construction};
+use baclns_codegen::internal::report;
+use baclns_codegen::internal::system::System;
 use baclns_codegen::Error;
 
 /// Term bound for the expansions tried on fuzzed expressions (small: the point is to run the
@@ -72,8 +73,9 @@ pub fn load_and_derive(data: &[u8]) {
     let _ = report::law_latex(&sys, &law);
     let _ = report::law_json(&sys, &law);
     let _ = report::check_summary(&sys, &law);
-    let input = CodegenInput::from_law(&mut sys, &law);
-    if let Err(e) = codegen::generate(&input, Target::C, &Options::default()) {
+    let lowered = lower_law(&baclns_codegen::internal::spec(&sys, &law), Construction::Auto)
+        .unwrap_or_else(|e| panic!("a certified law failed to lower: {e}\n{src}"));
+    if let Err(e) = codegen::generate(&lowered, Target::C, &Options::default()) {
         // The embedded templates and a validated law leave nothing to reject.
         panic!("C generation failed for a certified law: {e}\n{src}");
     }

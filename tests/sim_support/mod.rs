@@ -1,7 +1,7 @@
 //! Hand-written closed loops for the simulation tests (no symbolic core involved).
 #![allow(dead_code)]
 
-use baclns_codegen::sim::ClosedLoop;
+use baclns_codegen::internal::sim::ClosedLoop;
 use nalgebra::{DMatrix, DVector};
 
 /// A closed loop made of closures.

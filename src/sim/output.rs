@@ -1,7 +1,6 @@
 //! What `baclns-codegen simulate` writes: the file set of a run and its metrics table.
 
 use super::{to_csv, to_json, Metrics, RunInfo, SignalMetrics, SimError, Trajectory};
-use crate::design::Law;
 
 /// The data file format of `simulate --format`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -84,8 +83,14 @@ impl std::fmt::Display for Short {
 /// The metrics of a run as a compact text table, as `simulate` prints it: a header line
 /// naming the run, one row per state and one for `z1` (final value, `max |.|`, IAE, ISE,
 /// ITAE, 2 % settling time, overshoot), then the control effort, the Lyapunov function,
-/// and the origin linearization of the law when there is one.
-pub fn metrics_table(traj: &Trajectory, metrics: &Metrics, info: &RunInfo, law: &Law) -> String {
+/// and `linearization`, a line on the law's linearization at the origin, when there is
+/// one.
+pub fn metrics_table(
+    traj: &Trajectory,
+    metrics: &Metrics,
+    info: &RunInfo,
+    linearization: Option<&str>,
+) -> String {
     let o = &traj.options;
     let mut out = format!(
         "{}: {} law, {}, {}, dt = {}, t_final = {}, {} steps\n",
@@ -168,18 +173,9 @@ pub fn metrics_table(traj: &Trajectory, metrics: &Metrics, info: &RunInfo, law: 
         short(v.final_value),
         short(v.max)
     ));
-    if let Some(lin) = &law.linearization {
-        out.push_str(&format!(
-            "linearization at the origin (nominal parameters): eigenvalues {}, {}\n",
-            lin.eigenvalues_text(),
-            if lin.is_stable() {
-                "stable"
-            } else if lin.unstable_count() > 0 {
-                "unstable"
-            } else {
-                "marginal"
-            }
-        ));
+    if let Some(lin) = linearization {
+        out.push_str(lin);
+        out.push('\n');
     }
     out
 }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{CodegenError, GeneratedFile};
+use crate::{Error, GeneratedFile};
 
 /// What [`write_files`] did, file by file, in the order given.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -17,15 +17,15 @@ pub struct WriteReport {
 /// whether it wrote. Missing parent folders are created.
 ///
 /// # Errors
-/// [`CodegenError::Write`] when the folder or the file cannot be written.
-pub fn write_if_changed(path: &Path, contents: &str) -> Result<bool, CodegenError> {
+/// [`Error::Write`] when the folder or the file cannot be written.
+pub fn write_if_changed(path: &Path, contents: &str) -> Result<bool, Error> {
     if let Ok(old) = std::fs::read(path) {
         if old == contents.as_bytes() {
             return Ok(false);
         }
     }
-    let err = |source| CodegenError::Write {
-        path: path.to_path_buf(),
+    let err = |source| Error::Write {
+        file: path.to_path_buf(),
         source,
     };
     if let Some(parent) = path.parent() {
@@ -40,8 +40,8 @@ pub fn write_if_changed(path: &Path, contents: &str) -> Result<bool, CodegenErro
 /// Writes every file under `dir` with [`write_if_changed`] and reports which changed.
 ///
 /// # Errors
-/// [`CodegenError::Write`] for the first file that cannot be written.
-pub fn write_files(dir: &Path, files: &[GeneratedFile]) -> Result<WriteReport, CodegenError> {
+/// [`Error::Write`] for the first file that cannot be written.
+pub fn write_files(dir: &Path, files: &[GeneratedFile]) -> Result<WriteReport, Error> {
     let mut report = WriteReport::default();
     for f in files {
         let path = dir.join(&f.path);

@@ -1,0 +1,288 @@
+//! A law and its plant lowered together: the one owned value that code generation prints
+//! and the simulation runs, with the one definition of what each input slot holds.
+
+use super::{
+    lower, lower_control, Construction, ControlForms, Output, Program, ProgramError, Selection,
+};
+use crate::expr::{ExprId, Pool, SymId};
+
+/// What an input slot of a lowered function holds.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Slot {
+    /// Time `t`.
+    Time,
+    /// State `x[i]`.
+    State(usize),
+    /// Reference derivative `yr[j]`.
+    Reference(usize),
+    /// The control input `u` (plant model only).
+    Input,
+    /// Parameter `i`, in file order.
+    Param(usize),
+    /// Gain `k_{i+1}`.
+    Gain(usize),
+}
+
+/// A named constant of the law: a parameter or a gain, with its nominal value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Constant {
+    /// The name in the system file.
+    pub name: String,
+    /// The nominal value.
+    pub value: f64,
+}
+
+/// Everything needed to lower a law and its plant, borrowed from the pool that holds the
+/// expressions. Symbols are [`SymId`]s of `pool`.
+#[derive(Clone, Debug)]
+pub struct LawSpec<'a> {
+    /// The pool holding every expression below.
+    pub pool: &'a Pool,
+    /// The system's name as written (`pendulum`).
+    pub name: String,
+    /// The system's one-line description.
+    pub description: Option<String>,
+    /// The system file as the user named it.
+    pub source_file: String,
+    /// The design method's name (`backstepping`, `baclns`).
+    pub method: String,
+    /// The law `u` in the system-file grammar, without `u =` (`None` when it is too large
+    /// to print as one expression).
+    pub law_text: Option<String>,
+    /// The size of the law's DAG, in nodes (to describe a law too large to print).
+    pub law_nodes: usize,
+    /// The states in order, with their symbols.
+    pub states: Vec<(String, SymId)>,
+    /// The control input and its symbol.
+    pub input: (String, SymId),
+    /// The parameters in file order: name, symbol, nominal value.
+    pub parameters: Vec<(String, SymId, f64)>,
+    /// The gains `k1..kn`: name, symbol, nominal value.
+    pub gains: Vec<(String, SymId, f64)>,
+    /// The time symbol.
+    pub time: SymId,
+    /// Whether the law or the plant depends on `t` (then `t` comes first in every
+    /// signature).
+    pub uses_time: bool,
+    /// The symbols of the reference and its first `n` derivatives (`yr[0..=n]`), when the
+    /// reference is external.
+    pub reference: Option<Vec<SymId>>,
+    /// The control law `u` in terms of time, states, reference, parameters and gains.
+    pub control: ExprId,
+    /// An equal alternative form of `control` (its expanded normal form), emitted instead
+    /// when it takes fewer operations.
+    pub control_expanded: Option<ExprId>,
+    /// The same law built by the Taylor-mode construction, lowered too and emitted instead
+    /// when it takes fewer operations (see [`Construction`]).
+    pub control_taylor: Option<ExprId>,
+    /// Why `control` is not the symbolic recursion's DAG, when it is not: the recursion was
+    /// stopped as too large and `control` is the Taylor-mode DAG itself.
+    pub symbolic_unavailable: Option<String>,
+    /// The plant model `ẋ_i` in terms of time, states, the input and parameters.
+    pub dynamics: Vec<ExprId>,
+    /// Alternative forms of the `dynamics` entries (empty, or one `Option` per state).
+    pub dynamics_expanded: Vec<Option<ExprId>>,
+    /// The error coordinates `z_1..z_n` (may be empty when nothing runs them).
+    pub errors: Vec<ExprId>,
+    /// The reference signal `y_r(t)`, when it is an expression (`None`: external).
+    pub reference_signal: Option<ExprId>,
+}
+
+/// A law and its plant as straight-line programs, owning everything later stages read:
+/// names, nominal values, and one [`Program`] per function with what each input slot
+/// holds.
+///
+/// The code generator prints `control` and `dynamics`; the simulation runs all four.
+#[derive(Clone, Debug)]
+pub struct Lowered {
+    /// The system's name as written.
+    pub name: String,
+    /// The system's one-line description.
+    pub description: Option<String>,
+    /// The system file as the user named it.
+    pub source_file: String,
+    /// The design method's name.
+    pub method: String,
+    /// The law `u` in the system-file grammar, without `u =` (`None` when it is too large
+    /// to print as one expression).
+    pub law_text: Option<String>,
+    /// The size of the law's DAG, in nodes.
+    pub law_nodes: usize,
+    /// The state names, in order.
+    pub states: Vec<String>,
+    /// The input's name.
+    pub input: String,
+    /// The parameters, in file order, with their nominal values.
+    pub parameters: Vec<Constant>,
+    /// The gains `k1..kn` with their values.
+    pub gains: Vec<Constant>,
+    /// Whether `t` is an argument of the generated functions.
+    pub time: bool,
+    /// Whether the reference is external (`yr[0..=n]` is an argument of the control law).
+    pub external_reference: bool,
+    /// The control law (one output).
+    pub control: Program,
+    /// What each input slot of `control` holds: `[t], x, [yr], parameters, gains`.
+    pub control_slots: Vec<Slot>,
+    /// The plant model (one output per state).
+    pub dynamics: Program,
+    /// What each input slot of `dynamics` holds: `[t], x, u, parameters`.
+    pub dynamics_slots: Vec<Slot>,
+    /// The error coordinates `z_1..z_n` (as many outputs as the spec had errors).
+    pub errors: Program,
+    /// What each input slot of `errors` holds: `t, x, [yr], parameters, gains`.
+    pub errors_slots: Vec<Slot>,
+    /// The reference signal `y_r(t)` (one output; 0 for an external reference).
+    pub reference: Program,
+    /// What each input slot of `reference` holds: `t, parameters`.
+    pub reference_slots: Vec<Slot>,
+    /// Which construction of the control law `control` is, and why.
+    pub selection: Selection,
+}
+
+impl Lowered {
+    /// The number of states.
+    pub fn n(&self) -> usize {
+        self.states.len()
+    }
+}
+
+/// The input slots of a function, in the one order every target's signature follows:
+/// `[t], x, [yr], [u], parameters, [gains]`.
+fn slots(spec: &LawSpec, time: bool, reference: bool, input: bool, gains: bool) -> Vec<Slot> {
+    let n = spec.states.len();
+    let mut slots = Vec::new();
+    if time {
+        slots.push(Slot::Time);
+    }
+    slots.extend((0..n).map(Slot::State));
+    if reference {
+        if let Some(r) = &spec.reference {
+            slots.extend((0..r.len()).map(Slot::Reference));
+        }
+    }
+    if input {
+        slots.push(Slot::Input);
+    }
+    slots.extend((0..spec.parameters.len()).map(Slot::Param));
+    if gains {
+        slots.extend((0..n).map(Slot::Gain));
+    }
+    slots
+}
+
+fn slot_symbol(spec: &LawSpec, slot: Slot) -> SymId {
+    match slot {
+        Slot::Time => spec.time,
+        Slot::State(i) => spec.states[i].1,
+        Slot::Reference(j) => spec
+            .reference
+            .as_ref()
+            .expect("reference slot only with a reference")[j],
+        Slot::Input => spec.input.1,
+        Slot::Param(i) => spec.parameters[i].1,
+        Slot::Gain(i) => spec.gains[i].1,
+    }
+}
+
+/// Lowers the law (in the requested construction), the plant, the errors and the
+/// reference signal of `spec`.
+///
+/// # Errors
+/// [`ProgramError::UnknownSymbol`] when an expression mentions a symbol that is not an
+/// input of its function, [`ProgramError::Input`] when the lists of `spec` do not fit
+/// together, [`ProgramError::ConstructionUnavailable`] when the requested construction has
+/// no law.
+pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, ProgramError> {
+    check(spec)?;
+    let has_time = spec.uses_time;
+    let control_slots = slots(spec, has_time, true, false, true);
+    let dynamics_slots = slots(spec, has_time, false, true, false);
+    // The errors and the reference are run by the simulation only, always at a time `t`.
+    let errors_slots = slots(spec, true, true, false, true);
+    let reference_slots = slots(spec, true, false, false, false);
+    let syms = |s: &[Slot]| -> Vec<SymId> { s.iter().map(|&s| slot_symbol(spec, s)).collect() };
+    let (control, selection) = lower_control(
+        spec.pool,
+        &syms(&control_slots),
+        &ControlForms {
+            control: spec.control,
+            expanded: spec.control_expanded,
+            taylor: spec.control_taylor,
+            symbolic_unavailable: spec.symbolic_unavailable.as_deref(),
+        },
+        construction,
+    )?;
+    let outputs: Vec<Output> = spec
+        .dynamics
+        .iter()
+        .enumerate()
+        .map(|(i, &f)| Output {
+            factored: f,
+            expanded: spec.dynamics_expanded.get(i).copied().flatten(),
+        })
+        .collect();
+    let dynamics = lower(spec.pool, &syms(&dynamics_slots), &outputs)
+        .map_err(|e| e.in_function("plant dynamics"))?;
+    let errors: Vec<Output> = spec.errors.iter().map(|&z| Output::from(z)).collect();
+    let errors = lower(spec.pool, &syms(&errors_slots), &errors)
+        .map_err(|e| e.in_function("error coordinates"))?;
+    let reference = match spec.reference_signal {
+        Some(r) => lower(spec.pool, &syms(&reference_slots), &[Output::from(r)])
+            .map_err(|e| e.in_function("reference"))?,
+        None => Program::constant(0.0),
+    };
+    let constants = |list: &[(String, SymId, f64)]| -> Vec<Constant> {
+        list.iter()
+            .map(|(name, _, value)| Constant {
+                name: name.clone(),
+                value: *value,
+            })
+            .collect()
+    };
+    Ok(Lowered {
+        name: spec.name.clone(),
+        description: spec.description.clone(),
+        source_file: spec.source_file.clone(),
+        method: spec.method.clone(),
+        law_text: spec.law_text.clone(),
+        law_nodes: spec.law_nodes,
+        states: spec.states.iter().map(|s| s.0.clone()).collect(),
+        input: spec.input.0.clone(),
+        parameters: constants(&spec.parameters),
+        gains: constants(&spec.gains),
+        time: has_time,
+        external_reference: spec.reference.is_some(),
+        control,
+        control_slots,
+        dynamics,
+        dynamics_slots,
+        errors,
+        errors_slots,
+        reference,
+        reference_slots,
+        selection,
+    })
+}
+
+/// The lists of `spec` fit together: one equation (and at most one alternative) and one
+/// gain per state, `n + 1` reference symbols.
+fn check(spec: &LawSpec) -> Result<(), ProgramError> {
+    let n = spec.states.len();
+    let fits = |what: &str, len: usize, want: usize| {
+        if len == want {
+            Ok(())
+        } else {
+            Err(ProgramError::Input(format!("{len} {what} for {n} states")))
+        }
+    };
+    fits("dynamics", spec.dynamics.len(), n)?;
+    if !spec.dynamics_expanded.is_empty() {
+        fits("expanded dynamics", spec.dynamics_expanded.len(), n)?;
+    }
+    fits("gains", spec.gains.len(), n)?;
+    if let Some(r) = &spec.reference {
+        fits("reference symbols", r.len(), n + 1)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,69 @@
+//! The straight-line program layer: a law and its plant as programs of binary operations
+//! and calls over `f64`, with common subexpressions computed once.
+//!
+//! It depends on the expression arena only. Its pieces:
+//!
+//! - [`lower`] turns canonical expressions of a [`Pool`](crate::expr::Pool) into a
+//!   [`Program`] (the rules are in the [`lower`](self::lower()) docs);
+//! - [`Fun`] is the table of the functions a program calls, with their `f64` semantics;
+//! - [`Tape`] evaluates a program fast (the simulation's evaluator);
+//! - [`precedence`], [`needs_parens`] and [`Program::split_wide`] are the print layout
+//!   every back end follows;
+//! - [`Construction`] and [`lower_control`] choose between the symbolic and the
+//!   Taylor-mode construction of the law;
+//! - [`lower_law`] lowers a whole [`LawSpec`] into the owned [`Lowered`] value that code
+//!   generation prints and the simulation runs, with the one definition of the input-slot
+//!   order ([`Slot`]).
+
+mod construction;
+mod fun;
+mod ir;
+mod law;
+mod layout;
+mod lower;
+mod tape;
+
+pub use construction::{lower_control, Construction, ControlForms, Selection, UnknownConstruction};
+pub use fun::Fun;
+pub use ir::{BinOp, Choice, Form, Op, OpCount, Output, Program};
+pub use law::{lower_law, Constant, LawSpec, Lowered, Slot};
+pub use layout::{needs_parens, precedence};
+pub use lower::{lower, MAX_POWER};
+pub use tape::Tape;
+
+/// Why a law could not be lowered.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ProgramError {
+    /// An expression mentions a symbol that is not an input of its function.
+    #[error("the {function} mentions `{symbol}`, which is not one of its inputs")]
+    UnknownSymbol {
+        /// The function being lowered (`control law`, `plant dynamics`, …).
+        function: &'static str,
+        /// The symbol's name.
+        symbol: String,
+    },
+    /// The requested construction of the control law has no law to lower.
+    #[error("the {construction} construction of the law is not available: {reason}")]
+    ConstructionUnavailable {
+        /// What was asked for.
+        construction: Construction,
+        /// Why it is not available.
+        reason: String,
+    },
+    /// The lists of a [`LawSpec`] do not fit together (for instance a dynamics list of
+    /// the wrong length).
+    #[error("invalid law to lower: {0}")]
+    Input(String),
+}
+
+impl ProgramError {
+    /// The error with the function it arose in named.
+    fn in_function(self, function: &'static str) -> ProgramError {
+        match self {
+            ProgramError::UnknownSymbol { symbol, .. } => {
+                ProgramError::UnknownSymbol { function, symbol }
+            }
+            other => other,
+        }
+    }
+}

@@ -1,0 +1,242 @@
+//! The simulation of a system file: its law and its plant, lowered to the programs the
+//! generated code computes, run with the file's `[simulation]` settings.
+
+use std::cell::Cell;
+use std::path::{Path, PathBuf};
+
+use crate::law::{Derived, Warning};
+use crate::design::Law;
+use crate::program::{self, Construction, Lowered};
+use crate::sim::{self, ClosedLoop, ExportFormat, LawLoop, Metrics, RunInfo, SimOptions};
+use crate::system::{Method, System};
+use crate::{Error, GeneratedFile, Result};
+
+/// What to simulate and how to write it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SimRequest {
+    /// Run the plant with `u = 0` instead of the law.
+    pub open_loop: bool,
+    /// The data file format.
+    pub format: ExportFormat,
+    /// Derive the law with this method instead of the file's `[controller] method`.
+    pub method: Option<Method>,
+    /// Which construction of the law to evaluate (the same choice as code generation).
+    pub construction: Construction,
+}
+
+/// A system file ready to simulate: derived, lowered, with its run settings.
+///
+/// ```
+/// use baclns_codegen::{SimRequest, Simulation};
+///
+/// let sim = Simulation::load("examples/pendulum.toml", &SimRequest::default())?;
+/// let run = sim.run(None)?;
+/// assert_eq!(run.files[0].path.to_str(), Some("pendulum.csv"));
+/// assert!(run.table.starts_with("pendulum: backstepping law, closed loop"));
+/// # Ok::<(), baclns_codegen::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct Simulation {
+    file: PathBuf,
+    lowered: Lowered,
+    plant_parameters: Vec<f64>,
+    options: SimOptions,
+    info: RunInfo,
+    format: ExportFormat,
+    linearization: Option<String>,
+    warnings: Vec<Warning>,
+}
+
+/// The result of [`Simulation::run`]: the files to write and the metrics table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimRun {
+    /// `NAME.csv` (or `NAME.json`) and, with the `plots` feature, `NAME_<plot>.svg`,
+    /// relative to the output folder.
+    pub files: Vec<GeneratedFile>,
+    /// The metrics of the run as a text table (one line per state, `z1`, the control
+    /// effort, the Lyapunov function and the linearization), ending with a newline.
+    pub table: String,
+    /// The metrics themselves.
+    pub metrics: Metrics,
+}
+
+/// Plant evaluations between two progress reports.
+const PROGRESS_EVERY: u32 = 10_000;
+
+impl Simulation {
+    /// Reads, validates, derives and lowers the system file at `path`.
+    ///
+    /// # Errors
+    /// As for [`Config::generate`](crate::Config::generate); [`Error::Invalid`] when the
+    /// requested construction of the law does not exist.
+    pub fn load(path: impl AsRef<Path>, request: &SimRequest) -> Result<Simulation> {
+        let path = path.as_ref();
+        let derived = Derived::load(path, request.method)?;
+        let lowered = derived
+            .lower(request.construction)
+            .map_err(|e| e.in_file(path))?;
+        let sys = &derived.sys;
+        let mut options = run_options(sys);
+        options.open_loop = request.open_loop;
+        Ok(Simulation {
+            file: sys.file.clone(),
+            plant_parameters: sys.plant_param_values(),
+            options,
+            info: run_info(&lowered),
+            format: request.format,
+            linearization: derived.law.linearization.as_ref().map(|lin| {
+                format!(
+                    "linearization at the origin (nominal parameters): eigenvalues {}, {}",
+                    lin.eigenvalues_text(),
+                    if lin.is_stable() {
+                        "stable"
+                    } else if lin.unstable_count() > 0 {
+                        "unstable"
+                    } else {
+                        "marginal"
+                    }
+                )
+            }),
+            warnings: derived.warnings(),
+            lowered,
+        })
+    }
+
+    /// The design's non-fatal findings.
+    pub fn warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+
+    /// What the run assumes that the system file does not say (an external reference
+    /// simulated as zero).
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if self.lowered.external_reference {
+            notes.push("the reference is external: simulating with y_r(t) = 0 and all its derivatives 0 (regulation)".to_string());
+        }
+        notes
+    }
+
+    /// The run settings.
+    pub fn options(&self) -> &SimOptions {
+        &self.options
+    }
+
+    /// Runs the simulation; `progress`, when given, is called with the simulated time
+    /// every few thousand plant evaluations.
+    ///
+    /// # Errors
+    /// [`Error::Simulation`] when the run diverges, the law is singular along it, or a
+    /// `[simulation]` setting is out of range for the integrator; [`Error::Invalid`] when a
+    /// plot cannot be drawn.
+    pub fn run(&self, progress: Option<&dyn Fn(f64)>) -> Result<SimRun> {
+        let plant = LawLoop::new(&self.lowered, &self.plant_parameters);
+        let fail = |e: sim::SimError| Error::Simulation {
+            file: self.file.clone(),
+            message: e.to_string(),
+        };
+        let traj = match progress {
+            Some(report) => {
+                let watched = Progress {
+                    inner: &plant,
+                    report,
+                    calls: Cell::new(0),
+                };
+                sim::simulate(&watched, &self.options)
+            }
+            None => sim::simulate(&plant, &self.options),
+        }
+        .map_err(fail)?;
+        let metrics = Metrics::compute(&traj);
+        let files = sim::run_files(&traj, &metrics, &self.info, self.format)
+            .map_err(fail)?
+            .into_iter()
+            .map(|(path, contents)| GeneratedFile {
+                path: path.into(),
+                contents,
+            })
+            .collect();
+        let table = sim::metrics_table(&traj, &metrics, &self.info, self.linearization.as_deref());
+        Ok(SimRun {
+            files,
+            table,
+            metrics,
+        })
+    }
+}
+
+/// The closed loop of a system and its law, lowered with `construction`, with the plant
+/// parameters of its `[simulation.parameters]` table (internal: for tests and benches).
+///
+/// # Errors
+/// When the requested construction of the law does not exist.
+pub fn law_loop(sys: &System, law: &Law, construction: Construction) -> Result<LawLoop> {
+    let lowered = program::lower_law(&crate::law::spec(sys, law), construction)?;
+    Ok(LawLoop::new(&lowered, &sys.plant_param_values()))
+}
+
+/// The run options of the system file's `[simulation]` table (closed loop, every sample
+/// stored, the default divergence limit).
+pub fn run_options(sys: &System) -> SimOptions {
+    let s = &sys.simulation;
+    SimOptions {
+        t_final: s.t_final,
+        dt: s.dt,
+        integrator: s.integrator,
+        rtol: s.rtol,
+        atol: s.atol,
+        initial_state: s.initial_state.clone(),
+        ..SimOptions::default()
+    }
+}
+
+/// The names that label the exports and plots of a run.
+fn run_info(law: &Lowered) -> RunInfo {
+    let text = match &law.law_text {
+        Some(u) => u.clone(),
+        None => format!("(too large to print: {} DAG nodes)", law.law_nodes),
+    };
+    RunInfo {
+        system: law.name.clone(),
+        method: law.method.clone(),
+        states: law.states.clone(),
+        input: law.input.clone(),
+        law: format!("{} = {text}", law.input),
+    }
+}
+
+/// A closed loop that reports the simulated time every [`PROGRESS_EVERY`] plant
+/// evaluations.
+struct Progress<'a, C> {
+    inner: &'a C,
+    report: &'a dyn Fn(f64),
+    calls: Cell<u32>,
+}
+
+impl<C: ClosedLoop> ClosedLoop for Progress<'_, C> {
+    fn n(&self) -> usize {
+        self.inner.n()
+    }
+    fn control(&self, t: f64, x: &[f64]) -> f64 {
+        self.inner.control(t, x)
+    }
+    fn dynamics(&self, t: f64, x: &[f64], u: f64, dx: &mut [f64]) {
+        self.inner.dynamics(t, x, u, dx);
+        let calls = self.calls.get() + 1;
+        if calls >= PROGRESS_EVERY {
+            self.calls.set(0);
+            (self.report)(t);
+        } else {
+            self.calls.set(calls);
+        }
+    }
+    fn reference(&self, t: f64) -> f64 {
+        self.inner.reference(t)
+    }
+    fn errors(&self, t: f64, x: &[f64], z: &mut [f64]) {
+        self.inner.errors(t, x, z)
+    }
+    fn state_name(&self, i: usize) -> String {
+        self.inner.state_name(i)
+    }
+}
