@@ -11,9 +11,7 @@ use std::time::Instant;
 use baclns_codegen::internal::design;
 use baclns_codegen::internal::expr::ExprId;
 use baclns_codegen::internal::report;
-use baclns_codegen::internal::sim::{
-    simulate, ClosedLoop, Integrator, LawLoop, SimOptions, Trajectory,
-};
+use baclns_codegen::internal::sim::{simulate, ClosedLoop, Integrator, SimOptions, Trajectory};
 use baclns_codegen::internal::system::System;
 
 /// The best time of a run of `sys` (after a warm-up), and the last trajectory.

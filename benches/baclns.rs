@@ -29,8 +29,8 @@ use std::time::Instant;
 
 use baclns_codegen::internal::design;
 use baclns_codegen::internal::expr::print::to_string;
-use baclns_codegen::internal::program::{Construction, lower_law, LawSpec};
-use baclns_codegen::internal::sim::{Integrator, LawLoop};
+use baclns_codegen::internal::program::{lower_law, Construction};
+use baclns_codegen::internal::sim::Integrator;
 use baclns_codegen::internal::system::System;
 use sim_support::{baclns_python, rate, run_baclns, time_runs, Example};
 

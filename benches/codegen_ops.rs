@@ -13,8 +13,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use baclns_codegen::internal::codegen::{generate, Options, Target};
-use baclns_codegen::internal::program::{Construction, self, Op, Output, Program};
-use baclns_codegen::internal::program::{lower_law, LawSpec};
+use baclns_codegen::internal::program::{lower, lower_law, Construction, Op, Output, Program};
 use baclns_codegen::internal::{design, system};
 
 fn median(mut f: impl FnMut(), runs: usize) -> Duration {
@@ -64,7 +63,7 @@ fn op_row(label: &str, file: &str, text: &str) {
     let slots: Vec<_> = emitted.inputs().to_vec();
     let (plain, cse) = match expanded {
         Some(e) => {
-            let p = lower::lower(input.pool, &slots, &[Output::from(e)]).unwrap();
+            let p = lower(input.pool, &slots, &[Output::from(e)]).unwrap();
             (tree_ops(&p).to_string(), p.op_count().total().to_string())
         }
         None => (
@@ -139,14 +138,14 @@ fn timings() {
         );
         let gen_c = median(
             || {
-                black_box(generate(&input, Target::C, &Options::default()).unwrap());
+                black_box(generate(&progs, Target::C, &Options::default()).unwrap());
             },
             21,
         );
         let gen_all = median(
             || {
                 for t in Target::ALL {
-                    black_box(generate(&input, t, &Options::default()).unwrap());
+                    black_box(generate(&progs, t, &Options::default()).unwrap());
                 }
             },
             11,

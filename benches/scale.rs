@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use baclns_codegen::internal::codegen::{generate, Options, Target};
 use baclns_codegen::internal::design;
-use baclns_codegen::internal::program::{Construction, lower_law, LawSpec};
+use baclns_codegen::internal::program::{lower_law, Construction};
 use baclns_codegen::internal::system::System;
 
 /// The environment variable that makes the binary run one case and print its numbers.
@@ -80,7 +80,7 @@ fn child(spec: &str) {
     let programs = lower_law(&input, Construction::Auto).expect("a certified law lowers");
     let lower_ms = start.elapsed().as_secs_f64() * 1e3;
     let start = Instant::now();
-    let files = generate(&input, Target::C, &Options::default()).expect("C generation");
+    let files = generate(&programs, Target::C, &Options::default()).expect("C generation");
     let generate_ms = start.elapsed().as_secs_f64() * 1e3;
     let source_bytes: usize = files.iter().map(|f| f.contents.len()).sum();
     let lowering = programs.selection.chosen.to_string();

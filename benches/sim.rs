@@ -17,7 +17,7 @@
 mod sim_support;
 
 use baclns_codegen::internal::program::Construction;
-use baclns_codegen::internal::sim::{ClosedLoop, Integrator, LawLoop, SimOptions};
+use baclns_codegen::internal::sim::{ClosedLoop, Integrator, SimOptions};
 use sim_support::{baclns_python, rate, run_baclns, time_runs, Example};
 
 /// θ' = ω, ω' = (u − b ω − m g l sin θ) / (m l²) under the backstepping law with k = [2, 3].

@@ -22,7 +22,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use baclns_codegen::internal::design::{self, backstepping, taylor, Chain};
-use baclns_codegen::internal::program::{lower_law, Construction, LawSpec};
+use baclns_codegen::internal::program::{lower_law, Construction};
 use baclns_codegen::internal::system::System;
 use chains::{sin_chain, square_chain};
 

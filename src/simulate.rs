@@ -4,8 +4,8 @@
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
-use crate::law::{Derived, Warning};
 use crate::design::Law;
+use crate::law::{Derived, Warning};
 use crate::program::{self, Construction, Lowered};
 use crate::sim::{self, ClosedLoop, ExportFormat, LawLoop, Metrics, RunInfo, SimOptions};
 use crate::system::{Method, System};

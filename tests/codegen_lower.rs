@@ -6,7 +6,9 @@ mod codegen_support;
 use baclns_codegen::internal::codegen::{generate, Options, Target};
 use baclns_codegen::internal::expr::{ExprId, Func, Pool, SymId};
 use baclns_codegen::internal::program::lower_law;
-use baclns_codegen::internal::program::{Construction, ProgramError, lower, BinOp, Form, Fun, Op, OpCount, Output, Program};
+use baclns_codegen::internal::program::{
+    lower, BinOp, Construction, Form, Fun, Op, OpCount, Output, Program, ProgramError,
+};
 use codegen_support::{close, coverage, eval, pendulum, tracking};
 
 fn syms(pool: &Pool, names: &[&str]) -> Vec<SymId> {

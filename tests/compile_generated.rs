@@ -114,6 +114,73 @@ fn c_run(test: &str, float: Float, single: bool) {
     }
 }
 
+/// The simulation runs the programs the generated code computes: at random states, the
+/// closed loop the simulation integrates (`u(t, x)` and `f(t, x, u)`, nominal parameters,
+/// `y_r = 0` for an external reference) equals the generated C to a relative 1e-12.
+#[test]
+fn simulation_evaluates_what_the_generated_c_computes() {
+    use baclns_codegen::internal::program::Construction;
+    use baclns_codegen::internal::sim::{ClosedLoop, LawLoop};
+    use baclns_codegen::internal::Derived;
+
+    let test = "sim_equals_c";
+    if no_compile(test) || !have_tool("gcc", &["--version"], test) {
+        return;
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for path in codegen_support::example_files() {
+        let path = path.strip_prefix(root).unwrap();
+        let sys = example(path);
+        let lowered = Derived::load(path, None)
+            .and_then(|d| d.lower(Construction::Auto))
+            .unwrap();
+        let nominal: Vec<f64> = lowered.parameters.iter().map(|p| p.value).collect();
+        let sim = LawLoop::new(&lowered, &nominal);
+        let dir = workdir(test, &sys);
+        gen_into(&sys, Target::C, &Options::default(), &dir);
+        let header = format!("{}.h", &sys.name);
+        std::fs::write(dir.join("harness.c"), c_harness(&sys, &header, "double")).unwrap();
+        let mut args: Vec<&str> = C_FLAGS.to_vec();
+        let c_file = format!("{}.c", &sys.name);
+        args.extend(["-O2", "-o", "harness", "harness.c", &c_file, "-lm"]);
+        run(&dir, "gcc", &args);
+        let values: Vec<f64> = lowered
+            .parameters
+            .iter()
+            .chain(&lowered.gains)
+            .map(|c| c.value)
+            .collect();
+        let mut cases = sys.cases(CASES, 23);
+        for case in &mut cases {
+            case.yr.iter_mut().for_each(|y| *y = 0.0);
+            case.params.clone_from(&values);
+        }
+        write_cases(&dir, &cases);
+        let out = run(&dir, dir.join("harness").to_str().unwrap(), &[]);
+        let got = codegen_support::harness::parse(&out);
+        assert_eq!(got.len(), cases.len(), "{}", sys.name);
+        for (row, case) in got.iter().zip(&cases) {
+            let u = sim.control(case.t, &case.x);
+            let mut dx = vec![0.0; case.x.len()];
+            sim.dynamics(case.t, &case.x, case.u, &mut dx);
+            let close = |a: f64, b: f64| codegen_support::close(a, b, 1e-12);
+            assert!(
+                close(row[0], u),
+                "{}: C u = {}, simulated {u} at {case:?}",
+                sys.name,
+                row[0]
+            );
+            for (i, (&c, &d)) in row[1..].iter().zip(&dx).enumerate() {
+                assert!(
+                    close(c, d),
+                    "{}: C dx[{i}] = {c}, simulated {d} at {case:?}",
+                    sys.name
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn c_f64_file_set_compiles_and_agrees() {
     c_run("c_f64_file_set", Float::F64, false);

@@ -14,9 +14,9 @@ mod codegen_support;
 
 use std::path::Path;
 
-use baclns_codegen::internal::program::Construction;
 use baclns_codegen::internal::codegen::{Options, Target};
 use baclns_codegen::internal::design;
+use baclns_codegen::internal::program::Construction;
 use baclns_codegen::internal::sim::{simulate, Integrator, SimOptions};
 use baclns_codegen::internal::system::System;
 use codegen_support::harness::{

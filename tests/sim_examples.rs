@@ -7,8 +7,8 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use baclns_codegen::internal::program::Construction;
 use baclns_codegen::internal::design;
+use baclns_codegen::internal::program::Construction;
 use baclns_codegen::internal::sim::plots::color;
 use baclns_codegen::internal::sim::{simulate, ClosedLoop, Metrics, SimError, Trajectory};
 use baclns_codegen::internal::system::{Method, Reference, System};
@@ -28,9 +28,12 @@ fn load_with(rel: &str, extra: &str) -> System {
 
 fn run(sys: &mut System, method: Method, open_loop: bool) -> Result<Trajectory, SimError> {
     let law = design::derive_with(sys, method).unwrap();
-    let mut options = baclns_codegen::internal::run_options(&sys);
+    let mut options = baclns_codegen::internal::run_options(sys);
     options.open_loop = open_loop;
-    simulate(&baclns_codegen::internal::law_loop(&sys, &law, Construction::Auto).unwrap(), &options)
+    simulate(
+        &baclns_codegen::internal::law_loop(sys, &law, Construction::Auto).unwrap(),
+        &options,
+    )
 }
 
 fn examples() -> Vec<String> {
@@ -123,7 +126,10 @@ fn the_nominal_law_on_a_mismatched_plant() {
     );
     let law_n = design::derive(&mut nominal).unwrap();
     let law_h = design::derive(&mut heavy).unwrap();
-    let (ln, lh) = (baclns_codegen::internal::law_loop(&nominal, &law_n, Construction::Auto).unwrap(), baclns_codegen::internal::law_loop(&heavy, &law_h, Construction::Auto).unwrap());
+    let (ln, lh) = (
+        baclns_codegen::internal::law_loop(&nominal, &law_n, Construction::Auto).unwrap(),
+        baclns_codegen::internal::law_loop(&heavy, &law_h, Construction::Auto).unwrap(),
+    );
     // The law keeps the nominal parameters; only the plant changes.
     let (x, u) = ([0.3, -0.2], 1.25);
     assert_eq!(ln.control(0.0, &x), lh.control(0.0, &x));

@@ -394,7 +394,7 @@ fn bad_options_name_their_key() {
     assert_eq!("dopri5".parse::<Integrator>().unwrap(), Integrator::Dopri5);
     assert_eq!(
         "ode45".parse::<Integrator>().unwrap_err().to_string(),
-        "simulation.integrator: unknown integrator `ode45`, expected one of rk4, dopri5, euler"
+        "unknown integrator `ode45`, expected one of rk4, dopri5, euler"
     );
 }
 

@@ -6,8 +6,8 @@ use std::alloc::{GlobalAlloc, Layout, System as Sys};
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use baclns_codegen::internal::program::Construction;
 use baclns_codegen::internal::design;
+use baclns_codegen::internal::program::Construction;
 use baclns_codegen::internal::sim::{simulate, ClosedLoop, Integrator, SimOptions};
 use baclns_codegen::internal::system::System;
 

@@ -176,7 +176,7 @@ fn lowering_names_parse() {
     let err = "fast".parse::<Construction>().unwrap_err();
     assert_eq!(
         err.to_string(),
-        "unknown lowering `fast`, expected one of auto, symbolic, taylor"
+        "unknown construction `fast`, expected one of auto, symbolic, taylor"
     );
 }
 
@@ -193,7 +193,12 @@ fn the_header_says_which_lowering_and_why() {
     let reason = format!("taylor: {to} ops vs symbolic {so} ops");
     assert_eq!(progs.selection.reason(), reason);
     for target in Target::ALL {
-        let files = generate(&lower_law(&input, Construction::Auto).unwrap(), target, &Options::default()).unwrap();
+        let files = generate(
+            &lower_law(&input, Construction::Auto).unwrap(),
+            target,
+            &Options::default(),
+        )
+        .unwrap();
         let with_line = files
             .iter()
             .filter(|f| f.contents.contains(&format!("Lowering: {reason}")))
@@ -220,7 +225,10 @@ fn the_header_says_which_lowering_and_why() {
         .reason()
         .ends_with("(no Taylor-mode law for this input)"));
     match lower_law(&hand.input(), Construction::Taylor) {
-        Err(ProgramError::ConstructionUnavailable { construction: lowering, .. }) => {
+        Err(ProgramError::ConstructionUnavailable {
+            construction: lowering,
+            ..
+        }) => {
             assert_eq!(lowering, Construction::Taylor)
         }
         other => panic!("{other:?}"),
@@ -410,7 +418,12 @@ fn n16_chain_in_closed_loop_through_the_simulation_and_compiled_c() {
     if !codegen_support::have_tool("gcc", &["--version"], test) {
         return;
     }
-    let files = generate(&lower_law(&input, Construction::Auto).unwrap(), Target::C, &Options::default()).unwrap();
+    let files = generate(
+        &lower_law(&input, Construction::Auto).unwrap(),
+        Target::C,
+        &Options::default(),
+    )
+    .unwrap();
     let header = &files
         .iter()
         .find(|f| f.path.extension().is_some_and(|e| e == "h"))
@@ -469,7 +482,12 @@ fn a_taylor_program_runs_in_python_and_agrees() {
     let input = baclns_codegen::internal::spec(&sys, &law);
     let progs = lower_law(&input, Construction::Auto).unwrap();
     assert_eq!(progs.selection.chosen, Construction::Taylor);
-    let files = generate(&lower_law(&input, Construction::Auto).unwrap(), Target::Python, &Options::default()).unwrap();
+    let files = generate(
+        &lower_law(&input, Construction::Auto).unwrap(),
+        Target::Python,
+        &Options::default(),
+    )
+    .unwrap();
     for f in &files {
         for (i, line) in f.contents.lines().enumerate() {
             assert!(

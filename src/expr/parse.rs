@@ -86,7 +86,7 @@ pub struct Parsed {
 ///
 /// # Examples
 /// ```
-/// use baclns_codegen::expr::{parse::parse, print::to_string, Pool};
+/// use baclns_codegen::internal::expr::{parse::parse, print::to_string, Pool};
 /// let mut pool = Pool::new();
 /// let id = parse(&mut pool, "2*x + 3*x").unwrap();
 /// assert_eq!(to_string(&pool, id), "5*x");
@@ -103,7 +103,7 @@ pub fn parse(pool: &mut Pool, src: &str) -> Result<ExprId, ParseError> {
 ///
 /// # Examples
 /// ```
-/// use baclns_codegen::expr::{parse::parse_spanned, Pool};
+/// use baclns_codegen::internal::expr::{parse::parse_spanned, Pool};
 /// let mut pool = Pool::new();
 /// let p = parse_spanned(&mut pool, "k1*sin(θ)").unwrap_err();
 /// assert_eq!((p.column, p.message.as_str()), (8, "unexpected character 'θ'"));

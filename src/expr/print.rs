@@ -38,7 +38,7 @@ use super::{ExprId, Func, Node, Pool, Rational};
 ///
 /// # Examples
 /// ```
-/// use baclns_codegen::expr::{print::to_string, Pool};
+/// use baclns_codegen::internal::expr::{print::to_string, Pool};
 /// let mut pool = Pool::new();
 /// let id = pool.parse("(x + 1)^-1 - 2*y*x^(1/2) + 0.5").unwrap();
 /// assert_eq!(to_string(&pool, id), "1/(x + 1) - 2*sqrt(x)*y + 1/2");
@@ -62,7 +62,7 @@ pub fn to_string(pool: &Pool, id: ExprId) -> String {
 ///
 /// # Examples
 /// ```
-/// use baclns_codegen::expr::{print::to_latex, Pool};
+/// use baclns_codegen::internal::expr::{print::to_latex, Pool};
 /// let mut pool = Pool::new();
 /// let id = pool.parse("-k1*x1^2 + sin(theta)/sqrt(2*l)").unwrap();
 /// assert_eq!(to_latex(&pool, id), r"\frac{\sin\left(\theta\right)}{\sqrt{2 l}} - k_{1} x_{1}^{2}");
@@ -100,7 +100,7 @@ impl Pool {
     ///
     /// # Examples
     /// ```
-    /// use baclns_codegen::expr::Pool;
+    /// use baclns_codegen::internal::expr::Pool;
     /// let mut pool = Pool::new();
     /// let id = pool.parse("x*x - 2*x*x").unwrap();
     /// assert_eq!(format!("v = {}", pool.display(id)), "v = -x^2");

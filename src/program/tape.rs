@@ -24,7 +24,7 @@ enum Ins {
 /// # Examples
 /// ```
 /// use baclns_codegen::internal::program::{lower, Output};
-/// use baclns_codegen::expr::Pool;
+/// use baclns_codegen::internal::expr::Pool;
 ///
 /// let mut pool = Pool::new();
 /// let x = pool.var("x");

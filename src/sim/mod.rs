@@ -22,7 +22,7 @@
 //! # Examples
 //!
 //! ```
-//! use baclns_codegen::sim::{simulate, ClosedLoop, Integrator, Metrics, SimOptions};
+//! use baclns_codegen::internal::sim::{simulate, ClosedLoop, Integrator, Metrics, SimOptions};
 //!
 //! /// ẋ1 = x2, ẋ2 = u with u = -7 x1 - 5 x2 (backstepping with k = [2, 3]).
 //! struct DoubleIntegrator;
@@ -59,7 +59,7 @@
 //! let metrics = Metrics::compute(&run);
 //! assert!(metrics.lyapunov.non_increasing);
 //! assert!(metrics.z1.final_value.abs() < 1e-3);
-//! # Ok::<(), baclns_codegen::sim::SimError>(())
+//! # Ok::<(), baclns_codegen::internal::sim::SimError>(())
 //! ```
 
 use nalgebra::DMatrixView;

@@ -7,7 +7,7 @@
 //!
 //! ```
 //! use std::path::Path;
-//! use baclns_codegen::system::{Reference, System};
+//! use baclns_codegen::internal::system::{Reference, System};
 //!
 //! let src = r#"
 //! name = "integrator"
@@ -104,12 +104,12 @@ pub enum Integrator {
     /// Classical fixed-step fourth-order Runge–Kutta with step `dt`.
     #[default]
     Rk4,
-    /// Explicit Euler with step `dt`: `x_{k+1} = x_k + dt · f(t_k, x_k, u(t_k, x_k))`,
-    /// `t_k = k · dt`. This is the update rule of the BaCLNS package, kept for comparison.
-    Euler,
     /// Adaptive Dormand–Prince 5(4) with error control by `rtol`/`atol`; the trajectory is
     /// sampled every `dt` through the method's fourth-order dense output.
     Dopri5,
+    /// Explicit Euler with step `dt`: `x_{k+1} = x_k + dt · f(t_k, x_k, u(t_k, x_k))`,
+    /// `t_k = k · dt`. This is the update rule of the BaCLNS package, kept for comparison.
+    Euler,
 }
 
 impl Integrator {

@@ -73,8 +73,11 @@ pub fn load_and_derive(data: &[u8]) {
     let _ = report::law_latex(&sys, &law);
     let _ = report::law_json(&sys, &law);
     let _ = report::check_summary(&sys, &law);
-    let lowered = lower_law(&baclns_codegen::internal::spec(&sys, &law), Construction::Auto)
-        .unwrap_or_else(|e| panic!("a certified law failed to lower: {e}\n{src}"));
+    let lowered = lower_law(
+        &baclns_codegen::internal::spec(&sys, &law),
+        Construction::Auto,
+    )
+    .unwrap_or_else(|e| panic!("a certified law failed to lower: {e}\n{src}"));
     if let Err(e) = codegen::generate(&lowered, Target::C, &Options::default()) {
         // The embedded templates and a validated law leave nothing to reject.
         panic!("C generation failed for a certified law: {e}\n{src}");
