@@ -11,7 +11,7 @@
 //! error probability is negligible; the summary says which one decided.
 
 use super::{not_smooth, Law};
-use crate::expr::identity::Decision;
+use crate::expr::identity::{Decision, SplitMix64};
 use crate::expr::{ExprId, SymId};
 use crate::system::{Method, Reference, System};
 use crate::Result;
@@ -116,27 +116,9 @@ impl Certificate {
     }
 }
 
-/// A small deterministic generator (SplitMix64) so certificates are reproducible.
-pub(crate) struct SplitMix(pub u64);
-
-impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[lo, hi)`.
-    pub(crate) fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
-
 /// Random values for every symbol of the system: states in ±1.5, `t` in [0, 10], reference
 /// components in ±1, parameters and gains within ±20 % of nominal.
-pub(crate) fn random_env(sys: &System, rng: &mut SplitMix) -> Vec<f64> {
+pub(crate) fn random_env(sys: &System, rng: &mut SplitMix64) -> Vec<f64> {
     let mut env = vec![f64::NAN; sys.pool.symbol_count()];
     for s in &sys.states {
         env[s.sym.index()] = rng.uniform(-1.5, 1.5);
@@ -176,7 +158,7 @@ fn check_identity(
     let mut roots = vec![lhs, rhs];
     roots.extend_from_slice(scale);
     let tape = sys.pool.tape(&roots);
-    let mut rng = SplitMix(0x0bac_1a5c_0de5_eed5);
+    let mut rng = SplitMix64(0x0bac_1a5c_0de5_eed5);
     let (mut points, mut skipped, mut max_residual) = (0usize, 0usize, 0.0f64);
     for _ in 0..NUMERIC_POINTS * 20 {
         if points == NUMERIC_POINTS {

@@ -91,12 +91,31 @@ fn reduce(n: &BigInt) -> u64 {
     r.to_u64().expect("a residue mod p fits in u64")
 }
 
-/// SplitMix64 finaliser, used both as the point generator and as the atoms' random oracle.
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+/// SplitMix64, the crate's one deterministic generator: the modular test here and the
+/// certificates' random points ([`design::certificate`](crate::design::certificate)) both
+/// draw from it, so every check gives the same answer on every run and machine.
+pub(crate) struct SplitMix64(pub(crate) u64);
+
+impl SplitMix64 {
+    /// Advances the state and returns the next output.
+    pub(crate) fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub(crate) fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// The first output of SplitMix64 seeded with `z`: a well-mixed hash of `z`, used both as
+/// the point generator and as the atoms' random oracle.
+fn mix(z: u64) -> u64 {
+    SplitMix64(z).next_u64()
 }
 
 fn oracle(seed: u64, tag: u64, args: &[u64]) -> u64 {
@@ -227,4 +246,19 @@ fn reduce_mod(n: &BigInt, m: u64) -> u64 {
     (n % BigInt::from(m))
         .to_u64()
         .expect("a residue fits in u64")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SplitMix64;
+
+    #[test]
+    fn splitmix64_is_the_reference_generator() {
+        // The reference outputs of SplitMix64 from seed 0: certificates and zero tests
+        // depend on the exact stream.
+        let mut rng = SplitMix64(0);
+        assert_eq!(rng.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(rng.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+        assert_eq!(rng.next_u64(), 0x06C4_5D18_8009_454F);
+    }
 }
