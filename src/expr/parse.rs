@@ -324,8 +324,17 @@ impl<'a> Lexer<'a> {
     }
 }
 
-/// The exact value of a number token such as `2`, `0.5`, `.5`, `1e-3` or `6.02E23`.
-fn decimal_value(text: &str) -> Result<Rational, String> {
+/// The exact value of a decimal numeral such as `2`, `0.5`, `.5`, `1e-3`, `6.02E23` or
+/// `-2.5`. The one reading of decimals in the crate: the lexer's number tokens (unsigned, as
+/// unary minus is an operator) and the shortest round-trip spelling of a TOML float (the
+/// validation of parameter and gain values) both mean exactly the digits written.
+///
+/// # Errors
+/// The message for an exponent beyond ±[`MAX_EXPONENT`] (or a fraction too long to scale).
+pub(crate) fn decimal_value(text: &str) -> Result<Rational, String> {
+    if let Some(magnitude) = text.strip_prefix('-') {
+        return decimal_value(magnitude).map(|r| -r);
+    }
     let (mantissa, exponent) = match text.find(['e', 'E']) {
         Some(i) => (&text[..i], Some(&text[i + 1..])),
         None => (text, None),
@@ -780,6 +789,8 @@ mod tests {
         assert_eq!(decimal_value("1.25E+2").unwrap(), r(125, 1));
         assert_eq!(decimal_value("0.000").unwrap(), r(0, 1));
         assert_eq!(decimal_value("007").unwrap(), r(7, 1));
+        assert_eq!(decimal_value("-2.5").unwrap(), r(-5, 2));
+        assert_eq!(decimal_value("-0").unwrap(), r(0, 1));
         let avogadro = decimal_value("6.02E23").unwrap();
         assert_eq!(
             avogadro,

@@ -11,7 +11,7 @@ use serde_path_to_error::Segment;
 use super::file::{Number, RawSystem};
 use super::{Parameter, Reference, Simulation, Symbol, System, MAX_STATES};
 use crate::error::{Error, Location, Result};
-use crate::expr::parse::{parse_spanned, Parsed};
+use crate::expr::parse::{decimal_value, parse_spanned, Parsed};
 use crate::expr::{ExprId, Func, Node, Pool, Rational};
 
 /// The expansion bound of the zero-denominator test (beyond it the test is skipped).
@@ -275,27 +275,15 @@ fn toml_number(x: f64) -> String {
     }
 }
 
-/// The exact rational of a finite decimal string `[-]digits[.digits]`.
-fn decimal_to_rational(s: &str) -> Option<Rational> {
-    let (negative, digits) = match s.strip_prefix('-') {
-        Some(rest) => (true, rest),
-        None => (false, s),
-    };
-    let (int_part, frac_part) = digits.split_once('.').unwrap_or((digits, ""));
-    let mantissa: BigInt = format!("{int_part}{frac_part}").parse().ok()?;
-    let denom = num_traits::pow::Pow::pow(BigInt::from(10), frac_part.len());
-    let r = Rational::new(mantissa, denom);
-    Some(if negative { -r } else { r })
-}
-
 /// The exact value of a finite TOML number: integers exactly, floats by their shortest
 /// decimal representation (so `0.1` is `1/10`).
 fn exact(n: Number) -> Rational {
     match n {
         Number::Int(i) => Rational::from_integer(BigInt::from(i)),
         // Rust prints finite floats in positional notation with the fewest digits that
-        // round-trip, so the decimal string is the number the user wrote.
-        Number::Float(x) => decimal_to_rational(&format!("{x}")).unwrap_or_else(Rational::zero),
+        // round-trip, so the decimal string is the number the user wrote; having no
+        // exponent, it is never out of range.
+        Number::Float(x) => decimal_value(&format!("{x}")).unwrap_or_else(|_| Rational::zero()),
     }
 }
 
