@@ -15,12 +15,12 @@ use crate::expr::ExprId;
 use crate::system::{Method, Reference, System};
 use crate::{Error, Location, Result};
 
-/// Runs the paper's recursion on a detected chain.
+/// Rejects a tracking reference, for both constructions of the paper's recursion (the
+/// symbolic one here and [`taylor`](super::taylor)'s), so they fail alike.
 ///
 /// # Errors
-/// When the system asks for tracking (the paper's recursion regulates to the origin only), or
-/// when `φ̇_{n−1}` would differentiate a non-smooth function.
-pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
+/// When the system asks for tracking: the paper's recursion regulates to the origin only.
+pub(super) fn regulation_only(sys: &System) -> Result<()> {
     let tracking = match &sys.reference {
         Reference::Expr(r) => !sys.pool.is_zero(*r),
         Reference::External { .. } => true,
@@ -32,6 +32,16 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
             "use method = \"backstepping\" for tracking, or remove the reference",
         ));
     }
+    Ok(())
+}
+
+/// Runs the paper's recursion on a detected chain.
+///
+/// # Errors
+/// When the system asks for tracking (the paper's recursion regulates to the origin only), or
+/// when `φ̇_{n−1}` would differentiate a non-smooth function.
+pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
+    regulation_only(sys)?;
     let n = sys.n();
     let flow = open_loop_flow(sys);
     let time = Some(sys.time);

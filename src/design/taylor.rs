@@ -988,12 +988,6 @@ fn reference_series(sys: &mut System, flow: &mut TaylorFlow, order: usize) -> Re
         })
 }
 
-/// The gains `k_1..k_n` as expressions.
-fn gain_exprs(sys: &mut System) -> Vec<ExprId> {
-    let syms: Vec<SymId> = sys.gains.iter().map(|g| g.sym).collect();
-    syms.into_iter().map(|s| sys.pool.sym(s)).collect()
-}
-
 /// The textbook backstepping law in Taylor mode, with its errors and virtual controls.
 ///
 /// With `m_i = n − i` the truncation order of step `i` (1-based):
@@ -1013,7 +1007,7 @@ fn gain_exprs(sys: &mut System) -> Vec<ExprId> {
 pub fn backstepping_errors_and_virtuals(sys: &mut System, chain: &Chain) -> Result<TaylorLaw> {
     let n = chain.x.len();
     let mut flow = TaylorFlow::for_chain(sys, chain);
-    let gains = gain_exprs(sys);
+    let gains = super::gain_exprs(sys);
     let yr = reference_series(sys, &mut flow, n)?;
     let mut errors: Vec<ExprId> = Vec::with_capacity(n);
     let mut alphas: Vec<ExprId> = Vec::with_capacity(n);
@@ -1105,20 +1099,10 @@ pub fn backstepping_control(sys: &mut System, chain: &Chain) -> Result<ExprId> {
 /// As [`baclns::derive`](super::baclns::derive): tracking is rejected, and a non-smooth
 /// function under `φ̇_{n−1}` is an error.
 pub fn baclns_errors_and_virtuals(sys: &mut System, chain: &Chain) -> Result<TaylorLaw> {
-    let tracking = match &sys.reference {
-        Reference::Expr(r) => !sys.pool.is_zero(*r),
-        Reference::External { .. } => true,
-    };
-    if tracking {
-        return Err(Error::invalid_hint(
-            Location::key(&sys.file, "controller.reference"),
-            "method \"baclns\" reproduces the BaCLNS paper, whose recursion only regulates to the origin",
-            "use method = \"backstepping\" for tracking, or remove the reference",
-        ));
-    }
+    super::baclns::regulation_only(sys)?;
     let n = chain.x.len();
     let mut flow = TaylorFlow::for_chain(sys, chain);
-    let gains = gain_exprs(sys);
+    let gains = super::gain_exprs(sys);
     let what = format!("φ{} is differentiated, so the design", n.saturating_sub(1));
     // errors[0] = z_0 = x_1, errors[i] = z_i; phis[i-1] = φ_i. Orders: 1, except z_{n−1}.
     let order = |i: usize| usize::from(i + 1 < n);
