@@ -5,7 +5,7 @@ use serde_json::{json, Map, Value};
 use crate::design::{Law, NORMAL_FORM_MAX_TERMS};
 use crate::expr::identity::Decision;
 use crate::expr::print::{to_latex, to_string};
-use crate::expr::ExprId;
+use crate::expr::{ExprId, Pool};
 use crate::system::{Method, Reference, System};
 
 /// Output formats of the `law` command.
@@ -31,11 +31,49 @@ pub fn control_text(sys: &System, law: &Law) -> Option<String> {
 }
 
 fn expr_text(sys: &System, id: ExprId) -> Option<String> {
-    (sys.pool.tree_size(id, PRINT_MAX_TREE + 1) <= PRINT_MAX_TREE).then(|| to_string(&sys.pool, id))
+    printed(sys, id, to_string)
 }
 
 fn expr_latex(sys: &System, id: ExprId) -> Option<String> {
-    (sys.pool.tree_size(id, PRINT_MAX_TREE + 1) <= PRINT_MAX_TREE).then(|| to_latex(&sys.pool, id))
+    printed(sys, id, to_latex)
+}
+
+/// `id` written by `print`, unless writing the DAG out as a tree passes [`PRINT_MAX_TREE`]
+/// nodes (shared subexpressions are repeated at every use, which can be exponential).
+fn printed(sys: &System, id: ExprId, print: fn(&Pool, ExprId) -> String) -> Option<String> {
+    (sys.pool.tree_size(id, PRINT_MAX_TREE + 1) <= PRINT_MAX_TREE).then(|| print(&sys.pool, id))
+}
+
+/// The chain's states in chain order, the order every rendering names them in.
+fn chain_names<'a>(sys: &'a System, law: &Law) -> Vec<&'a str> {
+    law.chain
+        .order
+        .iter()
+        .map(|&j| sys.states[j].name.as_str())
+        .collect()
+}
+
+/// The name of the virtual controls: the paper's `φ` for BaCLNS, the textbook `α` else.
+fn virtual_name(method: Method, latex: bool) -> &'static str {
+    match (method, latex) {
+        (Method::Baclns, false) => "phi",
+        (Method::Baclns, true) => "\\varphi",
+        (Method::Backstepping, false) => "alpha",
+        (Method::Backstepping, true) => "\\alpha",
+    }
+}
+
+/// The closing remarks of `law` and `check`: how the law was built, when not symbolically,
+/// and its linearization at the origin, when there is one.
+fn notes(law: &Law) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Some(why) = &law.symbolic_skipped {
+        out.push(format!("construction: Taylor mode ({why})"));
+    }
+    if let Some(lin) = &law.linearization {
+        out.push(linearization_line(lin));
+    }
+    out
 }
 
 /// Why a law is not printed in full.
@@ -50,12 +88,7 @@ fn omitted(sys: &System, law: &Law) -> String {
 /// The error coordinates as `x_i - (α_{i-1})` (or `x_1 - (y_r)`), keeping the recursion visible.
 fn error_texts(sys: &System, law: &Law) -> Vec<Option<String>> {
     let n = sys.n();
-    let names: Vec<&str> = law
-        .chain
-        .order
-        .iter()
-        .map(|&j| sys.states[j].name.as_str())
-        .collect();
+    let names = chain_names(sys, law);
     (0..n)
         .map(|i| match (law.method, i) {
             (Method::Backstepping, 0) => {
@@ -90,12 +123,7 @@ pub fn law_json(sys: &System, law: &Law) -> Value {
     for g in &sys.gains {
         gains.insert(g.name.clone(), num(g.value));
     }
-    let chain: Vec<&str> = law
-        .chain
-        .order
-        .iter()
-        .map(|&j| sys.states[j].name.as_str())
-        .collect();
+    let chain = chain_names(sys, law);
     let opt = |s: Option<String>| s.map_or(Value::Null, Value::String);
     let mut obj = Map::new();
     obj.insert("name".into(), json!(sys.name));
@@ -188,12 +216,7 @@ pub fn law_json(sys: &System, law: &Law) -> Value {
 /// `law --format text`.
 pub fn law_text(sys: &System, law: &Law) -> String {
     let mut out = String::new();
-    let chain: Vec<&str> = law
-        .chain
-        .order
-        .iter()
-        .map(|&j| sys.states[j].name.as_str())
-        .collect();
+    let chain = chain_names(sys, law);
     out.push_str(&format!(
         "# {}: {} law, chain {}\n",
         sys.name,
@@ -208,11 +231,7 @@ pub fn law_text(sys: &System, law: &Law) -> String {
             or_omitted(e)
         ));
     }
-    let vname = if law.method == Method::Baclns {
-        "phi"
-    } else {
-        "alpha"
-    };
+    let vname = virtual_name(law.method, false);
     for (i, &a) in law.virtual_controls.iter().enumerate() {
         out.push_str(&format!(
             "{vname}{} = {}\n",
@@ -233,11 +252,8 @@ pub fn law_text(sys: &System, law: &Law) -> String {
         or_omitted(expr_text(sys, law.lyapunov_derivative))
     ));
     out.push_str(&format!("# certificate: {}\n", law.certificate.summary()));
-    if let Some(why) = &law.symbolic_skipped {
-        out.push_str(&format!("# construction: Taylor mode ({why})\n"));
-    }
-    if let Some(lin) = &law.linearization {
-        out.push_str(&format!("# {}\n", linearization_line(lin)));
+    for note in notes(law) {
+        out.push_str(&format!("# {note}\n"));
     }
     out
 }
@@ -263,22 +279,19 @@ fn linearization_line(lin: &crate::design::linearization::Linearization) -> Stri
 pub fn law_latex(sys: &System, law: &Law) -> String {
     let mut rows: Vec<String> = Vec::new();
     let n = sys.n();
-    let too_large = "\\text{(too large to print)}".to_string();
+    let or_too_large =
+        |s: Option<String>| s.unwrap_or_else(|| "\\text{(too large to print)}".into());
     for i in 0..n {
         let lhs = format!("z_{{{}}}", i + 1);
-        let rhs = expr_latex(sys, law.errors[i]).unwrap_or_else(|| too_large.clone());
+        let rhs = or_too_large(expr_latex(sys, law.errors[i]));
         rows.push(format!("{lhs} &= {rhs}"));
     }
-    let vname = if law.method == Method::Baclns {
-        "\\varphi"
-    } else {
-        "\\alpha"
-    };
+    let vname = virtual_name(law.method, true);
     for (i, &a) in law.virtual_controls.iter().enumerate() {
         rows.push(format!(
             "{vname}_{{{}}} &= {}",
             i + 1,
-            expr_latex(sys, a).unwrap_or_else(|| too_large.clone())
+            or_too_large(expr_latex(sys, a))
         ));
     }
     let u = sys
@@ -289,16 +302,15 @@ pub fn law_latex(sys: &System, law: &Law) -> String {
     let ulatex = uid.map_or_else(|| sys.input.name.clone(), |id| to_latex(&sys.pool, id));
     rows.push(format!(
         "{ulatex} &= {}",
-        expr_latex(sys, law.control_normal.unwrap_or(law.control))
-            .unwrap_or_else(|| too_large.clone())
+        or_too_large(expr_latex(sys, law.control_normal.unwrap_or(law.control)))
     ));
     rows.push(format!(
         "V &= {}",
-        expr_latex(sys, law.lyapunov).unwrap_or_else(|| too_large.clone())
+        or_too_large(expr_latex(sys, law.lyapunov))
     ));
     rows.push(format!(
         "\\dot{{V}} &= {}",
-        expr_latex(sys, law.lyapunov_derivative).unwrap_or(too_large)
+        or_too_large(expr_latex(sys, law.lyapunov_derivative))
     ));
     format!(
         "\\begin{{align*}}\n{}\n\\end{{align*}}\n",
@@ -308,12 +320,7 @@ pub fn law_latex(sys: &System, law: &Law) -> String {
 
 /// The one-line result of `check`.
 pub fn check_summary(sys: &System, law: &Law) -> String {
-    let chain: Vec<&str> = law
-        .chain
-        .order
-        .iter()
-        .map(|&j| sys.states[j].name.as_str())
-        .collect();
+    let chain = chain_names(sys, law);
     let verdict = match (law.method, law.certificate.holds()) {
         (Method::Backstepping, true) => "certified".to_string(),
         (Method::Backstepping, false) => "NOT certified".to_string(),
@@ -328,11 +335,8 @@ pub fn check_summary(sys: &System, law: &Law) -> String {
         sys.n(),
         law.certificate.summary()
     );
-    if let Some(why) = &law.symbolic_skipped {
-        out.push_str(&format!("  construction: Taylor mode ({why})\n"));
-    }
-    if let Some(lin) = &law.linearization {
-        out.push_str(&format!("  {}\n", linearization_line(lin)));
+    for note in notes(law) {
+        out.push_str(&format!("  {note}\n"));
     }
     out
 }
