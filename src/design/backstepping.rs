@@ -33,7 +33,7 @@ impl std::fmt::Display for TooLarge {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "the symbolic recursion was stopped at α{} with {} DAG nodes (limit {}); each step roughly doubles it",
+            "the symbolic recursion was stopped at α{} with {} DAG nodes (limit {}); every further step would enlarge it",
             self.step, self.nodes, self.limit
         )
     }

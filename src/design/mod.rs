@@ -68,9 +68,14 @@ pub struct Law {
 }
 
 /// The largest virtual control (in DAG nodes) the symbolic backstepping recursion builds;
-/// beyond it the law is the Taylor-mode construction's. The symbolic DAG roughly doubles
-/// per state (×2.3 for the benchmark chains: 24k nodes at n = 12, 55k at n = 13), so this
-/// builds it up to n = 12 there; beyond, it would never be the cheaper lowering anyway.
+/// beyond it the law is the Taylor-mode construction's. On the benchmark chains the symbolic
+/// DAG grows by a factor per state that slowly shrinks: about ×1.4 for the sin chain at
+/// n = 6..12 (`u` has 1 709 nodes at n = 12) and ×1.3 near n = 20, less for the square chain
+/// (×1.3 at n = 6..12, 873 nodes at n = 12). So this builds the sin chain up to n = 20 (at
+/// n = 21, `α20` has 17 302 nodes) and the square chain far beyond n = 24 (under 5 000 nodes
+/// there). Where it stops the sin chain, the Taylor-mode `u` is already a quarter of the
+/// symbolic one (4 639 against 17 301 nodes at n = 20), so the symbolic law would not be
+/// the cheaper lowering.
 pub const SYMBOLIC_MAX_NODES: usize = 16_000;
 
 /// The flow used for time derivatives along the dynamics: every chain state with its

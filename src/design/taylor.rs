@@ -2,10 +2,11 @@
 //!
 //! The symbolic recursions ([`backstepping`](super::backstepping), [`baclns`](super::baclns))
 //! build `α̇_{i−1}` by differentiating the DAG of `α_{i−1}` along the dynamics, so the DAG of
-//! `u` roughly doubles with every state. This module computes **the same law** (the same
-//! function of `x`, `t`, the parameters, the gains and the reference) differently: every
-//! quantity of the recursion is carried as a truncated Taylor series in `t` along the
-//! open-loop flow,
+//! `u` is multiplied with every state (about ×1.4 per state for the benchmark's sin chain at
+//! n = 6..12, see [`SYMBOLIC_MAX_NODES`](super::SYMBOLIC_MAX_NODES)). This module computes
+//! **the same law** (the same function of `x`, `t`, the parameters, the gains and the
+//! reference) differently: every quantity of the recursion is carried as a truncated Taylor
+//! series in `t` along the open-loop flow,
 //!
 //! ```text
 //! q(t₀ + τ) = q[0] + q[1] τ + q[2] τ² + … + q[K] τ^K,    q[k] = q^(k)(t₀) / k!,
@@ -25,7 +26,8 @@
 //! `α_i` is needed to order `n − i` (the last one, `u = α_n`, at order 0), so `x_j` is needed
 //! to order `n − j`: `ẋ_n` — the only derivative involving the input — is never formed
 //! (asking for it is an internal error, not a silent use of `u`). The DAG of `u` then grows
-//! like `n³` instead of `2ⁿ`.
+//! like `n³` at most, by a factor per state that falls towards 1 (on the sin chain 1 279
+//! nodes at n = 12 and 4 639 at n = 20, against the symbolic recursion's 1 709 and 17 301).
 //!
 //! Coefficients that are exactly zero (the canonical constant `0`, a single node) are skipped
 //! in every product, so constant `g_i`, time-constant factors and low-degree polynomial `f_i`
