@@ -469,11 +469,6 @@ impl TaylorFlow {
         Ok(Series(self.coeffs[&e][..=order].to_vec()))
     }
 
-    /// How many nodes have series (for statistics).
-    pub fn nodes_reached(&self) -> usize {
-        self.coeffs.len()
-    }
-
     /// The nodes below `root`, ascending, with their `varying` flags computed.
     fn topo(&mut self, pool: &Pool, root: ExprId) -> Rc<[ExprId]> {
         if let Some(t) = self.topo.get(&root) {

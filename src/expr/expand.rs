@@ -527,7 +527,6 @@ impl Pool {
                 }
             }
         };
-        let _ = Rational::one();
         memo.insert(e, f.clone());
         Ok(f)
     }

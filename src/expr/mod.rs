@@ -876,14 +876,6 @@ impl Pool {
             .any(|n| self[n] == Node::Sym(s))
     }
 
-    /// The function calls (with their arguments) occurring in `id` in ascending id order.
-    pub fn calls_in(&self, id: ExprId) -> Vec<ExprId> {
-        self.reachable(&[id])
-            .into_iter()
-            .filter(|n| matches!(self[*n], Node::Call(..)))
-            .collect()
-    }
-
     /// Replaces symbols by expressions everywhere in `id` (simultaneously).
     pub fn substitute(&mut self, id: ExprId, map: &[(SymId, ExprId)]) -> ExprId {
         self.substitute_many(&[id], map)[0]
