@@ -78,10 +78,16 @@ impl Interval {
         if k % 2 == 1 {
             return self.monotone(|v| v.powi(k));
         }
-        let (a, b) = (self.lo.abs().powi(k), self.hi.abs().powi(k));
+        self.even(|v| v.abs().powi(k))
+    }
+
+    /// The bound of an even `f` that grows with `|v|` (`v^(2k)`, `|v|`, `cosh v`): its
+    /// extremes are at the endpoints, except the minimum `f(0)` when 0 is inside.
+    fn even(self, f: impl Fn(f64) -> f64) -> Interval {
+        let (a, b) = (f(self.lo), f(self.hi));
         if self.contains_zero() {
             Interval {
-                lo: 0.0,
+                lo: f(0.0),
                 hi: a.max(b),
             }
         } else {
@@ -165,34 +171,8 @@ impl Interval {
                         }
                         .sane(),
                         Func::Log if a.lo > 0.0 => a.monotone(f64::ln),
-                        Func::Cosh => {
-                            let (x, y) = (a.lo.cosh(), a.hi.cosh());
-                            if a.contains_zero() {
-                                Interval {
-                                    lo: 1.0,
-                                    hi: x.max(y),
-                                }
-                            } else {
-                                Interval {
-                                    lo: x.min(y),
-                                    hi: x.max(y),
-                                }
-                            }
-                        }
-                        Func::Abs => {
-                            let (x, y) = (a.lo.abs(), a.hi.abs());
-                            if a.contains_zero() {
-                                Interval {
-                                    lo: 0.0,
-                                    hi: x.max(y),
-                                }
-                            } else {
-                                Interval {
-                                    lo: x.min(y),
-                                    hi: x.max(y),
-                                }
-                            }
-                        }
+                        Func::Cosh => a.even(f64::cosh),
+                        Func::Abs => a.even(f64::abs),
                         Func::Sign => a.monotone(|v| apply(Func::Sign, v, 0.0)),
                         Func::Min | Func::Max => {
                             let b = get(&vals, args[1]);
