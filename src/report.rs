@@ -2,6 +2,7 @@
 
 use serde_json::{json, Map, Value};
 
+use crate::design::structure::state_names;
 use crate::design::{Law, NORMAL_FORM_MAX_TERMS};
 use crate::expr::identity::Decision;
 use crate::expr::print::{to_latex, to_string};
@@ -44,15 +45,6 @@ fn printed(sys: &System, id: ExprId, print: fn(&Pool, ExprId) -> String) -> Opti
     (sys.pool.tree_size(id, PRINT_MAX_TREE + 1) <= PRINT_MAX_TREE).then(|| print(&sys.pool, id))
 }
 
-/// The chain's states in chain order, the order every rendering names them in.
-fn chain_names<'a>(sys: &'a System, law: &Law) -> Vec<&'a str> {
-    law.chain
-        .order
-        .iter()
-        .map(|&j| sys.states[j].name.as_str())
-        .collect()
-}
-
 /// The name of the virtual controls: the paper's `φ` for BaCLNS, the textbook `α` else.
 fn virtual_name(method: Method, latex: bool) -> &'static str {
     match (method, latex) {
@@ -88,7 +80,7 @@ fn omitted(sys: &System, law: &Law) -> String {
 /// The error coordinates as `x_i - (α_{i-1})` (or `x_1 - (y_r)`), keeping the recursion visible.
 fn error_texts(sys: &System, law: &Law) -> Vec<Option<String>> {
     let n = sys.n();
-    let names = chain_names(sys, law);
+    let names = state_names(sys, &law.chain.order);
     (0..n)
         .map(|i| match (law.method, i) {
             (Method::Backstepping, 0) => {
@@ -123,7 +115,7 @@ pub fn law_json(sys: &System, law: &Law) -> Value {
     for g in &sys.gains {
         gains.insert(g.name.clone(), num(g.value));
     }
-    let chain = chain_names(sys, law);
+    let chain = state_names(sys, &law.chain.order);
     let opt = |s: Option<String>| s.map_or(Value::Null, Value::String);
     let mut obj = Map::new();
     obj.insert("name".into(), json!(sys.name));
@@ -216,7 +208,7 @@ pub fn law_json(sys: &System, law: &Law) -> Value {
 /// `law --format text`.
 pub fn law_text(sys: &System, law: &Law) -> String {
     let mut out = String::new();
-    let chain = chain_names(sys, law);
+    let chain = state_names(sys, &law.chain.order);
     out.push_str(&format!(
         "# {}: {} law, chain {}\n",
         sys.name,
@@ -320,7 +312,7 @@ pub fn law_latex(sys: &System, law: &Law) -> String {
 
 /// The one-line result of `check`.
 pub fn check_summary(sys: &System, law: &Law) -> String {
-    let chain = chain_names(sys, law);
+    let chain = state_names(sys, &law.chain.order);
     let verdict = match (law.method, law.certificate.holds()) {
         (Method::Backstepping, true) => "certified".to_string(),
         (Method::Backstepping, false) => "NOT certified".to_string(),

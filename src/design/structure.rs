@@ -25,6 +25,12 @@ pub struct Chain {
     pub warnings: Vec<String>,
 }
 
+/// The names of the states `order` indexes, in that order: the one spelling of a chain in
+/// the messages here and in the reports ([`report`](crate::report)).
+pub(crate) fn state_names<'a>(sys: &'a System, order: &[usize]) -> Vec<&'a str> {
+    order.iter().map(|&j| sys.states[j].name.as_str()).collect()
+}
+
 /// Names a list of chain states the way the spec's messages do (`x1..x3`, `x1 and x2`, `x1`).
 fn name_range(names: &[&str]) -> String {
     match names {
@@ -127,11 +133,7 @@ impl Chain {
                 msg,
                 format!(
                     "backstepping needs a strict-feedback chain; the chain tried was {}",
-                    order
-                        .iter()
-                        .map(|&j| sys.states[j].name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(" -> ")
+                    state_names(sys, &order).join(" -> ")
                 ),
             ));
         }
@@ -189,11 +191,7 @@ impl Chain {
                     ),
                     format!(
                         "backstepping needs each equation to contain the next state of the chain, and the last one the input, with a coefficient that is not identically zero; the chain tried was {}",
-                        order
-                            .iter()
-                            .map(|&j| sys.states[j].name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(" -> ")
+                        state_names(sys, &order).join(" -> ")
                     ),
                 ));
             }
