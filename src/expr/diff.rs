@@ -25,19 +25,7 @@ impl Pool {
         if let Some(&d) = self.diff_memo.get(&(e, x)) {
             return Ok(d);
         }
-        // Collect the nodes below `e` whose derivative is not memoised yet, stopping at
-        // memoised ones, then process them children-first (ascending ids).
-        let mut todo = Vec::new();
-        let mut seen: HashMap<ExprId, ()> = HashMap::new();
-        let mut stack = vec![e];
-        while let Some(id) = stack.pop() {
-            if self.diff_memo.contains_key(&(id, x)) || seen.insert(id, ()).is_some() {
-                continue;
-            }
-            todo.push(id);
-            stack.extend_from_slice(&self.children(id));
-        }
-        todo.sort_unstable();
+        let todo = self.pending(e, |id| self.diff_memo.contains_key(&(id, x)));
         for id in todo {
             let d = self.diff_node(id, x)?;
             self.diff_memo.insert((id, x), d);
@@ -216,17 +204,8 @@ impl Pool {
         if let Some(&d) = self.flow_memos[memo_index].1.get(&e) {
             return Ok(d);
         }
-        let mut todo = Vec::new();
-        let mut seen: HashMap<ExprId, ()> = HashMap::new();
-        let mut stack = vec![e];
-        while let Some(id) = stack.pop() {
-            if self.flow_memos[memo_index].1.contains_key(&id) || seen.insert(id, ()).is_some() {
-                continue;
-            }
-            todo.push(id);
-            stack.extend_from_slice(&self.children(id));
-        }
-        todo.sort_unstable();
+        let memo = &self.flow_memos[memo_index].1;
+        let todo = self.pending(e, |id| memo.contains_key(&id));
         for id in todo {
             let ds: Vec<ExprId> = {
                 let memo = &self.flow_memos[memo_index].1;

@@ -72,17 +72,7 @@ impl Pool {
         if let Some(&e) = self.expand_memo.get(&id) {
             return Ok(e);
         }
-        let mut todo = Vec::new();
-        let mut stack = vec![id];
-        let mut seen: HashMap<ExprId, ()> = HashMap::new();
-        while let Some(n) = stack.pop() {
-            if self.expand_memo.contains_key(&n) || seen.insert(n, ()).is_some() {
-                continue;
-            }
-            todo.push(n);
-            stack.extend_from_slice(&self.children(n));
-        }
-        todo.sort_unstable();
+        let todo = self.pending(id, |n| self.expand_memo.contains_key(&n));
         for n in todo {
             let e = self.expand_node(n, max_terms)?;
             self.expand_memo.insert(n, e);

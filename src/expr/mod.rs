@@ -849,6 +849,26 @@ impl Pool {
         out
     }
 
+    /// The nodes reachable from `root` without passing through one where `done` holds (those
+    /// are left out), in ascending id order: what a memoised pass (differentiation,
+    /// expansion) still has to compute, children before parents. A hash set rather than
+    /// [`reachable`](Pool::reachable)'s table keeps a call on a small, mostly memoised
+    /// expression from costing the whole pool's size.
+    pub(crate) fn pending(&self, root: ExprId, done: impl Fn(ExprId) -> bool) -> Vec<ExprId> {
+        let mut todo = Vec::new();
+        let mut seen: std::collections::HashSet<ExprId> = std::collections::HashSet::new();
+        let mut stack = vec![root];
+        while let Some(id) = stack.pop() {
+            if done(id) || !seen.insert(id) {
+                continue;
+            }
+            todo.push(id);
+            stack.extend_from_slice(&self.children(id));
+        }
+        todo.sort_unstable();
+        todo
+    }
+
     /// The number of distinct nodes reachable from `roots` (the DAG size).
     pub fn dag_size(&self, roots: &[ExprId]) -> usize {
         self.reachable(roots).len()
