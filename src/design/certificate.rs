@@ -12,7 +12,7 @@
 
 use super::{not_smooth, Law};
 use crate::expr::identity::{Decision, SplitMix64};
-use crate::expr::{ExprId, SymId};
+use crate::expr::ExprId;
 use crate::system::{Method, Reference, System};
 use crate::Result;
 
@@ -221,13 +221,7 @@ pub fn check_with(sys: &mut System, law: &mut Law, exact_max_nodes: usize) -> Re
     let closed: Vec<ExprId> = sys
         .pool
         .substitute_many(&sys.dynamics.clone(), &[(u, law.control)]);
-    let mut flow: Vec<(SymId, ExprId)> = sys.states.iter().map(|s| s.sym).zip(closed).collect();
-    if let Reference::External { yr } = &sys.reference {
-        for k in 0..yr.len() - 1 {
-            let next = sys.pool.sym(yr[k + 1]);
-            flow.push((yr[k], next));
-        }
-    }
+    let flow = super::flow_along(sys, closed);
     let mut zdots = Vec::with_capacity(n);
     for &z in &law.errors {
         let d = sys

@@ -81,12 +81,14 @@ pub const SYMBOLIC_MAX_NODES: usize = 16_000;
 /// The flow used for time derivatives along the dynamics: every chain state with its
 /// equation, and `yr_k → yr_{k+1}` for an external reference.
 pub(crate) fn open_loop_flow(sys: &mut System) -> Vec<(SymId, ExprId)> {
-    let mut flow: Vec<(SymId, ExprId)> = sys
-        .states
-        .iter()
-        .map(|s| s.sym)
-        .zip(sys.dynamics.iter().copied())
-        .collect();
+    let dynamics = sys.dynamics.clone();
+    flow_along(sys, dynamics)
+}
+
+/// [`open_loop_flow`] with other state equations, `dynamics[i]` for state `i` (the closed
+/// loop's, for the certificate), so both derivatives see the reference alike.
+pub(crate) fn flow_along(sys: &mut System, dynamics: Vec<ExprId>) -> Vec<(SymId, ExprId)> {
+    let mut flow: Vec<(SymId, ExprId)> = sys.states.iter().map(|s| s.sym).zip(dynamics).collect();
     if let Reference::External { yr } = &sys.reference {
         for k in 0..yr.len() - 1 {
             let next = sys.pool.sym(yr[k + 1]);
