@@ -139,6 +139,19 @@ pub(crate) fn error_symbols(sys: &mut System) -> Vec<SymId> {
         .collect()
 }
 
+/// The error for a reference whose time derivatives pass through a non-smooth function,
+/// the same from both constructions of the law.
+pub(crate) fn reference_not_smooth(sys: &System, ns: NotSmooth) -> Error {
+    Error::invalid(
+        Location::key(&sys.file, "controller.reference"),
+        format!(
+            "the design must differentiate {}, but {} is not smooth",
+            sys.pool.display(ns.call),
+            ns.func.name()
+        ),
+    )
+}
+
 /// The reference and its first `n` time derivatives.
 pub(crate) fn reference_derivatives(sys: &mut System) -> Result<Vec<ExprId>> {
     let n = sys.n();
@@ -149,16 +162,10 @@ pub(crate) fn reference_derivatives(sys: &mut System) -> Result<Vec<ExprId>> {
             let t = sys.time;
             for _ in 0..n {
                 let last = *out.last().expect("starts with y_r");
-                let d = sys.pool.diff(last, t).map_err(|ns| {
-                    Error::invalid(
-                        Location::key(&sys.file, "controller.reference"),
-                        format!(
-                            "the design must differentiate {}, but {} is not smooth",
-                            sys.pool.display(ns.call),
-                            ns.func.name()
-                        ),
-                    )
-                })?;
+                let d = sys
+                    .pool
+                    .diff(last, t)
+                    .map_err(|ns| reference_not_smooth(sys, ns))?;
                 out.push(d);
             }
             Ok(out)

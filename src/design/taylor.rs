@@ -54,7 +54,7 @@ use super::{not_smooth, Chain};
 use crate::expr::diff::NotSmooth;
 use crate::expr::{ExprId, Func, Node, Pool, Rational, SymId};
 use crate::system::{Reference, System};
-use crate::{Error, Location, Result};
+use crate::{Error, Result};
 
 // ----- series ----------------------------------------------------------------------------
 
@@ -973,14 +973,7 @@ fn reference_series(sys: &mut System, flow: &mut TaylorFlow, order: usize) -> Re
     };
     flow.series(&mut sys.pool, root, order)
         .map_err(|e| match e {
-            SeriesError::NotSmooth(ns) => Error::invalid(
-                Location::key(&sys.file, "controller.reference"),
-                format!(
-                    "the design must differentiate {}, but {} is not smooth",
-                    sys.pool.display(ns.call),
-                    ns.func.name()
-                ),
-            ),
+            SeriesError::NotSmooth(ns) => super::reference_not_smooth(sys, ns),
             other => lowering_error(sys, other, "the reference"),
         })
 }
