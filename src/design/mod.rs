@@ -75,20 +75,27 @@ pub struct Law {
 pub const DYNAMICS_EXPANSION_MAX_TERMS: usize = 200;
 
 /// The largest virtual control (in DAG nodes) the symbolic backstepping recursion builds;
-/// beyond it the law is the Taylor-mode construction's. The symbolic DAG roughly doubles
-/// per state (×2.3 for the benchmark chains: 24k nodes at n = 12, 55k at n = 13), so this
-/// builds it up to n = 12 there; beyond, it would never be the cheaper lowering anyway.
+/// beyond it the law is the Taylor-mode construction's. On the benchmark chains the symbolic
+/// DAG grows by a factor per state that slowly shrinks: about ×1.4 for the sin chain at
+/// n = 6..12 (`u` has 1 709 nodes at n = 12) and ×1.3 near n = 20, less for the square chain
+/// (×1.3 at n = 6..12, 873 nodes at n = 12). So this builds the sin chain up to n = 20 (at
+/// n = 21, `α20` has 17 302 nodes) and the square chain far beyond n = 24 (under 5 000 nodes
+/// there). Where it stops the sin chain, the Taylor-mode `u` is already a quarter of the
+/// symbolic one (4 639 against 17 301 nodes at n = 20), so the symbolic law would not be
+/// the cheaper lowering.
 pub const SYMBOLIC_MAX_NODES: usize = 16_000;
 
 /// The flow used for time derivatives along the dynamics: every chain state with its
 /// equation, and `yr_k → yr_{k+1}` for an external reference.
 pub(crate) fn open_loop_flow(sys: &mut System) -> Vec<(SymId, ExprId)> {
-    let mut flow: Vec<(SymId, ExprId)> = sys
-        .states
-        .iter()
-        .map(|s| s.sym)
-        .zip(sys.dynamics.iter().copied())
-        .collect();
+    let dynamics = sys.dynamics.clone();
+    flow_along(sys, dynamics)
+}
+
+/// [`open_loop_flow`] with other state equations, `dynamics[i]` for state `i` (the closed
+/// loop's, for the certificate), so both derivatives see the reference alike.
+pub(crate) fn flow_along(sys: &mut System, dynamics: Vec<ExprId>) -> Vec<(SymId, ExprId)> {
+    let mut flow: Vec<(SymId, ExprId)> = sys.states.iter().map(|s| s.sym).zip(dynamics).collect();
     if let Reference::External { yr } = &sys.reference {
         for k in 0..yr.len() - 1 {
             let next = sys.pool.sym(yr[k + 1]);
@@ -139,6 +146,19 @@ pub(crate) fn error_symbols(sys: &mut System) -> Vec<SymId> {
         .collect()
 }
 
+/// The error for a reference whose time derivatives pass through a non-smooth function,
+/// the same from both constructions of the law.
+pub(crate) fn reference_not_smooth(sys: &System, ns: NotSmooth) -> Error {
+    Error::invalid(
+        Location::key(&sys.file, "controller.reference"),
+        format!(
+            "the design must differentiate {}, but {} is not smooth",
+            sys.pool.display(ns.call),
+            ns.func.name()
+        ),
+    )
+}
+
 /// The reference and its first `n` time derivatives.
 pub(crate) fn reference_derivatives(sys: &mut System) -> Result<Vec<ExprId>> {
     let n = sys.n();
@@ -149,16 +169,10 @@ pub(crate) fn reference_derivatives(sys: &mut System) -> Result<Vec<ExprId>> {
             let t = sys.time;
             for _ in 0..n {
                 let last = *out.last().expect("starts with y_r");
-                let d = sys.pool.diff(last, t).map_err(|ns| {
-                    Error::invalid(
-                        Location::key(&sys.file, "controller.reference"),
-                        format!(
-                            "the design must differentiate {}, but {} is not smooth",
-                            sys.pool.display(ns.call),
-                            ns.func.name()
-                        ),
-                    )
-                })?;
+                let d = sys
+                    .pool
+                    .diff(last, t)
+                    .map_err(|ns| reference_not_smooth(sys, ns))?;
                 out.push(d);
             }
             Ok(out)

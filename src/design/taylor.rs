@@ -2,10 +2,11 @@
 //!
 //! The symbolic recursions ([`backstepping`](super::backstepping), [`baclns`](super::baclns))
 //! build `α̇_{i−1}` by differentiating the DAG of `α_{i−1}` along the dynamics, so the DAG of
-//! `u` roughly doubles with every state. This module computes **the same law** (the same
-//! function of `x`, `t`, the parameters, the gains and the reference) differently: every
-//! quantity of the recursion is carried as a truncated Taylor series in `t` along the
-//! open-loop flow,
+//! `u` is multiplied with every state (about ×1.4 per state for the benchmark's sin chain at
+//! n = 6..12, see [`SYMBOLIC_MAX_NODES`](super::SYMBOLIC_MAX_NODES)). This module computes
+//! **the same law** (the same function of `x`, `t`, the parameters, the gains and the
+//! reference) differently: every quantity of the recursion is carried as a truncated Taylor
+//! series in `t` along the open-loop flow,
 //!
 //! ```text
 //! q(t₀ + τ) = q[0] + q[1] τ + q[2] τ² + … + q[K] τ^K,    q[k] = q^(k)(t₀) / k!,
@@ -25,7 +26,8 @@
 //! `α_i` is needed to order `n − i` (the last one, `u = α_n`, at order 0), so `x_j` is needed
 //! to order `n − j`: `ẋ_n` — the only derivative involving the input — is never formed
 //! (asking for it is an internal error, not a silent use of `u`). The DAG of `u` then grows
-//! like `n³` instead of `2ⁿ`.
+//! like `n³` at most, by a factor per state that falls towards 1 (on the sin chain 1 279
+//! nodes at n = 12 and 4 639 at n = 20, against the symbolic recursion's 1 709 and 17 301).
 //!
 //! Coefficients that are exactly zero (the canonical constant `0`, a single node) are skipped
 //! in every product, so constant `g_i`, time-constant factors and low-degree polynomial `f_i`
@@ -52,7 +54,7 @@ use super::{not_smooth, Chain};
 use crate::expr::diff::NotSmooth;
 use crate::expr::{ExprId, Func, Node, Pool, Rational, SymId};
 use crate::system::{Reference, System};
-use crate::{Error, Location, Result};
+use crate::{Error, Result};
 
 // ----- series ----------------------------------------------------------------------------
 
@@ -465,11 +467,6 @@ impl TaylorFlow {
     ) -> std::result::Result<Series, SeriesError> {
         self.ensure(pool, e, order)?;
         Ok(Series(self.coeffs[&e][..=order].to_vec()))
-    }
-
-    /// How many nodes have series (for statistics).
-    pub fn nodes_reached(&self) -> usize {
-        self.coeffs.len()
     }
 
     /// The nodes below `root`, ascending, with their `varying` flags computed.
@@ -976,22 +973,9 @@ fn reference_series(sys: &mut System, flow: &mut TaylorFlow, order: usize) -> Re
     };
     flow.series(&mut sys.pool, root, order)
         .map_err(|e| match e {
-            SeriesError::NotSmooth(ns) => Error::invalid(
-                Location::key(&sys.file, "controller.reference"),
-                format!(
-                    "the design must differentiate {}, but {} is not smooth",
-                    sys.pool.display(ns.call),
-                    ns.func.name()
-                ),
-            ),
+            SeriesError::NotSmooth(ns) => super::reference_not_smooth(sys, ns),
             other => lowering_error(sys, other, "the reference"),
         })
-}
-
-/// The gains `k_1..k_n` as expressions.
-fn gain_exprs(sys: &mut System) -> Vec<ExprId> {
-    let syms: Vec<SymId> = sys.gains.iter().map(|g| g.sym).collect();
-    syms.into_iter().map(|s| sys.pool.sym(s)).collect()
 }
 
 /// The textbook backstepping law in Taylor mode, with its errors and virtual controls.
@@ -1013,7 +997,7 @@ fn gain_exprs(sys: &mut System) -> Vec<ExprId> {
 pub fn backstepping_errors_and_virtuals(sys: &mut System, chain: &Chain) -> Result<TaylorLaw> {
     let n = chain.x.len();
     let mut flow = TaylorFlow::for_chain(sys, chain);
-    let gains = gain_exprs(sys);
+    let gains = super::gain_exprs(sys);
     let yr = reference_series(sys, &mut flow, n)?;
     let mut errors: Vec<ExprId> = Vec::with_capacity(n);
     let mut alphas: Vec<ExprId> = Vec::with_capacity(n);
@@ -1105,20 +1089,10 @@ pub fn backstepping_control(sys: &mut System, chain: &Chain) -> Result<ExprId> {
 /// As [`baclns::derive`](super::baclns::derive): tracking is rejected, and a non-smooth
 /// function under `φ̇_{n−1}` is an error.
 pub fn baclns_errors_and_virtuals(sys: &mut System, chain: &Chain) -> Result<TaylorLaw> {
-    let tracking = match &sys.reference {
-        Reference::Expr(r) => !sys.pool.is_zero(*r),
-        Reference::External { .. } => true,
-    };
-    if tracking {
-        return Err(Error::invalid_hint(
-            Location::key(&sys.file, "controller.reference"),
-            "method \"baclns\" reproduces the BaCLNS paper, whose recursion only regulates to the origin",
-            "use method = \"backstepping\" for tracking, or remove the reference",
-        ));
-    }
+    super::baclns::regulation_only(sys)?;
     let n = chain.x.len();
     let mut flow = TaylorFlow::for_chain(sys, chain);
-    let gains = gain_exprs(sys);
+    let gains = super::gain_exprs(sys);
     let what = format!("φ{} is differentiated, so the design", n.saturating_sub(1));
     // errors[0] = z_0 = x_1, errors[i] = z_i; phis[i-1] = φ_i. Orders: 1, except z_{n−1}.
     let order = |i: usize| usize::from(i + 1 < n);
