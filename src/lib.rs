@@ -108,7 +108,6 @@ mod config;
 mod design;
 mod error;
 mod expr;
-mod law;
 mod program;
 mod report;
 #[cfg(feature = "sim")]
@@ -119,9 +118,8 @@ mod system;
 mod write;
 
 pub use codegen::{Capability, Float, GeneratedFile, Target, UnknownTarget};
-pub use config::{compile, Config};
+pub use config::{check, compile, law, Config, LawFormat, Report, Warning};
 pub use error::{Error, Location, Result};
-pub use law::{check, law, LawFormat, Report, Warning};
 pub use program::{Construction, UnknownConstruction};
 #[cfg(feature = "sim")]
 pub use sim::{ExportFormat, Integrator, Metrics, SimOptions};
@@ -163,7 +161,7 @@ pub mod internal {
     pub mod system {
         pub use crate::system::*;
     }
-    pub use crate::law::{spec, Derived};
+    pub use crate::config::{spec, Derived};
     #[cfg(feature = "sim")]
     pub use crate::simulate::{law_loop, run_options};
 }

@@ -4,8 +4,8 @@
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
+use crate::config::{Derived, Warning};
 use crate::design::Law;
-use crate::law::{Derived, Warning};
 use crate::program::{self, Construction, Lowered};
 use crate::sim::{self, ClosedLoop, ExportFormat, LawLoop, Metrics, RunInfo, SimOptions};
 use crate::system::{Method, System};
@@ -171,7 +171,7 @@ impl Simulation {
 /// # Errors
 /// When the requested construction of the law does not exist.
 pub fn law_loop(sys: &System, law: &Law, construction: Construction) -> Result<LawLoop> {
-    let lowered = program::lower_law(&crate::law::spec(sys, law), construction)?;
+    let lowered = program::lower_law(&crate::config::spec(sys, law), construction)?;
     Ok(LawLoop::new(&lowered, &sys.plant_param_values()))
 }
 

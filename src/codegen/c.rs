@@ -8,8 +8,7 @@ use super::{
     Model,
 };
 use super::{Names, Options, Slot};
-use crate::expr::Func;
-use crate::program::{Fun, Program};
+use crate::program::{Fun, Func, Program};
 
 /// C or C++ spelling of the law's expressions.
 pub(super) struct CLang<'a> {

@@ -6,8 +6,7 @@ use super::{
     body, control_doc, dynamics_doc, float_digits, ident, output_names, Function, Job, Lang, Model,
 };
 use super::{Float, Names, Options, Slot};
-use crate::expr::Func;
-use crate::program::{Fun, Op};
+use crate::program::{Fun, Func, Op};
 
 struct PyLang<'a> {
     names: &'a Names,

@@ -7,8 +7,7 @@ use super::{
     Job, Lang,
 };
 use super::{Model, Names, Options, Slot};
-use crate::expr::Func;
-use crate::program::{BinOp, Fun};
+use crate::program::{BinOp, Fun, Func};
 
 struct RustLang<'a> {
     names: &'a Names,

@@ -23,6 +23,8 @@ mod layout;
 mod lower;
 mod tape;
 
+/// The grammar's functions, which [`Fun::Func`] wraps.
+pub use crate::expr::Func;
 pub use construction::{lower_control, Construction, ControlForms, Selection, UnknownConstruction};
 pub use fun::Fun;
 pub use ir::{BinOp, Choice, Form, Op, OpCount, Output, Program};
