@@ -40,7 +40,7 @@ fn main() {
             }
             row = Some((
                 sys.pool.dag_size(&[law.control]),
-                law.control_normal.map(|e| sys.pool.term_count(e)),
+                law.control_expanded.map(|e| sys.pool.term_count(e)),
                 law.certificate.decision,
             ));
         }

@@ -8,10 +8,10 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::codegen::{self, Float, GeneratedFile, Options, Target};
-use crate::design::{self, Law};
+use crate::design::{self, report, Law};
 use crate::program::{self, Construction, LawSpec, Lowered};
 use crate::system::{Method, Reference, System};
-use crate::{report, write, Error, Location, Result};
+use crate::{write, Error, Location, Result};
 
 /// How to turn system files into source code: the target, the float type, the design
 /// method, where the files go and what to tell Cargo.
@@ -430,7 +430,7 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
             Reference::Expr(_) => None,
         },
         control: law.control,
-        control_expanded: law.control_normal,
+        control_expanded: law.control_expanded,
         control_taylor: law.control_taylor,
         symbolic_unavailable: law.symbolic_skipped.clone(),
         dynamics: sys.dynamics.clone(),

@@ -109,7 +109,6 @@ mod design;
 mod error;
 mod expr;
 mod program;
-mod report;
 #[cfg(feature = "sim")]
 mod sim;
 #[cfg(feature = "sim")]
@@ -148,9 +147,9 @@ pub mod internal {
     pub mod program {
         pub use crate::program::*;
     }
-    /// See [`crate::report`].
+    /// See [`crate::design::report`].
     pub mod report {
-        pub use crate::report::*;
+        pub use crate::design::report::*;
     }
     /// See [`crate::sim`].
     #[cfg(feature = "sim")]

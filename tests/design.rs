@@ -343,7 +343,7 @@ fn law_json_expressions_parse_back_to_the_same_expressions() {
         let (lhs, rhs) = law_text.split_once(" = ").unwrap();
         assert_eq!(lhs, sys.input.name);
         let id = parse(&mut sys, rhs);
-        assert_eq!(Some(id), law.control_normal, "{name}: law");
+        assert_eq!(Some(id), law.control_expanded, "{name}: law");
         assert_eq!(
             parse(&mut sys, &text(&json["lyapunov"])),
             law.lyapunov,

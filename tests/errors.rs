@@ -26,7 +26,6 @@ struct Run {
     code: Option<i32>,
     stdout: String,
     stderr: String,
-    elapsed: Duration,
 }
 
 /// Runs the binary with the crate root as the working directory, killing it after `limit`.
@@ -66,13 +65,11 @@ fn run_within(args: &[&str], limit: Duration) -> Run {
         }
         std::thread::sleep(Duration::from_millis(5));
     };
-    let elapsed = start.elapsed();
     let text = |b: Vec<u8>| String::from_utf8(b).expect("the binary prints UTF-8");
     Run {
         code: status.code(),
         stdout: text(out_reader.join().expect("stdout reader")),
         stderr: text(err_reader.join().expect("stderr reader")),
-        elapsed,
     }
 }
 

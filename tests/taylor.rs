@@ -427,7 +427,7 @@ fn taylor_as_law(sys: &mut System, method: Method) -> Law {
         errors: t.errors,
         virtual_controls: t.virtual_controls,
         control: t.control,
-        control_normal: None,
+        control_expanded: None,
         z,
         lyapunov: zero,
         lyapunov_derivative: zero,

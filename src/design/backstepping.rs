@@ -144,7 +144,7 @@ pub(crate) fn assemble(
         errors,
         virtual_controls: alphas,
         control,
-        control_normal: None,
+        control_expanded: None,
         z,
         lyapunov,
         lyapunov_derivative,

@@ -103,7 +103,7 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         errors,
         virtual_controls: phis,
         control,
-        control_normal: None,
+        control_expanded: None,
         z,
         lyapunov,
         // Filled in by the certificate check, which computes the actual V̇.

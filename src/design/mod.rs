@@ -10,6 +10,7 @@ pub mod baclns;
 pub mod certificate;
 pub mod interval;
 pub mod linearization;
+pub mod report;
 pub mod structure;
 pub mod taylor;
 
@@ -39,7 +40,7 @@ pub struct Law {
     /// The control law `u` as a DAG (shared subexpressions are single nodes).
     pub control: ExprId,
     /// The expanded normal form of `u`, when it has at most [`NORMAL_FORM_MAX_TERMS`] terms.
-    pub control_normal: Option<ExprId>,
+    pub control_expanded: Option<ExprId>,
     /// The error symbols `z1..zn` used to state `V` and `V̇`.
     pub z: Vec<SymId>,
     /// `V = ½ Σ z_i²` in the symbols `z`.
@@ -223,7 +224,7 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     // derivation time of long chains); 4x leaves room for cancellation.
     let fits =
         sys.pool.expanded_terms_bound(law.control) <= NORMAL_FORM_MAX_TERMS.saturating_mul(4);
-    law.control_normal = if fits {
+    law.control_expanded = if fits {
         sys.pool
             .expand_bounded(law.control, NORMAL_FORM_MAX_TERMS)
             .ok()

@@ -26,7 +26,7 @@ pub struct Chain {
 }
 
 /// The names of the states `order` indexes, in that order: the one spelling of a chain in
-/// the messages here and in the reports ([`report`](crate::report)).
+/// the messages here and in the reports ([`report`](crate::design::report)).
 pub(crate) fn state_names<'a>(sys: &'a System, order: &[usize]) -> Vec<&'a str> {
     order.iter().map(|&j| sys.states[j].name.as_str()).collect()
 }

@@ -52,7 +52,7 @@ pub(super) fn line_column(src: &str, offset: usize) -> (usize, usize) {
 }
 
 /// `message` on one line.
-fn one_line(message: &str) -> String {
+fn single_line(message: &str) -> String {
     message
         .split('\n')
         .map(str::trim)
@@ -63,7 +63,7 @@ fn one_line(message: &str) -> String {
 
 /// A TOML syntax error: `line L, column C: <toml's message>`.
 fn syntax_error(src: &str, file: &Path, e: &toml::de::Error) -> Error {
-    let message = one_line(e.message());
+    let message = single_line(e.message());
     let Some(span) = e.span() else {
         return Error::invalid(Location::file(file), message);
     };
@@ -182,7 +182,7 @@ fn data_error(src: &str, file: &Path, e: serde_path_to_error::Error<toml::de::Er
     let path: Vec<Segment> = e.path().iter().cloned().collect();
     let table = dotted(&path);
     let inner = e.into_inner();
-    let message = one_line(inner.message());
+    let message = single_line(inner.message());
 
     if let Some(rest) = message.strip_prefix("unknown field ") {
         let names = backticked(rest);

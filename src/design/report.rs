@@ -28,7 +28,7 @@ pub const PRINT_MAX_TREE: usize = 200_000;
 /// The law printed as one expression: the normal form when it was computed, else the
 /// factored DAG written out as a tree when that stays below [`PRINT_MAX_TREE`] nodes.
 pub fn control_text(sys: &System, law: &Law) -> Option<String> {
-    expr_text(sys, law.control_normal.unwrap_or(law.control))
+    expr_text(sys, law.control_expanded.unwrap_or(law.control))
 }
 
 fn expr_text(sys: &System, id: ExprId) -> Option<String> {
@@ -294,7 +294,7 @@ pub fn law_latex(sys: &System, law: &Law) -> String {
     let ulatex = uid.map_or_else(|| sys.input.name.clone(), |id| to_latex(&sys.pool, id));
     rows.push(format!(
         "{ulatex} &= {}",
-        or_too_large(expr_latex(sys, law.control_normal.unwrap_or(law.control)))
+        or_too_large(expr_latex(sys, law.control_expanded.unwrap_or(law.control)))
     ));
     rows.push(format!(
         "V &= {}",
