@@ -3,10 +3,7 @@
 
 use serde::Serialize;
 
-use super::{
-    body, control_doc, dynamics_doc, float_digits, output_names, Field, Float, Function, Job, Lang,
-    Model,
-};
+use super::{control_doc, dynamics_doc, float_digits, Field, Float, Function, Job, Lang, Model};
 use super::{Names, Options, Slot};
 use crate::program::{Fun, Func, Program};
 
@@ -136,24 +133,8 @@ pub(super) fn functions(
     params_ty: &str,
     prefix: &str,
 ) -> (Function, Function) {
-    let (cn, dn) = output_names(m);
     let ty = lang.ty();
-    let cb = body(
-        &m.control,
-        &m.input.control_slots,
-        lang,
-        true,
-        &lang.names.states,
-        &cn,
-    );
-    let db = body(
-        &m.dynamics,
-        &m.input.dynamics_slots,
-        lang,
-        false,
-        &lang.names.states,
-        &dn,
-    );
+    let (cb, db) = m.bodies(lang, &lang.names.states);
     let pref = if lang.cpp {
         format!("const {params_ty} &p")
     } else {

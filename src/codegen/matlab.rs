@@ -2,10 +2,7 @@
 
 use serde::Serialize;
 
-use super::{
-    body, control_doc, dynamics_doc, float_digits, ident, output_names, Field, Function, Job, Lang,
-    Model,
-};
+use super::{control_doc, dynamics_doc, float_digits, ident, Field, Function, Job, Lang, Model};
 use super::{Float, Names, Options, Slot};
 use crate::program::{BinOp, Fun};
 
@@ -98,23 +95,7 @@ struct Context {
 pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     let names = m.names();
     let lang = MatLang { names: &names };
-    let (cn, dn) = output_names(m);
-    let cb = body(
-        &m.control,
-        &m.input.control_slots,
-        &lang,
-        true,
-        &names.states,
-        &cn,
-    );
-    let db = body(
-        &m.dynamics,
-        &m.input.dynamics_slots,
-        &lang,
-        false,
-        &names.states,
-        &dn,
-    );
+    let (cb, db) = m.bodies(&lang, &names.states);
     let i = m.input;
     let name = ident::sanitize(m.target, &i.name);
     let upper = name.to_uppercase();

@@ -307,6 +307,29 @@ impl Model<'_> {
         self.input.time
     }
 
+    /// The printed bodies of the control and the dynamics functions in `lang`, with the
+    /// states spelled `states`.
+    fn bodies(&self, lang: &dyn Lang, states: &[String]) -> (Body, Body) {
+        let (cn, dn) = output_names(self);
+        let control = body(
+            &self.control,
+            &self.input.control_slots,
+            lang,
+            true,
+            states,
+            &cn,
+        );
+        let dynamics = body(
+            &self.dynamics,
+            &self.input.dynamics_slots,
+            lang,
+            false,
+            states,
+            &dn,
+        );
+        (control, dynamics)
+    }
+
     /// The input's names spelled for the target.
     fn names(&self) -> Names {
         Names::new(self.target, self.input)

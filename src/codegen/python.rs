@@ -2,9 +2,7 @@
 
 use serde::Serialize;
 
-use super::{
-    body, control_doc, dynamics_doc, float_digits, ident, output_names, Function, Job, Lang, Model,
-};
+use super::{control_doc, dynamics_doc, float_digits, ident, Function, Job, Lang, Model};
 use super::{Float, Names, Options, Slot};
 use crate::program::{Fun, Func, Op};
 
@@ -134,23 +132,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         keys,
         n_params: i.parameters.len(),
     };
-    let (cn, dn) = output_names(m);
-    let cb = body(
-        &m.control,
-        &m.input.control_slots,
-        &lang,
-        true,
-        &names.states,
-        &cn,
-    );
-    let db = body(
-        &m.dynamics,
-        &m.input.dynamics_slots,
-        &lang,
-        false,
-        &names.states,
-        &dn,
-    );
+    let (cb, db) = m.bodies(&lang, &names.states);
 
     let t = if m.has_time() { "t, " } else { "" };
     let yr = if m.has_reference() { "yr, " } else { "" };

@@ -2,10 +2,7 @@
 
 use serde::Serialize;
 
-use super::{
-    body, control_doc, dynamics_doc, float_digits, ident, output_names, Field, Float, Function,
-    Job, Lang,
-};
+use super::{control_doc, dynamics_doc, float_digits, ident, Field, Float, Function, Job, Lang};
 use super::{Model, Names, Options, Slot};
 use crate::program::{BinOp, Fun, Func};
 
@@ -126,23 +123,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         no_std: opts.no_std,
     };
     let ty = lang.ty();
-    let (cn, dn) = output_names(m);
-    let cb = body(
-        &m.control,
-        &m.input.control_slots,
-        &lang,
-        true,
-        &names.states,
-        &cn,
-    );
-    let db = body(
-        &m.dynamics,
-        &m.input.dynamics_slots,
-        &lang,
-        false,
-        &names.states,
-        &dn,
-    );
+    let (cb, db) = m.bodies(&lang, &names.states);
     let arg = |used: bool, name: &str| {
         if used {
             name.to_string()
