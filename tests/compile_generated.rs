@@ -22,7 +22,9 @@ use codegen_support::harness::{
     c_harness, check, fields, gen_into, no_compile, python_harness, run, workdir, write_cases,
     Layout, C_FLAGS,
 };
-use codegen_support::{coverage, example, examples, have_tool, pendulum, skip, tracking, System};
+use codegen_support::{
+    coverage, example, examples, have_tool, pendulum, reserved_word_systems, skip, tracking, System,
+};
 
 const CASES: usize = 128;
 
@@ -53,9 +55,129 @@ fn systems_for(float: Float) -> Vec<System> {
     all
 }
 
+/// Every reserved word of every target (that the system-file format accepts) as a state
+/// and as a parameter: the generated C compiles in `-std=c99` strict mode, in gcc's
+/// default (GNU) mode and as C++, the Rust compiles, the Python imports and runs, the
+/// MATLAB runs in Octave, and the ROS 2 node compiles (and, for the system whose
+/// parameters are the reserved words, declares them against the rclcpp stand-in). Each
+/// tool runs once over all the systems, so the test stays fast.
+#[test]
+fn every_reserved_word_is_a_valid_name_in_every_target() {
+    let test = "reserved_words";
+    if no_compile(test) {
+        return;
+    }
+    let systems = reserved_word_systems();
+    assert!(systems.len() >= 5, "{} systems", systems.len());
+    let dir = workdir(test, &systems[0]);
+    let names: Vec<&str> = systems.iter().map(|s| s.name.as_str()).collect();
+    for sys in &systems {
+        for t in Target::ALL {
+            gen_into(sys, t, &Options::default(), &dir);
+        }
+    }
+    if have_tool("gcc", &["--version"], test) {
+        let c_files: Vec<String> = names.iter().map(|n| format!("{n}.c")).collect();
+        let mut strict: Vec<&str> = C_FLAGS.to_vec();
+        strict.push("-fsyntax-only");
+        strict.extend(c_files.iter().map(String::as_str));
+        run(&dir, "gcc", &strict);
+        // gcc's own default: GNU C, with its predefined `linux` and `unix` macros.
+        let mut gnu = vec!["-Wall", "-Wextra", "-Werror", "-fsyntax-only"];
+        gnu.extend(c_files.iter().map(String::as_str));
+        run(&dir, "gcc", &gnu);
+    }
+    if have_tool("g++", &["--version"], test) {
+        let headers: Vec<String> = names.iter().map(|n| format!("{n}.h")).collect();
+        let mut cxx = vec!["-std=c++11", "-Wall", "-Wextra", "-Werror", "-fsyntax-only"];
+        cxx.extend(["-x", "c++"]);
+        cxx.extend(headers.iter().map(String::as_str));
+        run(&dir, "g++", &cxx);
+        let mock = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros2_mock");
+        let mock_include = format!("-I{}", mock.display());
+        let mut node = vec!["-std=c++17", "-Wall", "-Wextra", "-Wshadow", "-Werror"];
+        node.extend(["-fsyntax-only", &mock_include]);
+        let includes: Vec<String> = names
+            .iter()
+            .map(|n| format!("-I{n}_controller/include"))
+            .collect();
+        let sources: Vec<String> = names
+            .iter()
+            .map(|n| format!("{n}_controller/src/{n}_controller_node.cpp"))
+            .collect();
+        // Each package's header is in its own folder, so one compiler run takes them all.
+        node.extend(includes.iter().map(String::as_str));
+        node.extend(sources.iter().map(String::as_str));
+        run(&dir, "g++", &node);
+        let params = systems.last().expect("the parameter system comes last");
+        ros2_node_on("reserved_ros2_node", vec![params.clone()]);
+    }
+    if have_tool("rustc", &["--version"], test) {
+        let lib: String = names
+            .iter()
+            .map(|n| format!("include!(\"{n}.rs\");\n"))
+            .collect();
+        std::fs::write(dir.join("reserved.rs"), lib).unwrap();
+        run(
+            &dir,
+            "rustc",
+            &[
+                "--edition",
+                "2021",
+                "--crate-type",
+                "lib",
+                "--emit=metadata",
+                "reserved.rs",
+            ],
+        );
+    }
+    if have_tool("python3", &["--version"], test) {
+        let mut py = String::from("import sys\nsys.path.insert(0, '.')\n");
+        for sys in &systems {
+            let module = baclns_codegen::internal::codegen::ident::python_module(&sys.name);
+            let n = sys.states.len();
+            py.push_str(&format!(
+                "import {module}\nassert {module}.control([0.0] * {n}) == 0.0\n{module}.dynamics([0.0] * {n}, 0.0)\n"
+            ));
+        }
+        std::fs::write(dir.join("reserved.py"), py).unwrap();
+        run(&dir, "python3", &["reserved.py"]);
+    }
+    if have_tool("octave-cli", &["--version"], test) {
+        let mut m = String::new();
+        for sys in &systems {
+            let name = baclns_codegen::internal::codegen::ident::sanitize(&sys.name);
+            let n = sys.states.len();
+            m.push_str(&format!(
+                "assert({name}_control(zeros({n}, 1)) == 0);\n{name}_dynamics(zeros({n}, 1), 0);\n"
+            ));
+        }
+        std::fs::write(dir.join("reserved.m"), m).unwrap();
+        run(
+            &dir,
+            "octave-cli",
+            &["--norc", "--quiet", "--no-history", "reserved.m"],
+        );
+    }
+}
+
+/// The ROS parameter a system parameter is declared as: its own name, unless rclcpp
+/// declares that one on every node itself.
+fn ros_parameter(name: &str) -> String {
+    if ["use_sim_time", "start_type_description_service"].contains(&name) {
+        format!("{name}_")
+    } else {
+        name.to_string()
+    }
+}
+
 // ----- C ----------------------------------------------------------------------------------
 
 fn c_run(test: &str, float: Float, single: bool) {
+    c_run_on(test, float, single, systems_for(float));
+}
+
+fn c_run_on(test: &str, float: Float, single: bool, systems: Vec<System>) {
     if no_compile(test) || !have_tool("gcc", &["--version"], test) {
         return;
     }
@@ -63,7 +185,7 @@ fn c_run(test: &str, float: Float, single: bool) {
         Float::F64 => ("double", 1e-12),
         Float::F32 => ("float", 1e-5),
     };
-    for sys in systems_for(float) {
+    for sys in systems {
         let dir = workdir(test, &sys);
         let opts = Options {
             float,
@@ -276,7 +398,7 @@ fn c_f32_compiles_for_cortex_m4_without_double_math() {
 
 fn rust_harness(sys: &System, ty: &str) -> String {
     let l = Layout::of(sys);
-    let module = baclns_codegen::internal::codegen::ident::sanitize(Target::Rust, &sys.name);
+    let module = baclns_codegen::internal::codegen::ident::sanitize(&sys.name);
     let mut s = format!("#[path = \"generated.rs\"]\nmod generated;\nuse generated::{module} as sys;\n\nfn main() {{\n");
     s.push_str("    let text = std::fs::read_to_string(\"cases.txt\").unwrap();\n    for line in text.lines() {\n");
     s.push_str("        let v: Vec<f64> = line.split_whitespace().map(|s| s.parse().unwrap()).collect();\n");
@@ -296,7 +418,7 @@ fn rust_harness(sys: &System, ty: &str) -> String {
     }
     s.push_str("        assert_eq!(sys::Params::default(), sys::Params::NOMINAL);\n");
     s.push_str("        let p = sys::Params {\n");
-    for (k, f) in fields(sys, Target::Rust).iter().enumerate() {
+    for (k, f) in fields(sys).iter().enumerate() {
         writeln!(s, "            {f}: v[{}] as {ty},", l.param(k)).unwrap();
     }
     s.push_str("        };\n");
@@ -335,6 +457,10 @@ fn libm_rlib() -> Option<PathBuf> {
 }
 
 fn rust_run(test: &str, float: Float, no_std: bool) {
+    rust_run_on(test, float, no_std, systems_for(float));
+}
+
+fn rust_run_on(test: &str, float: Float, no_std: bool, systems: Vec<System>) {
     if no_compile(test) || !have_tool("rustc", &["--version"], test) {
         return;
     }
@@ -356,7 +482,7 @@ fn rust_run(test: &str, float: Float, no_std: bool) {
         Float::F64 => ("f64", 1e-12),
         Float::F32 => ("f32", 1e-5),
     };
-    for sys in systems_for(float) {
+    for sys in systems {
         let dir = workdir(test, &sys);
         let opts = Options {
             float,
@@ -477,11 +603,14 @@ fn rust_output_is_rustfmt_and_clippy_clean() {
 
 #[test]
 fn python_runs_and_agrees() {
-    let test = "python";
+    python_run_on("python", systems_for(Float::F64));
+}
+
+fn python_run_on(test: &str, systems: Vec<System>) {
     if no_compile(test) || !have_tool("python3", &["--version"], test) {
         return;
     }
-    for sys in systems_for(Float::F64) {
+    for sys in systems {
         let dir = workdir(test, &sys);
         gen_into(&sys, Target::Python, &Options::default(), &dir);
         std::fs::write(dir.join("harness.py"), python_harness(&sys)).unwrap();
@@ -556,11 +685,11 @@ fn python_is_pep8_clean_and_op_counts_match_the_code() {
 
 fn octave_harness(sys: &System) -> String {
     let l = Layout::of(sys);
-    let name = baclns_codegen::internal::codegen::ident::sanitize(Target::Matlab, &sys.name);
+    let name = baclns_codegen::internal::codegen::ident::sanitize(&sys.name);
     let n = l.n;
     let mut s = String::from("cases = load('cases.txt');\nfid = fopen('out.txt', 'w');\nfor r = 1:size(cases, 1)\n  v = cases(r, :);\n");
     writeln!(s, "  p = {name}_params();").unwrap();
-    for (k, f) in fields(sys, Target::Matlab).iter().enumerate() {
+    for (k, f) in fields(sys).iter().enumerate() {
         writeln!(s, "  p.{f} = v({});", l.param(k) + 1).unwrap();
     }
     writeln!(s, "  x = v({}:{})';", l.x(0) + 1, l.x(0) + n).unwrap();
@@ -596,11 +725,14 @@ fn octave_harness(sys: &System) -> String {
 
 #[test]
 fn matlab_runs_unchanged_in_octave_and_agrees() {
-    let test = "matlab_octave";
+    octave_run_on("matlab_octave", systems_for(Float::F64));
+}
+
+fn octave_run_on(test: &str, systems: Vec<System>) {
     if no_compile(test) || !have_tool("octave-cli", &["--version"], test) {
         return;
     }
-    for sys in systems_for(Float::F64) {
+    for sys in systems {
         let dir = workdir(test, &sys);
         gen_into(&sys, Target::Matlab, &Options::default(), &dir);
         std::fs::write(dir.join("harness.m"), octave_harness(&sys)).unwrap();
@@ -632,7 +764,7 @@ fn cpp_harness(sys: &System) -> String {
         "    for (double & d : v) {\n      if (!(in >> d)) {\n        return 0;\n      }\n    }\n",
     );
     s.push_str("    s::Params p = s::PARAMS_DEFAULT;\n");
-    for (k, f) in fields(sys, Target::Ros2).iter().enumerate() {
+    for (k, f) in fields(sys).iter().enumerate() {
         writeln!(s, "    p.{f} = v[{}];", l.param(k)).unwrap();
     }
     writeln!(s, "    double x[s::N];\n    double dx[s::N];\n    for (std::size_t i = 0; i < s::N; ++i) {{\n      x[i] = v[{} + i];\n    }}", l.x(0)).unwrap();
@@ -706,6 +838,7 @@ fn ros2_package_files_are_well_formed() {
         assert!(readme.contains("not built against rclcpp here"), "{readme}");
         let node = std::fs::read_to_string(root.join(format!("src/{pkg}_node.cpp"))).unwrap();
         for (p, _) in &sys.parameters {
+            let p = ros_parameter(p);
             assert!(
                 node.contains(&format!("declare(\"{p}\"")),
                 "parameter {p} is not declared"
@@ -771,11 +904,11 @@ fn node_driver(sys: &System) -> String {
         .collect::<String>()
         + "ControllerNode";
     let n = sys.states.len();
-    let fields = fields(sys, Target::Ros2);
+    let fields = fields(sys);
     let names: Vec<String> = sys
         .parameters
         .iter()
-        .map(|p| p.0.to_string())
+        .map(|p| ros_parameter(&p.0))
         .chain(sys.gain_names())
         .collect();
     let mut s = String::new();
@@ -862,12 +995,15 @@ fn node_driver(sys: &System) -> String {
 
 #[test]
 fn ros2_node_runs_against_an_rclcpp_stand_in() {
-    let test = "ros2_node_stand_in";
+    ros2_node_on("ros2_node_stand_in", systems());
+}
+
+fn ros2_node_on(test: &str, systems: Vec<System>) {
     if no_compile(test) || !have_tool("g++", &["--version"], test) {
         return;
     }
     let mock = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros2_mock");
-    for sys in systems() {
+    for sys in systems {
         let dir = workdir(test, &sys);
         gen_into(&sys, Target::Ros2, &Options::default(), &dir);
         let pkg = format!("{}_controller", sys.name.to_lowercase());

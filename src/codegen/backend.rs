@@ -45,9 +45,8 @@ pub(super) const BACKENDS: [Backend; 5] = [
         f32: true,
         single_file: Ok(()),
         ident: ident::Rules {
-            keywords: &[ident::C_KEYWORDS, ident::C_MATH],
-            reserve_c_prefixes: true,
-            leading_underscore: true,
+            keywords: &[ident::C_KEYWORDS, ident::C_MATH, ident::CPP_KEYWORDS],
+            generated: ident::c_generated,
         },
         templates: embedded![
             "c/macros.tera",
@@ -65,8 +64,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
         single_file: Ok(()),
         ident: ident::Rules {
             keywords: &[ident::RUST_KEYWORDS],
-            reserve_c_prefixes: false,
-            leading_underscore: true,
+            generated: ident::none_generated,
         },
         templates: embedded!["rust/macros.tera", "rust/NAME.rs.tera"],
         files: rust::files,
@@ -79,8 +77,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
         single_file: Ok(()),
         ident: ident::Rules {
             keywords: &[ident::PYTHON_KEYWORDS],
-            reserve_c_prefixes: false,
-            leading_underscore: true,
+            generated: ident::none_generated,
         },
         templates: embedded!["python/macros.tera", "python/NAME.py.tera"],
         files: python::files,
@@ -93,8 +90,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
         single_file: Ok(()),
         ident: ident::Rules {
             keywords: &[ident::MATLAB_KEYWORDS],
-            reserve_c_prefixes: false,
-            leading_underscore: false,
+            generated: ident::matlab_generated,
         },
         templates: embedded![
             "matlab/macros.tera",
@@ -112,8 +108,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
         single_file: Err("a ROS 2 package is a folder of files"),
         ident: ident::Rules {
             keywords: &[ident::C_KEYWORDS, ident::C_MATH, ident::CPP_KEYWORDS],
-            reserve_c_prefixes: true,
-            leading_underscore: true,
+            generated: ident::none_generated,
         },
         templates: embedded![
             "ros2/macros.tera",

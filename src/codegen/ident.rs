@@ -1,24 +1,27 @@
-//! Identifier sanitising for every target.
+//! Identifier sanitising, with one rule for every target.
 //!
 //! A system-file name is any `[A-Za-z_][A-Za-z0-9_]*`, so it can be a keyword of a target
-//! language (`int`, `lambda`, `end`, `fn`), a function the generated code calls (`sin`,
-//! `math`, `pow`), a name the generated code itself uses (`x`, `p`, `u`, `dx`, `_tmp0`),
-//! or start with an underscore where the target forbids or reserves that. Such a name gets
-//! a trailing underscore (`int` → `int_`, repeated until unique); a name that may not start
-//! with an underscore gets a `v` in front (`_a` → `v_a` in MATLAB). Every other name is
+//! language (`int`, `lambda`, `end`, `fn`), a function or macro the generated code or its
+//! headers define (`sin`, `math`, `M_PI`, `errno`, `None`), a name the generated code
+//! itself uses (`x`, `p`, `u`, `dx`, `_tmp0`, `PENDULUM_N`), or start with an underscore
+//! where a target forbids or reserves that. Such a name gets a trailing underscore
+//! (`int` → `int_`, repeated until unique); a name starting with an underscore gets a `v`
+//! in front (`_a` → `v_a`). The rule is the same in every target: a name reserved in any
+//! target's table (the backend table's [`Rules`]) is renamed everywhere, so a state has one
+//! spelling in the C, Rust, Python, MATLAB and ROS 2 code of a system. Every other name is
 //! kept exactly, so generated code reads like the system file.
 
 use super::Target;
 
-/// How one target turns user names into identifiers (an entry of the backend table).
+/// The names one target reserves (an entry of the backend table).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Rules {
-    /// The target's keywords and the names its generated code calls, in lists.
+    /// The target's keywords, and the functions and macros its generated code and the
+    /// headers it includes define, in lists.
     pub(super) keywords: &'static [&'static [&'static str]],
-    /// Whether `_X…` and `__…` are reserved (C and C++).
-    pub(super) reserve_c_prefixes: bool,
-    /// Whether an identifier may start with `_` (not in MATLAB).
-    pub(super) leading_underscore: bool,
+    /// The names the generated code of a system defines for itself (macros, types,
+    /// functions), from the system's name.
+    pub(super) generated: fn(&str) -> Vec<String>,
 }
 
 /// Names every target's generated code uses for itself: arguments, locals, helpers.
@@ -68,9 +71,35 @@ pub(super) const C_KEYWORDS: &[&str] = &[
     "true",
     "false",
     "NULL",
+    // C23 keywords (and GNU's in gcc's default mode).
+    "alignas",
+    "alignof",
+    "constexpr",
+    "nullptr",
+    "static_assert",
+    "thread_local",
+    "typeof",
+    "typeof_unqual",
+    "asm",
+    // Object-like macros of the standard headers a firmware file includes next to ours
+    // (`<complex.h>`, `<stdio.h>`, `<errno.h>`), and gcc's predefined `linux` and `unix`.
+    "I",
+    "complex",
+    "imaginary",
+    "EOF",
+    "stdin",
+    "stdout",
+    "stderr",
+    "errno",
+    "EDOM",
+    "ERANGE",
+    "EILSEQ",
+    "linux",
+    "unix",
 ];
 
-/// C++ keywords beyond C's (for the ROS 2 header and node).
+/// C++ keywords beyond C's (the C header is also compiled as C++; the ROS 2 header and
+/// node are C++), and the names of the ROS 2 node's namespaces.
 pub(super) const CPP_KEYWORDS: &[&str] = &[
     "alignas",
     "alignof",
@@ -131,14 +160,80 @@ pub(super) const CPP_KEYWORDS: &[&str] = &[
     "rclcpp",
     "Params",
     "PARAMS_DEFAULT",
+    // Parameters rclcpp declares on every node itself.
+    "use_sim_time",
+    "start_type_description_service",
 ];
 
 /// `<math.h>` names the C output calls, and macros it may use.
 pub(super) const C_MATH: &[&str] = &[
-    "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "exp", "log", "fabs",
-    "sqrt", "atan2", "fmin", "fmax", "pow", "sinf", "cosf", "tanf", "asinf", "acosf", "atanf",
-    "sinhf", "coshf", "tanhf", "expf", "logf", "fabsf", "sqrtf", "atan2f", "fminf", "fmaxf",
-    "powf", "INFINITY", "NAN", "HUGE_VAL",
+    "sin",
+    "cos",
+    "tan",
+    "asin",
+    "acos",
+    "atan",
+    "sinh",
+    "cosh",
+    "tanh",
+    "exp",
+    "log",
+    "fabs",
+    "sqrt",
+    "atan2",
+    "fmin",
+    "fmax",
+    "pow",
+    "sinf",
+    "cosf",
+    "tanf",
+    "asinf",
+    "acosf",
+    "atanf",
+    "sinhf",
+    "coshf",
+    "tanhf",
+    "expf",
+    "logf",
+    "fabsf",
+    "sqrtf",
+    "atan2f",
+    "fminf",
+    "fmaxf",
+    "powf",
+    "INFINITY",
+    "NAN",
+    "HUGE_VAL",
+    "HUGE_VALF",
+    "HUGE_VALL",
+    "FP_NAN",
+    "FP_INFINITE",
+    "FP_ZERO",
+    "FP_SUBNORMAL",
+    "FP_NORMAL",
+    "FP_ILOGB0",
+    "FP_ILOGBNAN",
+    "FP_FAST_FMA",
+    "FP_FAST_FMAF",
+    "FP_FAST_FMAL",
+    "math_errhandling",
+    "MATH_ERRNO",
+    "MATH_ERREXCEPT",
+    "MAXFLOAT",
+    "M_E",
+    "M_LOG2E",
+    "M_LOG10E",
+    "M_LN2",
+    "M_LN10",
+    "M_PI",
+    "M_PI_2",
+    "M_PI_4",
+    "M_1_PI",
+    "M_2_PI",
+    "M_2_SQRTPI",
+    "M_SQRT2",
+    "M_SQRT1_2",
+    "signgam",
 ];
 
 pub(super) const RUST_KEYWORDS: &[&str] = &[
@@ -147,14 +242,54 @@ pub(super) const RUST_KEYWORDS: &[&str] = &[
     "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
     "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
     "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen", "union", "f32",
-    "f64", "core", "std", "libm", "Default", "NOMINAL",
+    "f64", "core", "std", "libm", "Default", "NOMINAL", "None", "Some", "Ok", "Err",
 ];
 
 pub(super) const PYTHON_KEYWORDS: &[&str] = &[
-    "False", "None", "True", "and", "as", "assert", "async", "await", "break", "class", "continue",
-    "def", "del", "elif", "else", "except", "finally", "for", "from", "global", "if", "import",
-    "in", "is", "lambda", "nonlocal", "not", "or", "pass", "raise", "return", "try", "while",
-    "with", "yield", "math", "abs", "min", "max", "float", "list", "print", "_sign",
+    "False",
+    "None",
+    "True",
+    "and",
+    "as",
+    "assert",
+    "async",
+    "await",
+    "break",
+    "class",
+    "continue",
+    "def",
+    "del",
+    "elif",
+    "else",
+    "except",
+    "finally",
+    "for",
+    "from",
+    "global",
+    "if",
+    "import",
+    "in",
+    "is",
+    "lambda",
+    "nonlocal",
+    "not",
+    "or",
+    "pass",
+    "raise",
+    "return",
+    "try",
+    "while",
+    "with",
+    "yield",
+    "math",
+    "abs",
+    "min",
+    "max",
+    "float",
+    "list",
+    "print",
+    "_sign",
+    "__debug__",
 ];
 
 pub(super) const MATLAB_KEYWORDS: &[&str] = &[
@@ -220,43 +355,83 @@ pub(super) const MATLAB_KEYWORDS: &[&str] = &[
     "false",
 ];
 
-/// The keywords and reserved names of a target (generated names excluded).
+/// The keywords and reserved names of a target's table (generated names excluded).
 pub fn keywords(target: Target) -> Vec<&'static str> {
     target.backend().ident.keywords.concat()
 }
 
-/// Whether `name` is reserved in `target`: a keyword, a called function, a generated name
-/// (including the temporaries `_tmpK` / `tmpK`), or an identifier the language reserves.
-pub fn is_reserved(target: Target, name: &str) -> bool {
-    let rules = target.backend().ident;
-    if rules.keywords.iter().any(|list| list.contains(&name)) || GENERATED.contains(&name) {
+/// The names the C code of system `name` defines: its macros, type and functions.
+pub(super) fn c_generated(name: &str) -> Vec<String> {
+    let upper = name.to_uppercase();
+    vec![
+        format!("{upper}_N"),
+        format!("{upper}_H"),
+        format!("{upper}_PARAMS_DEFAULT"),
+        format!("{name}_params_t"),
+        format!("{name}_control"),
+        format!("{name}_dynamics"),
+        format!("{name}_sign"),
+    ]
+}
+
+/// The names the MATLAB code of system `name` defines: its functions.
+pub(super) fn matlab_generated(name: &str) -> Vec<String> {
+    ["control", "dynamics", "params"]
+        .iter()
+        .map(|f| format!("{name}_{f}"))
+        .collect()
+}
+
+/// A target whose code defines no name from the system's.
+pub(super) fn none_generated(_name: &str) -> Vec<String> {
+    Vec::new()
+}
+
+/// The names the generated code of system `name` defines in any target.
+pub fn generated(name: &str) -> Vec<String> {
+    super::BACKENDS
+        .iter()
+        .flat_map(|b| (b.ident.generated)(name))
+        .collect()
+}
+
+/// Every name reserved in some target's table, and the names every target's generated
+/// code uses for itself (not the per-system ones of [`generated`]), sorted.
+pub fn all_reserved() -> Vec<&'static str> {
+    let mut all: Vec<&'static str> = GENERATED.to_vec();
+    for b in &super::BACKENDS {
+        for list in b.ident.keywords {
+            all.extend_from_slice(list);
+        }
+    }
+    all.sort_unstable();
+    all.dedup();
+    all
+}
+
+/// Whether `name` is reserved in any target: a keyword, a called function or macro, a
+/// generated name (including the temporaries `_tmpK` / `tmpK`), or an identifier a
+/// language reserves (`_X…` and `__…` in C and C++, any leading `_` in MATLAB).
+pub fn is_reserved(name: &str) -> bool {
+    if GENERATED.contains(&name) || name.starts_with('_') {
         return true;
     }
-    let tmp = name
-        .strip_prefix("_tmp")
-        .or_else(|| name.strip_prefix("tmp"));
+    let tmp = name.strip_prefix("tmp");
     if tmp.is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit())) {
         return true;
     }
-    rules.reserve_c_prefixes && reserved_c_prefix(name)
+    super::BACKENDS
+        .iter()
+        .any(|b| b.ident.keywords.iter().any(|list| list.contains(&name)))
 }
 
-fn reserved_c_prefix(name: &str) -> bool {
-    let b = name.as_bytes();
-    b.len() > 1 && b[0] == b'_' && (b[1] == b'_' || b[1].is_ascii_uppercase())
-}
-
-/// The spelling of `name` in `target`, ignoring collisions with other user names.
-pub fn sanitize(target: Target, name: &str) -> String {
-    let rules = target.backend().ident;
+/// The spelling of `name` in every target, ignoring collisions with other user names.
+pub fn sanitize(name: &str) -> String {
     let mut s = name.to_string();
-    if !rules.leading_underscore && s.starts_with('_') {
+    if s.starts_with('_') {
         s.insert(0, 'v');
     }
-    if rules.reserve_c_prefixes && reserved_c_prefix(&s) {
-        s.insert(0, 'v');
-    }
-    while is_reserved(target, &s) {
+    while is_reserved(&s) {
         s.push('_');
     }
     s
@@ -276,7 +451,7 @@ pub fn sanitize(target: Target, name: &str) -> String {
 /// assert_eq!(python_module("class"), "class_");
 /// ```
 pub fn python_module(name: &str) -> String {
-    let mut s = sanitize(Target::Python, name);
+    let mut s = sanitize(name);
     while PYTHON_STDLIB_MODULES.binary_search(&s.as_str()).is_ok() {
         s.push('_');
     }
@@ -505,38 +680,37 @@ const PYTHON_STDLIB_MODULES: &[&str] = &[
     "zoneinfo",
 ];
 
-/// Gives every user name of one scope a distinct, valid spelling in a target.
+/// Gives every user name of one scope a distinct, valid spelling in every target.
 ///
 /// # Examples
 /// ```
 /// use baclns_codegen::internal::codegen::ident::Namer;
-/// use baclns_codegen::Target;
 ///
-/// let mut n = Namer::new(Target::Python);
+/// let mut n = Namer::new(&["PENDULUM_N".to_string()]);
 /// assert_eq!(n.name("theta"), "theta");
 /// assert_eq!(n.name("lambda"), "lambda_");
 /// assert_eq!(n.name("lambda_"), "lambda__");
+/// assert_eq!(n.name("PENDULUM_N"), "PENDULUM_N_");
 /// ```
 #[derive(Debug, Clone)]
 pub struct Namer {
-    target: Target,
     taken: Vec<String>,
 }
 
 impl Namer {
-    /// A namer with no name taken yet.
-    pub fn new(target: Target) -> Namer {
+    /// A namer with `generated` taken already: the names the generated code of this
+    /// system defines for itself (its macros, types and functions).
+    pub fn new(generated: &[String]) -> Namer {
         Namer {
-            target,
-            taken: Vec::new(),
+            taken: generated.to_vec(),
         }
     }
 
     /// The spelling of `name`: sanitised, then suffixed with `_` until no name given out
-    /// before has it.
+    /// before (or generated) has it.
     pub fn name(&mut self, name: &str) -> String {
-        let mut s = sanitize(self.target, name);
-        while self.taken.contains(&s) || is_reserved(self.target, &s) {
+        let mut s = sanitize(name);
+        while self.taken.contains(&s) || is_reserved(&s) {
             s.push('_');
         }
         self.taken.push(s.clone());
@@ -549,47 +723,40 @@ mod tests {
     use super::*;
 
     #[test]
-    fn keywords_get_an_underscore() {
-        assert_eq!(sanitize(Target::C, "int"), "int_");
-        assert_eq!(sanitize(Target::C, "sin"), "sin_");
-        assert_eq!(sanitize(Target::Rust, "fn"), "fn_");
-        assert_eq!(sanitize(Target::Rust, "self"), "self_");
-        assert_eq!(sanitize(Target::Python, "lambda"), "lambda_");
+    fn keywords_of_any_target_get_an_underscore_everywhere() {
+        assert_eq!(sanitize("int"), "int_");
+        assert_eq!(sanitize("sin"), "sin_");
+        assert_eq!(sanitize("fn"), "fn_");
+        assert_eq!(sanitize("self"), "self_");
+        assert_eq!(sanitize("lambda"), "lambda_");
+        assert_eq!(sanitize("end"), "end_");
+        assert_eq!(sanitize("class"), "class_");
+        assert_eq!(sanitize("None"), "None_");
+        assert_eq!(sanitize("M_PI"), "M_PI_");
+        assert_eq!(sanitize("theta"), "theta");
         assert_eq!(python_module("math"), "math_");
         assert_eq!(python_module("random_"), "random_");
         assert!(
             PYTHON_STDLIB_MODULES.windows(2).all(|w| w[0] < w[1]),
             "sorted"
         );
-        assert_eq!(sanitize(Target::Matlab, "end"), "end_");
-        assert_eq!(sanitize(Target::Ros2, "class"), "class_");
-        assert_eq!(sanitize(Target::C, "theta"), "theta");
     }
 
     #[test]
     fn generated_names_and_reserved_forms() {
-        for t in Target::ALL {
-            assert_eq!(sanitize(t, "x"), "x_");
-            assert_eq!(sanitize(t, "dx"), "dx_");
-            assert_eq!(
-                sanitize(t, "_tmp3"),
-                if t == Target::Matlab {
-                    "v_tmp3"
-                } else {
-                    "_tmp3_"
-                }
-            );
-        }
-        assert_eq!(sanitize(Target::Matlab, "tmp3"), "tmp3_");
-        assert_eq!(sanitize(Target::Matlab, "_a"), "v_a");
-        assert_eq!(sanitize(Target::C, "_Foo"), "v_Foo");
-        assert_eq!(sanitize(Target::C, "__a"), "v__a");
-        assert_eq!(sanitize(Target::Rust, "_a"), "_a");
+        assert_eq!(sanitize("x"), "x_");
+        assert_eq!(sanitize("dx"), "dx_");
+        assert_eq!(sanitize("_tmp3"), "v_tmp3");
+        assert_eq!(sanitize("tmp3"), "tmp3_");
+        assert_eq!(sanitize("_a"), "v_a");
+        assert_eq!(sanitize("_Foo"), "v_Foo");
+        assert_eq!(sanitize("__a"), "v__a");
+        assert_eq!(sanitize("_"), "v_");
     }
 
     #[test]
     fn namer_keeps_names_distinct() {
-        let mut n = Namer::new(Target::C);
+        let mut n = Namer::new(&[]);
         assert_eq!(n.name("int"), "int_");
         assert_eq!(n.name("int_"), "int__");
         assert_eq!(n.name("y"), "y");

@@ -193,13 +193,7 @@ const MAX_STATEMENT_WIDTH: usize = 60;
 
 /// The widest spelling of a slot over every target, for the statement-width estimate.
 fn slot_width(law: &Lowered, slot: Slot) -> usize {
-    let widest = |name: &str| {
-        Target::ALL
-            .iter()
-            .map(|t| ident::sanitize(*t, name).len())
-            .max()
-            .unwrap_or(0)
-    };
+    let widest = |name: &str| ident::sanitize(name).len();
     match slot {
         Slot::Time | Slot::Input => 1,
         Slot::State(i) => widest(&law.states[i]),
@@ -249,7 +243,6 @@ pub fn generate(
         }
     }
     let model = Model {
-        target,
         input: law,
         control: printable(law, &law.control, &law.control_slots),
         dynamics: printable(law, &law.dynamics, &law.dynamics_slots),
@@ -290,7 +283,6 @@ struct Job {
 
 /// A lowered law with its programs split for printing: what every back end starts from.
 struct Model<'a> {
-    target: Target,
     input: &'a Lowered,
     /// The control program, split to the statement width.
     control: Program,
@@ -332,7 +324,7 @@ impl Model<'_> {
 
     /// The input's names spelled for the target.
     fn names(&self) -> Names {
-        Names::new(self.target, self.input)
+        Names::new(self.input)
     }
 
     fn has_reference(&self) -> bool {
@@ -673,8 +665,8 @@ struct Names {
 }
 
 impl Names {
-    fn new(target: Target, input: &Lowered) -> Names {
-        let mut namer = ident::Namer::new(target);
+    fn new(input: &Lowered) -> Names {
+        let mut namer = ident::Namer::new(&ident::generated(&input.name));
         let states = input.states.iter().map(|s| namer.name(s)).collect();
         let params = input
             .parameters

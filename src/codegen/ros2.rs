@@ -35,6 +35,30 @@ fn xml_escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// Parameters rclcpp declares on every node itself: a system parameter of that name is
+/// declared under its renamed spelling instead.
+const RCLCPP_PARAMETERS: &[&str] = &["use_sim_time", "start_type_description_service"];
+
+/// A field as the node declares it: under its system-file name, unless rclcpp owns that.
+fn ros_parameter(mut f: Field) -> Field {
+    if RCLCPP_PARAMETERS.contains(&f.name.as_str()) {
+        f.name = f.ident.clone();
+    }
+    f
+}
+
+/// The node's class: `pendulum_cart` → `PendulumCartControllerNode`. A C++ identifier
+/// cannot start with a digit, so a name like `_1` gets `System` in front.
+fn class_name(base: &str) -> String {
+    let camel = camel(base);
+    let head = if camel.starts_with(|c: char| c.is_ascii_alphabetic()) {
+        ""
+    } else {
+        "System"
+    };
+    format!("{head}{camel}ControllerNode")
+}
+
 /// `pendulum_cart` → `PendulumCart`.
 fn camel(s: &str) -> String {
     s.split('_')
@@ -90,14 +114,18 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         preamble,
         xml_preamble,
         name: base.clone(),
-        class: format!("{}ControllerNode", camel(&base)),
+        class: class_name(&base),
         guard: format!("{}__{}_HPP_", package.to_uppercase(), base.to_uppercase()),
         header: format!("{package}/{base}.hpp"),
         description,
         n: m.n(),
         states: m.state_list(),
         input: i.input.clone(),
-        fields: names.fields(i, |v| super::Lang::literal(&lang, v)),
+        fields: names
+            .fields(i, |v| super::Lang::literal(&lang, v))
+            .into_iter()
+            .map(ros_parameter)
+            .collect(),
         has_time: m.has_time(),
         has_reference: m.has_reference(),
         sign: uses_sign(&m.control) || uses_sign(&m.dynamics),

@@ -183,7 +183,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         doc.push(String::new());
         doc.push(d);
     }
-    let module = ident::sanitize(m.target, &i.name);
+    let module = ident::sanitize(&i.name);
     let ctx = Context {
         preamble: m.preamble(),
         doc,

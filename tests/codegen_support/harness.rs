@@ -221,17 +221,19 @@ pub fn check(sys: &System, label: &str, out: &str, cases: &[Case], tol: f64) {
     }
 }
 
-/// The names the generator gives states, parameters and gains in `target`.
-pub fn names(sys: &System, target: Target) -> (Vec<String>, Vec<String>) {
-    let mut n = Namer::new(target);
+/// The names the generator gives parameters and gains (the same in every target).
+pub fn names(sys: &System) -> (Vec<String>, Vec<String>) {
+    let mut n = Namer::new(&baclns_codegen::internal::codegen::ident::generated(
+        &sys.name,
+    ));
     let _states: Vec<String> = sys.states.iter().map(|s| n.name(s)).collect();
     let params: Vec<String> = sys.parameters.iter().map(|p| n.name(&p.0)).collect();
     let gains: Vec<String> = sys.gain_names().iter().map(|g| n.name(g)).collect();
     (params, gains)
 }
 
-pub fn fields(sys: &System, target: Target) -> Vec<String> {
-    let (p, g) = names(sys, target);
+pub fn fields(sys: &System) -> Vec<String> {
+    let (p, g) = names(sys);
     p.into_iter().chain(g).collect()
 }
 
@@ -250,7 +252,7 @@ pub fn c_harness(sys: &System, include: &str, ty: &str) -> String {
         writeln!(s, "        for (int i = 0; i < {upper}_N + 1; i++) {{\n            yr[i] = ({ty})v[{} + i];\n        }}", l.yr(0)).unwrap();
     }
     writeln!(s, "        {name}_params_t p = {upper}_PARAMS_DEFAULT;").unwrap();
-    for (k, f) in fields(sys, Target::C).iter().enumerate() {
+    for (k, f) in fields(sys).iter().enumerate() {
         writeln!(s, "        p.{f} = ({ty})v[{}];", l.param(k)).unwrap();
     }
     let t = if sys.time {

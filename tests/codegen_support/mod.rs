@@ -10,7 +10,8 @@ use num_traits::ToPrimitive;
 
 pub mod harness;
 
-/// A system with everything `CodegenInput` needs.
+/// A system with everything the lowering (`LawSpec`) needs.
+#[derive(Clone)]
 pub struct System {
     pub pool: Pool,
     pub name: String,
@@ -335,6 +336,84 @@ pub fn examples() -> Vec<System> {
         .iter()
         .map(|p| example(p.strip_prefix(root).unwrap()))
         .collect()
+}
+
+/// Systems whose states and parameters are every reserved word of every target (those the
+/// system-file format accepts as names), plus names that start with underscores and the
+/// names the generated code of each system defines for itself: chains of up to 32 states
+/// `x_i' = x_(i+1)`, `x_n' = u`, then one system with every such word as a parameter.
+pub fn reserved_word_systems() -> Vec<System> {
+    use baclns_codegen::internal::codegen::ident;
+    let path = std::path::Path::new("tests/systems/reserved_words.toml");
+    let accepted =
+        |src: &str| baclns_codegen::internal::system::System::from_str(src, path).is_ok();
+    let mut words: Vec<String> = ident::all_reserved()
+        .iter()
+        .map(|w| w.to_string())
+        .collect();
+    words.extend(["_", "_1", "__x", "_Foo", "_tmp0", "tmp0", "v_"].map(String::from));
+    let mut systems = Vec::new();
+    let mut states: Vec<String> = Vec::new();
+    let mut chunks: Vec<Vec<String>> = Vec::new();
+    for w in &words {
+        let one = format!(
+            "name = \"probe\"\nstates = [\"{w}\"]\ninput = \"u\"\n[dynamics]\n{w} = \"u\"\n[controller]\ngains = [1.0]\n"
+        );
+        if accepted(&one) {
+            states.push(w.clone());
+        }
+    }
+    for chunk in states.chunks(32) {
+        chunks.push(chunk.to_vec());
+    }
+    for (k, chunk) in chunks.iter().enumerate() {
+        let name = format!("reserved_{k}");
+        // The names this system's own code defines are states too.
+        let mut chunk = chunk.clone();
+        if k == 0 {
+            chunk.truncate(32 - 4);
+            let upper = name.to_uppercase();
+            chunk.extend([
+                format!("{upper}_N"),
+                format!("{upper}_PARAMS_DEFAULT"),
+                format!("{name}_control"),
+                format!("{name}_params"),
+            ]);
+        }
+        let list: Vec<String> = chunk.iter().map(|s| format!("\"{s}\"")).collect();
+        let mut src = format!(
+            "name = \"{name}\"\nstates = [{}]\ninput = \"u\"\n\n[dynamics]\n",
+            list.join(", ")
+        );
+        for (i, s) in chunk.iter().enumerate() {
+            let rhs = chunk.get(i + 1).cloned().unwrap_or_else(|| "u".into());
+            src.push_str(&format!("{s} = \"{rhs}\"\n"));
+        }
+        let gains: Vec<&str> = chunk.iter().map(|_| "1.0").collect();
+        src.push_str(&format!("\n[controller]\ngains = [{}]\n", gains.join(", ")));
+        systems.push(from_source(&src, path));
+    }
+    let params: Vec<&String> = words
+        .iter()
+        .filter(|w| {
+            accepted(&format!(
+                "name = \"probe\"\nstates = [\"y\"]\ninput = \"v\"\n[parameters]\n{w} = 0.5\n[dynamics]\ny = \"{w}*v\"\n[controller]\ngains = [1.0]\n"
+            ))
+        })
+        .collect();
+    let mut src = String::from(
+        "name = \"reserved_params\"\nstates = [\"y\"]\ninput = \"v\"\n\n[parameters]\n",
+    );
+    for w in &params {
+        src.push_str(&format!("{w} = 0.001\n"));
+    }
+    let sum: Vec<&str> = params.iter().map(|w| w.as_str()).collect();
+    src.push_str(&format!(
+        "\n[dynamics]\ny = \"({})*y + v\"\n\n[controller]\ngains = [1.0]\n",
+        sum.join(" + ")
+    ));
+    systems.push(from_source(&src, path));
+    systems
 }
 
 /// The pendulum of the spec: states theta, omega; input tau; parameters m, l, b, g.
