@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use crate::codegen::{self, Float, GeneratedFile, Options, Target};
 use crate::design::{self, report, Law};
 use crate::program::{self, Construction, LawSpec, Lowered};
-use crate::system::{Method, Reference, System};
+use crate::system::{text, Method, Reference, System};
 use crate::{write, Error, Location, Result};
 
 /// How to turn system files into source code: the target, the float type, the design
@@ -407,7 +407,9 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
         pool: &sys.pool,
         name: sys.name.clone(),
         description: sys.description.clone(),
-        source_file: sys.file.display().to_string(),
+        // The path as given may hold line breaks (legal on Linux and in git): it reaches
+        // the comments of generated code only escaped.
+        source_file: text::escaped(&sys.file.display().to_string()),
         method: law.method.name().to_string(),
         law_text: report::control_text(sys, law),
         law_nodes: sys.pool.dag_size(&[law.control]),

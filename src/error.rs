@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use crate::codegen::CodegenError;
 use crate::program::ProgramError;
+use crate::system::text::escaped;
 
 /// Where in a system file something went wrong: the file, the TOML key (dotted, e.g.
 /// `dynamics.x2`) and, for expressions, the 1-based character column inside the string.
@@ -46,9 +47,9 @@ impl Location {
 
 impl fmt::Display for Location {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file.display())?;
+        write!(f, "{}", shown(&self.file))?;
         if let Some(k) = &self.key {
-            write!(f, ": {k}")?;
+            write!(f, ": {}", escaped(k))?;
         }
         if let Some(c) = self.column {
             write!(f, ", column {c}")?;
@@ -68,7 +69,7 @@ impl fmt::Display for Location {
 #[derive(thiserror::Error)]
 pub enum Error {
     /// The system file could not be read.
-    #[error("{}: cannot read the file: {source}", file.display())]
+    #[error("{}: cannot read the file: {source}", shown(file))]
     Read {
         /// The file.
         file: PathBuf,
@@ -77,7 +78,7 @@ pub enum Error {
         source: std::io::Error,
     },
     /// An output file could not be written.
-    #[error("{}: cannot write the file: {source}", file.display())]
+    #[error("{}: cannot write the file: {source}", shown(file))]
     Write {
         /// The file.
         file: PathBuf,
@@ -87,7 +88,7 @@ pub enum Error {
     },
     /// The system file (or a design request) is invalid: the message says what is wrong,
     /// the location where.
-    #[error("{location}: {message}{}", hint.as_ref().map(|h| format!("\n  hint: {h}")).unwrap_or_default())]
+    #[error("{location}: {}{}", escaped(message), hint_line(hint))]
     Invalid {
         /// Where the problem is.
         location: Location,
@@ -99,7 +100,7 @@ pub enum Error {
     /// A simulation could not be completed: it diverged (the message gives the time and
     /// the state), the law was singular along the run, or a `[simulation]` setting is out
     /// of range for the integrator.
-    #[error("{}: simulation: {message}", file.display())]
+    #[error("{}: simulation: {}", shown(file), escaped(message))]
     Simulation {
         /// The system file.
         file: PathBuf,
@@ -108,7 +109,7 @@ pub enum Error {
     },
     /// An option the target does not offer (single precision for Python, one
     /// self-contained file for ROS 2).
-    #[error("{}{capability} is not available for the {target} target{}", location.as_ref().map(|l| format!("{l}: ")).unwrap_or_default(), hint.as_ref().map(|h| format!("\n  hint: {h}")).unwrap_or_default())]
+    #[error("{}{capability} is not available for the {target} target{}", location.as_ref().map(|l| format!("{l}: ")).unwrap_or_default(), hint_line(hint))]
     Unsupported {
         /// The system file it was asked for, when there is one.
         location: Option<Location>,
@@ -121,7 +122,7 @@ pub enum Error {
     },
     /// A [`Config`](crate::Config) cannot run as set up: for instance it has no output
     /// folder because `OUT_DIR` is unset outside a build script.
-    #[error("{message}{}", hint.as_ref().map(|h| format!("\n  hint: {h}")).unwrap_or_default())]
+    #[error("{}{}", escaped(message), hint_line(hint))]
     Config {
         /// What is wrong, lowercase, no trailing period.
         message: String,
@@ -130,7 +131,7 @@ pub enum Error {
     },
     /// An internal invariant failed (for instance a derived law whose certificate does not
     /// hold). This is a bug in baclns-codegen, never a problem of the input.
-    #[error("internal error (please report it): {0}")]
+    #[error("internal error (please report it): {}", escaped(.0))]
     Internal(String),
 }
 
@@ -280,6 +281,19 @@ impl Error {
             other => other,
         }
     }
+}
+
+/// A path as messages show it: control and other unprintable characters (a file name may
+/// hold line breaks) written as `<U+XXXX>`, so a message stays one line.
+fn shown(path: &std::path::Path) -> String {
+    escaped(&path.display().to_string())
+}
+
+/// The `hint:` line of a message, when there is a hint.
+fn hint_line(hint: &Option<String>) -> String {
+    hint.as_ref()
+        .map(|h| format!("\n  hint: {}", escaped(h)))
+        .unwrap_or_default()
 }
 
 /// The crate's result type.

@@ -370,7 +370,7 @@ impl Model<'_> {
         lines.push("Operation counts (add/sub, mul, div, function calls):".to_string());
         lines.push(format!("  control   {}", self.control.op_count()));
         lines.push(format!("  dynamics  {}", self.dynamics.op_count()));
-        lines
+        lines.into_iter().map(comment_safe).collect()
     }
 
     /// The law as the header states it: `u = …`, or a note where it is too long to repeat
@@ -416,6 +416,20 @@ fn one_line(text: &str) -> String {
         .to_string()
 }
 
+/// `line` made safe as the text of a line comment in every target: a C or C++ line
+/// comment that ends with a backslash (or with the trigraph `??/` under `-std=c99`)
+/// continues onto the next line, so a final backslash is written `<U+005C>`.
+fn comment_safe(mut line: String) -> String {
+    if line.ends_with('\\') {
+        line.pop();
+        line.push_str("<U+005C>");
+    } else if line.ends_with("??/") {
+        line.pop();
+        line.push_str("<U+002F>");
+    }
+    line
+}
+
 /// Preamble text stays within this width, so that with a comment marker of up to three
 /// characters every line fits in 79 columns.
 const PREAMBLE_WIDTH: usize = 76;
@@ -446,17 +460,26 @@ fn wrap(text: &str, width: usize, indent: &str) -> Vec<String> {
             words.push(word);
             continue;
         }
-        // A word longer than a line: break it after an operator or comma if possible.
-        let room = width.saturating_sub(prefix_len).max(8);
+        // A word longer than a line: break it after an operator or comma if possible, in
+        // one pass over its characters (a long word costs time linear in its length).
         let chars: Vec<char> = word.chars().collect();
-        let cut = (1..room.min(chars.len()))
-            .rev()
-            .find(|&k| matches!(chars[k - 1], '*' | '/' | '+' | '-' | ',' | '(' | '^'))
-            .unwrap_or(room.min(chars.len()));
-        lines.push(chars[..cut].iter().collect());
-        let rest: String = chars[cut..].iter().collect();
-        if !rest.is_empty() {
-            words.push(rest);
+        let mut start = 0;
+        loop {
+            let prefix_len = if lines.is_empty() { 0 } else { indent.len() };
+            let left = chars.len() - start;
+            if prefix_len + left <= width {
+                break;
+            }
+            let take = width.saturating_sub(prefix_len).max(8).min(left);
+            let cut = (start + 1..start + take)
+                .rev()
+                .find(|&k| matches!(chars[k - 1], '*' | '/' | '+' | '-' | ',' | '(' | '^'))
+                .unwrap_or(start + take);
+            lines.push(chars[start..cut].iter().collect());
+            start = cut;
+        }
+        if start < chars.len() {
+            words.push(chars[start..].iter().collect());
         }
     }
     if !line.is_empty() || lines.is_empty() {

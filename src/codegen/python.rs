@@ -87,7 +87,9 @@ struct Context {
 
 /// A docstring of `lines`, continuation lines indented by `indent` (PEP 257 layout).
 fn docstring(lines: &[String], indent: &str) -> String {
-    let clean = |l: &str| l.replace('\\', "\\\\").replace("\"\"\"", "\\\"\"\"");
+    // Every quote is escaped on its own: a run of them (or one at the end) must not close
+    // the docstring.
+    let clean = |l: &str| l.replace('\\', "\\\\").replace('"', "\\\"");
     if lines.len() == 1 {
         return format!("\"\"\"{}\"\"\"", clean(&lines[0]));
     }

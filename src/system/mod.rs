@@ -24,6 +24,7 @@
 //! ```
 
 mod file;
+pub mod text;
 mod validate;
 
 use std::path::{Path, PathBuf};
@@ -35,6 +36,14 @@ use crate::expr::{ExprId, Pool, Rational, SymId};
 
 /// The largest number of states a system may have.
 pub const MAX_STATES: usize = 32;
+
+/// The longest system `name`, in characters: MATLAB function names (`NAME_dynamics`) may
+/// have at most 63.
+pub const MAX_NAME_CHARS: usize = 63 - "_dynamics".len();
+
+/// The longest `description`, in characters: it is copied into every generated file's
+/// header comment.
+pub const MAX_DESCRIPTION_CHARS: usize = 500;
 
 /// A named symbol of the system (a state or the input).
 #[derive(Debug, Clone, PartialEq, Eq)]

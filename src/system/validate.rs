@@ -9,7 +9,10 @@ use num_traits::{Signed, Zero};
 use serde_path_to_error::Segment;
 
 use super::file::{Number, RawSystem};
-use super::{Parameter, Reference, Simulation, Symbol, System, MAX_STATES};
+use super::{
+    text, Parameter, Reference, Simulation, Symbol, System, MAX_DESCRIPTION_CHARS, MAX_NAME_CHARS,
+    MAX_STATES,
+};
 use crate::error::{Error, Location, Result};
 use crate::expr::parse::{decimal_value, parse_spanned, Parsed};
 use crate::expr::{ExprId, Func, Node, Pool, Rational};
@@ -365,14 +368,18 @@ impl Validator<'_> {
     fn run(mut self, raw: RawSystem) -> Result<System> {
         // name, description
         self.check_identifier("name", "system name", &raw.name)?;
+        if raw.name.len() > MAX_NAME_CHARS {
+            return Err(Error::invalid_hint(
+                self.at("name"),
+                format!(
+                    "the system name has {} characters, more than the {MAX_NAME_CHARS} allowed",
+                    raw.name.len()
+                ),
+                "MATLAB limits function names (NAME_dynamics) to 63 characters; shorten the name",
+            ));
+        }
         if let Some(d) = &raw.description {
-            if d.contains(['\n', '\r']) {
-                return Err(Error::invalid_hint(
-                    self.at("description"),
-                    "the description must be a single line",
-                    "it is copied into a one-line header comment of the generated code",
-                ));
-            }
+            self.check_description(d)?;
         }
 
         // states and input
@@ -460,6 +467,40 @@ impl Validator<'_> {
     }
 
     /// `name`, a `what` (e.g. "state name") at `key`, must be an identifier.
+    /// The description is one line of at most [`MAX_DESCRIPTION_CHARS`] printable
+    /// characters ([`text::is_printable`]): it is copied into comments, docstrings, XML and
+    /// YAML of the generated code.
+    fn check_description(&self, d: &str) -> Result<()> {
+        if d.contains(['\n', '\r']) {
+            return Err(Error::invalid_hint(
+                self.at("description"),
+                "the description must be a single line",
+                "it is copied into a one-line header comment of the generated code",
+            ));
+        }
+        if let Some((column, c)) = text::first_unprintable(d) {
+            return Err(Error::invalid_hint(
+                self.at("description").at_column(column),
+                format!(
+                    "the description contains U+{:04X}, which is not a printable character",
+                    u32::from(c)
+                ),
+                "use only printable characters: control, formatting and bidirectional characters would reach the comments of the generated code",
+            ));
+        }
+        let chars = d.chars().count();
+        if chars > MAX_DESCRIPTION_CHARS {
+            return Err(Error::invalid_hint(
+                self.at("description"),
+                format!(
+                    "the description has {chars} characters, more than the {MAX_DESCRIPTION_CHARS} allowed"
+                ),
+                "shorten it: it is copied into the header comment of every generated file",
+            ));
+        }
+        Ok(())
+    }
+
     fn check_identifier(&self, key: &str, what: &str, name: &str) -> Result<()> {
         if name.is_empty() {
             return Err(Error::invalid_hint(
