@@ -547,9 +547,10 @@ fn huge_powers_neither_crash_nor_hang() {
 
 /// Valid systems whose certificate used to be reported as failing ("internal error"): the
 /// normal form did not cancel `exp(a)*exp(-a)` or `e*(1/e)` (products of exponentials now
-/// merge), and non-finite sample values (a gain of 1e308, a constant of 1e400) made the
-/// numeric check fail a proof that holds (such points are now skipped, and when none is
-/// finite the exact proof decides and the summary says so). Each must be certified.
+/// merge), and non-finite sample values (a gain of 1e308) made the numeric check fail a
+/// proof that holds (such points are now skipped, and when none is finite the exact proof
+/// decides and the summary says so). Each must be certified. (A constant beyond f64, such as
+/// `1e400`, is refused by validation: see `tests/systems/bad/constant_*.toml`.)
 #[test]
 fn certificates_of_valid_systems_hold() {
     let cases = [
@@ -562,7 +563,6 @@ fn certificates_of_valid_systems_hold() {
             "u",
             "[controller]\ngains = [1e308, 1.0]\n",
         ),
-        ("huge_constant", "x1 + (1e400 + sin(x1))*x2", "u", ""),
     ];
     for (name, x1, x2, extra) in cases {
         let out = check_generated(name, x1, x2, extra, TIME_LIMIT);

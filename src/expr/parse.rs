@@ -76,6 +76,19 @@ pub struct Parsed {
     pub id: ExprId,
     /// Every identifier occurrence (not function names, not `pi`/`e`), in source order.
     pub idents: Vec<Ident>,
+    /// Every symbol-free subexpression as written (numbers, `pi`, `e`, and operators and
+    /// calls whose operands are all symbol-free), with the 1-based character column where
+    /// it starts, inner ones before the outer ones that contain them.
+    pub constants: Vec<Spanned>,
+}
+
+/// A subexpression with the 1-based character column where it starts in the source.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Spanned {
+    /// The canonical expression.
+    pub id: ExprId,
+    /// 1-based character column of its first character.
+    pub column: usize,
 }
 
 /// Parses `src` into `pool` and returns the canonical expression.
@@ -119,9 +132,12 @@ pub fn parse_spanned(pool: &mut Pool, src: &str) -> Result<Parsed, ParseError> {
         pool,
         lexer: Lexer::new(src),
         ops: Vec::new(),
+        op_cols: Vec::new(),
         vals: Vec::new(),
+        meta: Vec::new(),
         depth: 0,
         idents: Vec::new(),
+        constants: Vec::new(),
     }
     .run()
 }
@@ -482,10 +498,22 @@ struct Parser<'p, 'a> {
     pool: &'p mut Pool,
     lexer: Lexer<'a>,
     ops: Vec<Op>,
+    /// The column of each operator on `ops`.
+    op_cols: Vec<usize>,
     vals: Vec<Val>,
+    /// For each operand on `vals`: the column where it starts and whether it is symbol-free.
+    meta: Vec<Meta>,
     /// How many operators on `ops` nest (see [`Op::nests`]).
     depth: usize,
     idents: Vec<Ident>,
+    constants: Vec<Spanned>,
+}
+
+/// Where an operand starts and whether it is symbol-free.
+#[derive(Clone, Copy, Debug)]
+struct Meta {
+    column: usize,
+    constant: bool,
 }
 
 impl Parser<'_, '_> {
@@ -519,8 +547,15 @@ impl Parser<'_, '_> {
                 }
                 Tok::RParen => {
                     self.reduce_to_barrier()?;
+                    self.op_cols.pop();
                     match self.ops.pop() {
-                        Some(Op::Paren(_)) => self.depth -= 1,
+                        Some(Op::Paren(col)) => {
+                            self.depth -= 1;
+                            // The parenthesized operand starts at its `(`.
+                            if let Some(m) = self.meta.last_mut() {
+                                m.column = col;
+                            }
+                        }
                         Some(Op::Call {
                             callee,
                             name_col,
@@ -552,11 +587,13 @@ impl Parser<'_, '_> {
                         ));
                     }
                     let v = self.vals.pop().expect("an operand before the end");
+                    let m = self.meta.pop().expect("a column for every operand");
                     debug_assert!(self.vals.is_empty() && self.ops.is_empty());
-                    let id = self.finish(v);
+                    let id = self.finish(v, m);
                     return Ok(Parsed {
                         id,
                         idents: self.idents,
+                        constants: self.constants,
                     });
                 }
                 Tok::Num | Tok::Ident | Tok::LParen => {
@@ -579,7 +616,7 @@ impl Parser<'_, '_> {
             Tok::Num => {
                 let v = decimal_value(tok.text).map_err(|m| ParseError::new(tok.col, m))?;
                 let id = self.pool.num(v);
-                self.vals.push(Val::One(id));
+                self.push_val(Val::One(id), tok.col, true);
                 Ok(false)
             }
             Tok::Ident => {
@@ -604,6 +641,7 @@ impl Parser<'_, '_> {
                     )?;
                     return Ok(true);
                 }
+                let mut constant = true;
                 let id = if let Some(callee) = Callee::lookup(name) {
                     let args = if callee.arity() == 1 { "x" } else { "a, b" };
                     return Err(ParseError::new(
@@ -621,9 +659,10 @@ impl Parser<'_, '_> {
                         name: name.to_string(),
                         column: tok.col,
                     });
+                    constant = false;
                     self.pool.var(name)
                 };
-                self.vals.push(Val::One(id));
+                self.push_val(Val::One(id), tok.col, constant);
                 Ok(false)
             }
             Tok::Minus => self.push(Op::Neg, tok.col).map(|()| true),
@@ -664,7 +703,25 @@ impl Parser<'_, '_> {
             self.depth += 1;
         }
         self.ops.push(op);
+        self.op_cols.push(col);
         Ok(())
+    }
+
+    /// Pushes an operand starting at `column`; a finished symbol-free one is recorded in
+    /// [`Parsed::constants`] (a pending sum or product when it is finished).
+    fn push_val(&mut self, v: Val, column: usize, constant: bool) {
+        if let (Val::One(id), true) = (&v, constant) {
+            self.constants.push(Spanned { id: *id, column });
+        }
+        self.vals.push(v);
+        self.meta.push(Meta { column, constant });
+    }
+
+    /// Pops the top operand with its [`Meta`].
+    fn pop_val(&mut self) -> (Val, Meta) {
+        let v = self.vals.pop().expect("an operand for every operator");
+        let m = self.meta.pop().expect("a column for every operand");
+        (v, m)
     }
 
     /// Reduces operators until an open parenthesis or call (or the bottom) is on top.
@@ -678,17 +735,34 @@ impl Parser<'_, '_> {
     /// Applies the operator on top of the stack to its operands.
     fn reduce(&mut self) -> Result<(), ParseError> {
         let op = self.ops.pop().expect("an operator to reduce");
+        let op_col = self.op_cols.pop().expect("a column for every operator");
         if op.nests() {
             self.depth -= 1;
         }
-        let rhs = self.vals.pop().expect("an operand for every operator");
-        let rhs = self.finish(rhs);
-        let v = match op {
-            Op::Neg => Val::One(self.pool.neg(rhs)),
-            Op::Pos => Val::One(rhs),
+        let (rhs, rhs_meta) = self.pop_val();
+        let rhs = self.finish(rhs, rhs_meta);
+        let (v, meta) = match op {
+            Op::Neg => (
+                Val::One(self.pool.neg(rhs)),
+                Meta {
+                    column: op_col,
+                    ..rhs_meta
+                },
+            ),
+            Op::Pos => (
+                Val::One(rhs),
+                Meta {
+                    column: op_col,
+                    ..rhs_meta
+                },
+            ),
             Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow => {
-                let lhs = self.vals.pop().expect("two operands for a binary operator");
-                match op {
+                let (lhs, lhs_meta) = self.pop_val();
+                let meta = Meta {
+                    column: lhs_meta.column,
+                    constant: lhs_meta.constant && rhs_meta.constant,
+                };
+                let v = match op {
                     Op::Add | Op::Sub => {
                         let t = if matches!(op, Op::Sub) {
                             self.pool.neg(rhs)
@@ -697,7 +771,7 @@ impl Parser<'_, '_> {
                         };
                         let mut terms = match lhs {
                             Val::Sum(ts) => ts,
-                            other => vec![self.finish(other)],
+                            other => vec![self.finish(other, lhs_meta)],
                         };
                         terms.push(t);
                         Val::Sum(terms)
@@ -710,20 +784,21 @@ impl Parser<'_, '_> {
                         };
                         let mut factors = match lhs {
                             Val::Prod(fs) => fs,
-                            other => vec![self.finish(other)],
+                            other => vec![self.finish(other, lhs_meta)],
                         };
                         factors.push(f);
                         Val::Prod(factors)
                     }
                     _ => {
-                        let base = self.finish(lhs);
+                        let base = self.finish(lhs, lhs_meta);
                         Val::One(self.pool.pow(base, rhs))
                     }
-                }
+                };
+                (v, meta)
             }
             Op::Paren(_) | Op::Call { .. } => unreachable!("barriers are never reduced"),
         };
-        self.vals.push(v);
+        self.push_val(v, meta.column, meta.constant);
         Ok(())
     }
 
@@ -739,23 +814,36 @@ impl Parser<'_, '_> {
         }
         let first = self.vals.len() - argc;
         let vals: Vec<Val> = self.vals.drain(first..).collect();
-        let args: Vec<ExprId> = vals.into_iter().map(|v| self.finish(v)).collect();
+        let metas: Vec<Meta> = self.meta.drain(first..).collect();
+        let constant = metas.iter().all(|m| m.constant);
+        let args: Vec<ExprId> = vals
+            .into_iter()
+            .zip(metas)
+            .map(|(v, m)| self.finish(v, m))
+            .collect();
         let id = match callee {
             Callee::Sqrt => self.pool.sqrt(args[0]),
             Callee::Pow => self.pool.pow(args[0], args[1]),
             Callee::F(f) => self.pool.call(f, &args),
         };
-        self.vals.push(Val::One(id));
+        self.push_val(Val::One(id), name_col, constant);
         Ok(())
     }
 
-    /// Canonicalises a pending sum or product.
-    fn finish(&mut self, v: Val) -> ExprId {
-        match v {
-            Val::One(id) => id,
+    /// Canonicalises a pending sum or product (recording it when it is symbol-free).
+    fn finish(&mut self, v: Val, meta: Meta) -> ExprId {
+        let id = match v {
+            Val::One(id) => return id,
             Val::Sum(ts) => self.pool.add(&ts),
             Val::Prod(fs) => self.pool.mul(&fs),
+        };
+        if meta.constant {
+            self.constants.push(Spanned {
+                id,
+                column: meta.column,
+            });
         }
+        id
     }
 }
 
@@ -778,6 +866,30 @@ mod tests {
 
     fn r(p: i64, q: i64) -> Rational {
         Rational::new(BigInt::from(p), BigInt::from(q))
+    }
+
+    #[test]
+    fn symbol_free_subexpressions_are_recorded_with_their_columns() {
+        let mut pool = Pool::new();
+        let p = parse_spanned(&mut pool, "x^(10^3) + -(2*3)*x + exp(1)*sin(x)").unwrap();
+        let found: Vec<(String, usize)> = p
+            .constants
+            .iter()
+            .map(|c| (pool.display(c.id).to_string(), c.column))
+            .collect();
+        let want = [
+            ("10", 4),
+            ("3", 7),
+            ("1000", 4),
+            ("2", 14),
+            ("3", 16),
+            ("6", 13),
+            ("-6", 12),
+            ("1", 27),
+            ("e", 23),
+        ];
+        let want: Vec<(String, usize)> = want.iter().map(|(s, c)| (s.to_string(), *c)).collect();
+        assert_eq!(found, want);
     }
 
     #[test]

@@ -613,6 +613,70 @@ impl Validator<'_> {
         Ok(())
     }
 
+    /// Every constant of `what` (the expression at `key`) must be a finite f64, and one that
+    /// is not exactly 0 must not round to 0: first every symbol-free subexpression as written
+    /// (reported at its column), then every symbol-free node of the canonical expression
+    /// (constants that folding creates, such as `1e300*x*1e300`), which is what code
+    /// generation folds to `f64` literals. `1e400`, `exp(exp(100))`, `log(0)`, `sqrt(-1)`,
+    /// `acos(2)`, `(-8)^(1/3)` and `1e-400` are refused; the design and the generated code
+    /// would otherwise compute with `inf`, `NaN` or a lost factor.
+    fn check_constants(&mut self, key: &str, what: &str, parsed: &Parsed) -> Result<()> {
+        let pool = &self.pool;
+        let mut roots: Vec<(ExprId, Option<usize>)> = parsed
+            .constants
+            .iter()
+            .map(|c| (c.id, Some(c.column)))
+            .collect();
+        let written: std::collections::HashSet<ExprId> = roots.iter().map(|r| r.0).collect();
+        // Symbol-free nodes of the canonical form (children come first).
+        let nodes = pool.reachable(&[parsed.id]);
+        let mut constant = std::collections::HashSet::new();
+        for &id in &nodes {
+            let c = match &pool[id] {
+                Node::Sym(_) => false,
+                Node::Num(_) | Node::Pi => true,
+                _ => pool.children(id).iter().all(|k| constant.contains(k)),
+            };
+            if c {
+                constant.insert(id);
+                if !written.contains(&id) {
+                    roots.push((id, None));
+                }
+            }
+        }
+        let ids: Vec<ExprId> = roots.iter().map(|r| r.0).collect();
+        let values = pool.eval_many(&ids, &[]);
+        for (&(id, column), &v) in roots.iter().zip(&values) {
+            let problem = if v.is_nan() {
+                "is undefined (it evaluates to NaN in f64)"
+            } else if v == f64::INFINITY {
+                "is beyond the range of f64 (it evaluates to inf)"
+            } else if v.is_infinite() {
+                "is beyond the range of f64 (it evaluates to -inf)"
+            } else if v == 0.0 && !pool.is_zero(id) {
+                "is not 0 but rounds to 0 in f64"
+            } else {
+                continue;
+            };
+            let hint = if v.is_nan() || matches!(&pool[id], Node::Call(Func::Log, _)) {
+                "log needs a positive argument, sqrt and non-integer powers a non-negative base, asin and acos an argument in [-1, 1]"
+            } else {
+                "every constant must be within the range of f64 (magnitudes about 1e-308 to 1e308); rescale the states, the input or the parameters"
+            };
+            let mut location = self.at(key);
+            location.column = column;
+            return Err(Error::invalid_hint(
+                location,
+                format!(
+                    "{what} has the constant {}, which {problem}",
+                    constant_text(pool, id)
+                ),
+                hint,
+            ));
+        }
+        Ok(())
+    }
+
     /// Parses the expression at `key`, mapping syntax errors to the key and column.
     fn parse(&mut self, key: &str, src: &str, empty: &str, empty_hint: &str) -> Result<Parsed> {
         if src.trim().is_empty() {
@@ -690,6 +754,7 @@ impl Validator<'_> {
                 ));
             }
             self.check_denominators(&key, &format!("the equation of {s}"), parsed.id)?;
+            self.check_constants(&key, &format!("the equation of {s}"), &parsed)?;
             exprs.push(parsed.id);
             sources.push(src.clone());
         }
@@ -761,6 +826,7 @@ impl Validator<'_> {
             ));
         }
         self.check_denominators(key, "the reference", parsed.id)?;
+        self.check_constants(key, "the reference", &parsed)?;
         Ok(Reference::Expr(parsed.id))
     }
 
@@ -830,6 +896,60 @@ impl Validator<'_> {
     }
 }
 
+/// A constant as messages show it: as printed when that is short, a long number in
+/// scientific notation (`1e400`, `1.11111e4999`), anything else shortened.
+fn constant_text(pool: &Pool, id: ExprId) -> String {
+    let text = pool.display(id).to_string();
+    if text.chars().count() <= 40 {
+        return text;
+    }
+    match pool.as_num(id) {
+        Some(r) => scientific(r),
+        None => short_text(&text),
+    }
+}
+
+/// `r` in scientific notation with at most 6 significant digits (`1e400`, `-2.5e-1000`).
+fn scientific(r: &Rational) -> String {
+    let sign = if r.is_negative() { "-" } else { "" };
+    let (num, den) = (r.numer().abs(), r.denom().clone());
+    let ten = |k: usize| num_traits::pow(BigInt::from(10), k);
+    // 10^k <= |r| < 10^(k+2): k from the digit counts.
+    let mut k = num.to_string().len() as i64 - den.to_string().len() as i64;
+    let digits = |k: i64| -> BigInt {
+        // floor(|r| * 10^(5 - k)): 6 significant digits when 10^k <= |r| < 10^(k+1).
+        let e = 5 - k;
+        if e >= 0 {
+            &num * ten(e as usize) / &den
+        } else {
+            &num / (&den * ten((-e) as usize))
+        }
+    };
+    let mut d = digits(k);
+    if d < ten(5) {
+        k -= 1;
+        d = digits(k);
+    }
+    let d = d.to_string();
+    let (first, rest) = d.split_at(1);
+    let rest = rest.trim_end_matches('0');
+    let dot = if rest.is_empty() { "" } else { "." };
+    format!("{sign}{first}{dot}{rest}e{k}")
+}
+
+/// `text`, shortened to its first and last characters when it is long (a constant with
+/// thousands of digits).
+pub(crate) fn short_text(text: &str) -> String {
+    const KEEP: usize = 24;
+    let count = text.chars().count();
+    if count <= 2 * KEEP + 10 {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(KEEP).collect();
+    let tail: String = text.chars().skip(count - KEEP).collect();
+    format!("{head}...{tail} ({count} characters)")
+}
+
 /// `i` when `name` is `prefix` followed by the decimal `i` without leading zeros (`k3`).
 fn numbered(name: &str, prefix: &str) -> Option<usize> {
     let digits = name.strip_prefix(prefix)?;
@@ -859,6 +979,21 @@ mod tests {
     fn line_columns_count_characters() {
         assert_eq!(line_column("a = 1\nbé = x", 10), (2, 4));
         assert_eq!(line_column("abc", 0), (1, 1));
+    }
+
+    #[test]
+    fn long_constants_print_in_scientific_notation() {
+        let big = |s: &str| Rational::from_integer(s.parse().unwrap());
+        assert_eq!(scientific(&big(&format!("1{}", "0".repeat(400)))), "1e400");
+        assert_eq!(scientific(&big(&"1".repeat(5000))), "1.11111e4999");
+        assert_eq!(
+            scientific(&Rational::new(
+                BigInt::from(-25),
+                format!("1{}", "0".repeat(1001)).parse().unwrap()
+            )),
+            "-2.5e-1000"
+        );
+        assert_eq!(scientific(&Rational::new(BigInt::from(1), BigInt::from(3))), "3.33333e-1");
     }
 
     #[test]
