@@ -487,6 +487,9 @@ pub struct Report {
 /// a rule of the system-file format or has no backstepping law.
 pub fn law(path: impl AsRef<Path>, method: Option<Method>, format: LawFormat) -> Result<Report> {
     let d = Derived::load(path.as_ref(), method)?;
+    // As for `check`: a law whose code would compute with inf or NaN is refused.
+    d.lower(Construction::default())
+        .map_err(|e| e.in_file(path.as_ref()))?;
     let text = match format {
         LawFormat::Text => report::law_text(&d.sys, &d.law),
         LawFormat::Latex => report::law_latex(&d.sys, &d.law),
@@ -510,6 +513,9 @@ pub fn law(path: impl AsRef<Path>, method: Option<Method>, format: LawFormat) ->
 /// As for [`law`].
 pub fn check(path: impl AsRef<Path>) -> Result<Report> {
     let d = Derived::load(path.as_ref(), None)?;
+    // A law is certified only if its code can be generated: every constant finite.
+    d.lower(Construction::default())
+        .map_err(|e| e.in_file(path.as_ref()))?;
     Ok(Report {
         text: report::check_summary(&d.sys, &d.law),
         warnings: d.warnings(),

@@ -242,6 +242,14 @@ impl From<ProgramError> for Error {
                 message: e.to_string(),
                 hint: Some("the automatic choice emits whichever construction exists".into()),
             },
+            ProgramError::Constant { ref key, .. } => Error::Invalid {
+                location: Location {
+                    key: Some(key.clone()),
+                    ..Location::default()
+                },
+                message: e.to_string(),
+                hint: Some("the constants of the law come from those of the equations (and their products, powers and quotients); rescale the states, the input or the parameters so that they stay within the range of f64".into()),
+            },
             // A derived law only mentions its own symbols: anything else is a bug.
             ProgramError::UnknownSymbol { .. } | ProgramError::Input(_) => {
                 Error::Internal(e.to_string())

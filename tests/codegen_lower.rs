@@ -5,10 +5,10 @@ mod codegen_support;
 
 use baclns_codegen::internal::codegen::{generate, Options, Target};
 use baclns_codegen::internal::expr::{ExprId, Func, Pool, SymId};
-use baclns_codegen::internal::program::lower_law;
 use baclns_codegen::internal::program::{
     lower, BinOp, Construction, Form, Fun, Op, OpCount, Output, Program, ProgramError,
 };
+use baclns_codegen::internal::program::{lower_law, Lowered};
 use codegen_support::{close, coverage, eval, pendulum, tracking};
 
 fn syms(pool: &Pool, names: &[&str]) -> Vec<SymId> {
@@ -478,6 +478,112 @@ fn every_file_opens_with_the_preamble() {
                 );
                 assert!(f.contents.contains("Law: "), "{}", f.path.display());
             }
+        }
+    }
+}
+
+/// A constant the design's exact arithmetic makes beyond f64 (`10^400`) or that rounds to
+/// 0 (`10^-400`) is refused by `lower_law`, naming the function and the key, never lowered
+/// to `inf` or `0` (issue #12: hostile input must not reach generated code).
+#[test]
+fn non_finite_and_vanishing_constants_are_refused() {
+    use baclns_codegen::internal::expr::Rational;
+
+    let ten_to = |k: i32| -> Rational {
+        let big = num_traits::pow(num_bigint::BigInt::from(10), k.unsigned_abs() as usize);
+        if k >= 0 {
+            Rational::from_integer(big)
+        } else {
+            Rational::new(num_bigint::BigInt::from(1), big)
+        }
+    };
+    for (k, function, key, problem) in [
+        (400, "control law", "dynamics", "is not a finite f64"),
+        (
+            -400,
+            "control law",
+            "dynamics",
+            "is not 0 but rounds to 0 in f64",
+        ),
+    ] {
+        let mut sys = pendulum();
+        let theta = sys.pool.var("theta");
+        let c = sys.pool.num(ten_to(k));
+        let term = sys.pool.mul(&[c, theta]);
+        sys.control = sys.pool.add(&[sys.control, term]);
+        sys.control_expanded = None;
+        sys.control_taylor = None;
+        match lower_law(&sys.input(), Construction::Auto) {
+            Err(ProgramError::Constant {
+                function: f,
+                key: kk,
+                problem: p,
+                ..
+            }) => assert_eq!((f.as_str(), kk.as_str(), p), (function, key, problem)),
+            other => panic!("10^{k}: {other:?}"),
+        }
+    }
+    // In the plant, the key is the equation's.
+    let mut sys = pendulum();
+    let omega = sys.pool.var("omega");
+    let c = sys.pool.num(ten_to(400));
+    let term = sys.pool.mul(&[c, omega]);
+    sys.dynamics[1] = sys.pool.add(&[sys.dynamics[1], term]);
+    sys.dynamics_expanded = Vec::new();
+    match lower_law(&sys.input(), Construction::Auto) {
+        Err(e @ ProgramError::Constant { .. }) => assert_eq!(
+            e.to_string(),
+            "the plant dynamics needs the constant inf, which is not a finite f64"
+        ),
+        other => panic!("{other:?}"),
+    }
+    let ProgramError::Constant { key, .. } =
+        lower_law(&sys.input(), Construction::Auto).unwrap_err()
+    else {
+        unreachable!()
+    };
+    assert_eq!(key, "dynamics.omega");
+}
+
+/// No `Lowered` program of an example system or of the test systems holds a constant that
+/// is not a finite f64.
+#[test]
+fn no_lowered_program_holds_a_non_finite_constant() {
+    use baclns_codegen::internal::Derived;
+    let mut lowered: Vec<Lowered> = vec![
+        pendulum().lowered(),
+        tracking().lowered(),
+        coverage().lowered(),
+    ];
+    let mut files: Vec<_> = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/examples"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty());
+    for f in &files {
+        let d = Derived::load(f, None).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        for c in Construction::ALL {
+            if let Ok(l) = d.lower(c) {
+                lowered.push(l);
+            }
+        }
+    }
+    for l in &lowered {
+        for (name, p) in [
+            ("control", &l.control),
+            ("dynamics", &l.dynamics),
+            ("errors", &l.errors),
+            ("reference", &l.reference),
+        ] {
+            assert!(
+                p.nodes()
+                    .iter()
+                    .all(|op| !matches!(op, Op::Const(c) if !c.is_finite())),
+                "{}: {name}",
+                l.name
+            );
         }
     }
 }

@@ -2,7 +2,7 @@
 //! and the simulation runs, with the one definition of what each input slot holds.
 
 use super::{
-    lower, lower_control, Construction, ControlForms, Output, Program, ProgramError, Selection,
+    lower, lower_control, Construction, ControlForms, Op, Output, Program, ProgramError, Selection,
 };
 use crate::expr::{ExprId, Pool, SymId};
 
@@ -232,6 +232,19 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
             .map_err(|e| e.in_function("reference"))?,
         None => Program::constant(0.0),
     };
+    let state_keys: Vec<String> = spec
+        .states
+        .iter()
+        .map(|(name, _)| format!("dynamics.{name}"))
+        .collect();
+    finite_constants(&control, "control law", &[])?;
+    finite_constants(&dynamics, "plant dynamics", &state_keys)?;
+    finite_constants(&errors, "error coordinates", &[])?;
+    finite_constants(
+        &reference,
+        "reference",
+        &["controller.reference".to_string()],
+    )?;
     let constants = |list: &[(String, SymId, f64)]| -> Vec<Constant> {
         list.iter()
             .map(|(name, _, value)| Constant {
@@ -263,6 +276,52 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
         reference_slots,
         selection,
     })
+}
+
+/// Every constant of `program` is a finite `f64`; `keys[o]` is the system-file key of
+/// output `o` (when the list is shorter, `dynamics`, for a constant the design made).
+fn finite_constants(
+    program: &Program,
+    function: &str,
+    keys: &[String],
+) -> Result<(), ProgramError> {
+    let Some(bad) = program
+        .nodes()
+        .iter()
+        .position(|op| matches!(op, Op::Const(c) if !c.is_finite()))
+    else {
+        return Ok(());
+    };
+    let Op::Const(value) = program.node(bad) else {
+        unreachable!("found as a constant")
+    };
+    let key = program
+        .outputs()
+        .iter()
+        .position(|&o| reaches(program, o, bad))
+        .and_then(|o| keys.get(o).cloned())
+        .unwrap_or_else(|| "dynamics".to_string());
+    Err(ProgramError::Constant {
+        function: function.to_string(),
+        key,
+        value: format!("{value}"),
+        problem: "is not a finite f64",
+    })
+}
+
+/// Whether node `to` is `from` or one of its operands, transitively.
+pub(super) fn reaches(program: &Program, from: usize, to: usize) -> bool {
+    let mut seen = vec![false; program.len()];
+    let mut stack = vec![from];
+    while let Some(i) = stack.pop() {
+        if i == to {
+            return true;
+        }
+        if !std::mem::replace(&mut seen[i], true) {
+            stack.extend(program.node(i).operands());
+        }
+    }
+    false
 }
 
 /// The lists of `spec` fit together: one equation (and at most one alternative) and one

@@ -71,6 +71,14 @@ pub fn lower(pool: &Pool, inputs: &[SymId], outputs: &[Output]) -> Result<Progra
         };
         alts.push((f, e));
     }
+    if let Some(id) = b.underflow {
+        return Err(ProgramError::Constant {
+            function: "expression".to_string(),
+            key: "dynamics".to_string(),
+            value: pool.display(id).to_string(),
+            problem: "is not 0 but rounds to 0 in f64",
+        });
+    }
 
     // Choose the form of each output by the operations it adds to what is chosen so far.
     let mut chosen: Vec<usize> = Vec::with_capacity(outputs.len());
@@ -152,6 +160,8 @@ struct Builder<'p> {
     konst: HashMap<ExprId, Option<f64>>,
     /// (base, k) → base^k for k ≥ 1
     powers: HashMap<(usize, u32), usize>,
+    /// The first exact constant that is not 0 but rounds to 0 in f64, if any.
+    underflow: Option<ExprId>,
 }
 
 impl<'p> Builder<'p> {
@@ -168,6 +178,7 @@ impl<'p> Builder<'p> {
             value: HashMap::new(),
             konst: HashMap::new(),
             powers: HashMap::new(),
+            underflow: None,
         }
     }
 
@@ -224,6 +235,11 @@ impl<'p> Builder<'p> {
                 continue;
             }
             let k = self.fold(id);
+            if k == Some(0.0) && !self.pool.is_zero(id) && self.underflow.is_none() {
+                if let Node::Num(_) = &self.pool[id] {
+                    self.underflow = Some(id);
+                }
+            }
             self.konst.insert(id, k);
             let v = match k {
                 Some(c) => self.konst_op(c),

@@ -52,6 +52,21 @@ pub enum ProgramError {
         /// Why it is not available.
         reason: String,
     },
+    /// A constant of a lowered function is not a finite `f64` (`1e200*1e200` made by the
+    /// design's exact arithmetic), or is not 0 but rounds to 0: the generated code would
+    /// compute with `inf`, `NaN` or a lost term.
+    #[error("the {function} needs the constant {value}, which {problem}")]
+    Constant {
+        /// The function being lowered (`control law`, `plant dynamics`, …).
+        function: String,
+        /// The system-file key the constant belongs to (`dynamics.x2`, `dynamics` when
+        /// it comes from the design as a whole).
+        key: String,
+        /// The constant as printed.
+        value: String,
+        /// What is wrong with it.
+        problem: &'static str,
+    },
     /// The lists of a [`LawSpec`] do not fit together (for instance a dynamics list of
     /// the wrong length).
     #[error("invalid law to lower: {0}")]
@@ -65,6 +80,17 @@ impl ProgramError {
             ProgramError::UnknownSymbol { symbol, .. } => {
                 ProgramError::UnknownSymbol { function, symbol }
             }
+            ProgramError::Constant {
+                value,
+                problem,
+                key,
+                ..
+            } => ProgramError::Constant {
+                function: function.to_string(),
+                key,
+                value,
+                problem,
+            },
             other => other,
         }
     }

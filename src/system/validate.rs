@@ -993,7 +993,10 @@ mod tests {
             )),
             "-2.5e-1000"
         );
-        assert_eq!(scientific(&Rational::new(BigInt::from(1), BigInt::from(3))), "3.33333e-1");
+        assert_eq!(
+            scientific(&Rational::new(BigInt::from(1), BigInt::from(3))),
+            "3.33333e-1"
+        );
     }
 
     #[test]
