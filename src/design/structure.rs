@@ -63,6 +63,53 @@ pub(crate) fn nonaffine_witness(pool: &Pool, e: ExprId, s: SymId) -> Option<Expr
     })
 }
 
+/// Why `g` (a coefficient the expansion test found not identically zero) vanishes
+/// everywhere all the same, if it does: at the nominal parameter values (`a*x2` with
+/// `a = 0`), decided by the identity test the certificate uses
+/// ([`Pool::decide_zero`](crate::expr::Pool::decide_zero)), or through an identity between
+/// functions that test does not know (`sin(x1)^2 + cos(x1)^2 - 1`, `exp(log(x1^2 + 1)) -
+/// x1^2 - 1`): then it evaluates to 0 up to rounding at every random point.
+fn vanishes_everywhere(sys: &mut System, g: ExprId) -> Option<&'static str> {
+    let nominal: Vec<(SymId, ExprId)> = sys
+        .parameters
+        .clone()
+        .into_iter()
+        .map(|p| (p.sym, sys.pool.num(p.exact)))
+        .collect();
+    let at_nominal = sys.pool.substitute(g, &nominal);
+    if at_nominal != g
+        && sys
+            .pool
+            .decide_zero(at_nominal, super::certificate::EXACT_MAX_TERMS)
+            .as_bool()
+            == Some(true)
+    {
+        return Some("zero at the nominal parameter values");
+    }
+    // The numeric test: every point where g is finite must give 0 up to a few roundings.
+    const POINTS: usize = 32;
+    let tape = sys.pool.tape(&[at_nominal]);
+    let mut rng = crate::expr::identity::SplitMix64(0x9c0e_ff1c_1e27_0000);
+    let mut finite = 0;
+    for _ in 0..POINTS * 4 {
+        let env = super::certificate::random_env(sys, &mut rng);
+        let (v, scale) = tape.eval_with_error_scale(&env)[0];
+        if !v.is_finite() || !scale.is_finite() {
+            continue;
+        }
+        if v.abs() > 64.0 * f64::EPSILON * scale {
+            return None;
+        }
+        finite += 1;
+        if finite == POINTS {
+            return Some(
+                "identically zero (it evaluates to 0, up to rounding, at every random point)",
+            );
+        }
+    }
+    None
+}
+
 impl Chain {
     /// Finds the chain of `sys`, or explains which equation breaks which rule.
     ///
@@ -192,6 +239,20 @@ impl Chain {
                     format!(
                         "backstepping needs each equation to contain the next state of the chain, and the last one the input, with a coefficient that is not identically zero; the chain tried was {}",
                         state_names(sys, &order).join(" -> ")
+                    ),
+                ));
+            }
+            if let Some(why) = vanishes_everywhere(sys, gi) {
+                let name = &sys.states[j].name;
+                return Err(Error::invalid_hint(
+                    Location::key(&file, key(sys, j)),
+                    format!(
+                        "the coefficient of {next_name} in dynamics.{name}, g_{} = {}, is {why}, so the law would divide by zero everywhere",
+                        i + 1,
+                        crate::system::short_text(&sys.pool.display(gi).to_string())
+                    ),
+                    format!(
+                        "backstepping divides by each g_i; write dynamics.{name} so that {next_name} enters with a coefficient that is not zero"
                     ),
                 ));
             }

@@ -25,6 +25,7 @@
 
 mod file;
 mod validate;
+pub(crate) use validate::short_text;
 
 use std::path::{Path, PathBuf};
 
