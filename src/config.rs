@@ -288,6 +288,9 @@ impl Config {
             let lowered = derived
                 .lower(self.options.construction)
                 .map_err(|e| e.in_file(path))?;
+            if self.options.float == Float::F32 {
+                check_f32(&lowered, path)?;
+            }
             let generated = codegen::generate(&lowered, self.target, &self.options)
                 .map_err(|e| Error::from(e).in_file(path))?;
             for f in generated {
@@ -350,6 +353,94 @@ impl fmt::Display for Warning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}: {}", self.file.display(), self.message)
     }
+}
+
+/// What is wrong with `v` as an `f32` literal: beyond its range (it would print as `inf`), or
+/// not 0 but below its range (it would print as `0.0f`).
+fn f32_problem(v: f64) -> Option<&'static str> {
+    let f = v as f32;
+    if !f.is_finite() {
+        Some("is beyond the range of f32 (magnitudes up to about 3.4e38)")
+    } else if f == 0.0 && v != 0.0 {
+        Some("is not 0 but rounds to 0 in f32 (magnitudes down to about 1.4e-45)")
+    } else {
+        None
+    }
+}
+
+/// Every parameter value, gain and constant of the printed programs (the control law and
+/// the plant) is representable in `f32`, for `--float f32`; the error names the key.
+fn check_f32(lowered: &Lowered, path: &Path) -> Result<()> {
+    let refuse = |key: String, what: String, problem: &str| {
+        Err(Error::invalid_hint(
+            Location::key(path, key),
+            format!("{what} {problem}, so it cannot be used with --float f32"),
+            "generate with --float f64, or rescale the states, the input or the parameters",
+        ))
+    };
+    for p in &lowered.parameters {
+        if let Some(problem) = f32_problem(p.value) {
+            return refuse(
+                format!("parameters.{}", p.name),
+                format!("parameter '{}' = {:e}", p.name, p.value),
+                problem,
+            );
+        }
+    }
+    for (i, g) in lowered.gains.iter().enumerate() {
+        if let Some(problem) = f32_problem(g.value) {
+            return refuse(
+                "controller.gains".into(),
+                format!("gain {} (entry {}) = {:e}", g.name, i + 1, g.value),
+                problem,
+            );
+        }
+    }
+    let state_keys: Vec<String> = lowered
+        .states
+        .iter()
+        .map(|s| format!("dynamics.{s}"))
+        .collect();
+    for (program, what, keys) in [
+        (&lowered.dynamics, "the plant model", &state_keys[..]),
+        (&lowered.control, "the control law", &[][..]),
+    ] {
+        for (i, op) in program.nodes().iter().enumerate() {
+            let program::Op::Const(c) = *op else { continue };
+            let Some(problem) = f32_problem(c) else {
+                continue;
+            };
+            // The equation whose output uses the constant; a constant of the control law
+            // comes from the design as a whole.
+            let key = program
+                .outputs()
+                .iter()
+                .position(|&o| uses(program, o, i))
+                .and_then(|o| keys.get(o).cloned())
+                .unwrap_or_else(|| "dynamics".to_string());
+            return refuse(
+                key,
+                format!("{what} has the constant {c:e}, which"),
+                problem,
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Whether node `from` of `program` is node `to` or computes it from it.
+fn uses(program: &program::Program, from: usize, to: usize) -> bool {
+    let mut seen = vec![false; program.len()];
+    let mut stack = vec![from];
+    while let Some(i) = stack.pop() {
+        if i == to {
+            return true;
+        }
+        if !std::mem::replace(&mut seen[i], true) {
+            stack.extend(program.node(i).operands());
+        }
+    }
+    false
 }
 
 /// A system file with its derived law (internal: the steps every entry point shares).
@@ -623,6 +714,59 @@ mod tests {
                 .unwrap_err();
             assert!(matches!(err, Error::Config { .. }), "{err}");
         }
+    }
+
+    /// `--float f32`: a value beyond the f32 range would print as `inf`, a non-zero one
+    /// below it as `0.0f`; both are refused, naming the key (issue #12 item 7).
+    #[test]
+    fn f32_range_is_checked_with_the_key() {
+        let dir = temp_dir("f32");
+        let base = "name = \"s\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n";
+        let cases = [
+            (
+                "[parameters]\nm = 1e39\n[dynamics]\nx1 = \"x2\"\nx2 = \"u/m\"\n",
+                "parameters.m: parameter 'm' = 1e39 is beyond the range of f32",
+            ),
+            (
+                "[parameters]\nm = 1e-50\n[dynamics]\nx1 = \"x2\"\nx2 = \"u + m*x1\"\n",
+                "parameters.m: parameter 'm' = 1e-50 is not 0 but rounds to 0 in f32",
+            ),
+            (
+                "[dynamics]\nx1 = \"x2\"\nx2 = \"u\"\n[controller]\ngains = [1.0, 1e-46]\n",
+                "controller.gains: gain k2 (entry 2) = 1e-46 is not 0 but rounds to 0 in f32",
+            ),
+            (
+                "[dynamics]\nx1 = \"x2\"\nx2 = \"u\"\n[controller]\ngains = [1e39, 1.0]\n",
+                "controller.gains: gain k1 (entry 1) = 1e39 is beyond the range of f32",
+            ),
+            (
+                "[dynamics]\nx1 = \"x2\"\nx2 = \"u + 1e40*x1\"\n",
+                "dynamics.x2: the plant model has the constant 1e40, which is beyond the range of f32",
+            ),
+            (
+                "[dynamics]\nx1 = \"x2\"\nx2 = \"u + 1e-50*x1\"\n",
+                "dynamics.x2: the plant model has the constant 1e-50, which is not 0 but rounds to 0 in f32",
+            ),
+        ];
+        for (i, (rest, want)) in cases.iter().enumerate() {
+            let file = dir.join(format!("s{i}.toml"));
+            std::fs::write(&file, format!("{base}{rest}")).unwrap();
+            // f64 is fine.
+            Config::new().target(Target::C).generate(&[&file]).unwrap();
+            for target in [Target::C, Target::Rust] {
+                let err = Config::new()
+                    .target(target)
+                    .float(Float::F32)
+                    .generate(&[&file])
+                    .unwrap_err()
+                    .to_string();
+                assert!(
+                    err.starts_with(&format!("{}: {want}", file.display())),
+                    "{err}"
+                );
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
