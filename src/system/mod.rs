@@ -26,6 +26,7 @@
 mod file;
 pub mod text;
 mod validate;
+pub(crate) use validate::short_text;
 
 use std::path::{Path, PathBuf};
 
