@@ -161,7 +161,7 @@ fn generate(args: GenerateArgs) -> Result<(), Failure> {
     match args.output {
         None => {
             let text: String = files.iter().map(|f| f.contents.as_str()).collect();
-            print(&text);
+            print(&text)?;
         }
         Some(dir) => {
             let report = baclns_codegen::write_files(&dir, &files)?;
@@ -229,12 +229,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Law { sys, format } => {
             let report = baclns_codegen::law(&sys, None, format)?;
             warn(&report.warnings);
-            print(&report.text);
+            print(&report.text)?;
         }
         Command::Check { sys } => {
             let report = baclns_codegen::check(&sys)?;
             warn(&report.warnings);
-            print(&report.text);
+            print(&report.text)?;
         }
         #[cfg(feature = "sim")]
         Command::Simulate {
@@ -264,10 +264,16 @@ fn warn(warnings: &[Warning]) {
     }
 }
 
-fn print(s: &str) {
+/// Writes `s` to standard output. A full disk or a closed pipe is an error (exit 1): a
+/// build script or a shell redirect must notice a truncated file.
+fn print(s: &str) -> Result<(), Error> {
     let mut out = std::io::stdout().lock();
-    // A closed pipe (e.g. `| head`) is not an error worth a panic.
-    let _ = out.write_all(s.as_bytes()).and_then(|()| out.flush());
+    out.write_all(s.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|source| Error::Write {
+            file: PathBuf::from("<standard output>"),
+            source,
+        })
 }
 
 /// `simulate`: derive, run, write the files, print the metrics.
@@ -321,8 +327,7 @@ mod simulate {
         }
         let mut text = run.table;
         text.push_str(&format!("files: {}\n", names.join(", ")));
-        super::print(&text);
-        Ok(())
+        super::print(&text)
     }
 }
 

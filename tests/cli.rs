@@ -292,3 +292,31 @@ fn target_usage_errors_exit_2_and_input_errors_exit_1() {
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }
+
+/// A full disk (or a closed pipe) under standard output is an error: a build script or a
+/// redirect must notice the truncated file.
+#[test]
+fn a_failed_write_to_standard_output_exits_1() {
+    let full = std::path::Path::new("/dev/full");
+    if !full.exists() {
+        eprintln!("skipping: this system has no /dev/full");
+        return;
+    }
+    for args in [
+        &["--target", "c", "examples/pendulum.toml"][..],
+        &["law", "examples/pendulum.toml", "--format", "json"][..],
+        &["check", "examples/pendulum.toml"][..],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_baclns-codegen"))
+            .args(args)
+            .stdout(std::fs::File::create(full).unwrap())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert!(
+            stderr.starts_with("error: <standard output>: cannot write the file: "),
+            "{args:?}: {stderr}"
+        );
+    }
+}

@@ -587,3 +587,47 @@ fn no_lowered_program_holds_a_non_finite_constant() {
         }
     }
 }
+
+/// Tera has no recursion limit: an override that includes itself, or a macro that calls
+/// itself, is refused before rendering instead of overflowing the stack.
+#[test]
+fn recursive_template_overrides_are_refused() {
+    let dir = std::env::temp_dir().join(format!("baclns-templates-rec-{}", std::process::id()));
+    for (name, text, cycle) in [
+        (
+            "python/NAME.py.tera",
+            "{% include \"python/NAME.py.tera\" %}\n",
+            "python/NAME.py.tera -> python/NAME.py.tera",
+        ),
+        (
+            "common/macros.tera",
+            "{% macro lines(items, indent) -%}{{ self::lines(items=items, indent=indent) }}{%- endmacro lines %}\n{% macro comments(items, indent, prefix) -%}{%- endmacro comments %}\n{% macro preamble(lines, prefix) -%}{%- endmacro preamble %}\n{% macro body_head(f, indent, prefix) -%}{%- endmacro body_head %}\n",
+            "common/macros.tera::lines -> common/macros.tera::lines",
+        ),
+    ] {
+        let _ = std::fs::remove_dir_all(&dir);
+        let file = dir.join(name);
+        std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+        std::fs::write(&file, text).unwrap();
+        let opts = Options {
+            templates_dir: Some(dir.clone()),
+            ..Default::default()
+        };
+        let err = generate(&pendulum().lowered(), Target::Python, &opts)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(cycle), "{err}");
+        assert!(err.contains("call each other without end"), "{err}");
+    }
+    // The embedded templates pass the same check.
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for t in Target::ALL {
+        let opts = Options {
+            templates_dir: Some(dir.clone()),
+            ..Default::default()
+        };
+        generate(&pendulum().lowered(), t, &opts).unwrap();
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
