@@ -14,7 +14,7 @@ pub mod report;
 pub mod structure;
 pub mod taylor;
 
-use crate::expr::{diff::NotSmooth, ExprId, SymId};
+use crate::expr::{diff::NotSmooth, ExprId, Node, SymId};
 use crate::system::{Method, Reference, System};
 use crate::{Error, Location, Result};
 
@@ -128,6 +128,44 @@ pub(crate) fn not_smooth(sys: &System, ns: NotSmooth, what: &str) -> Error {
     )
 }
 
+/// A fractional power (`sqrt(b)`, `b^(1/3)`) is not smooth where its base vanishes, like
+/// `abs`: its derivative divides by the base. The design differentiates every equation but
+/// the last, so there a fractional power of a base that is 0 at the origin (every state 0,
+/// `t = 0`, nominal parameters) is refused the way `abs` is: `sqrt(x1^2)` would give a law
+/// that is NaN at its own equilibrium.
+fn smooth_at_the_origin(sys: &System, chain: &Chain) -> Result<()> {
+    let pool = &sys.pool;
+    let mut env = vec![f64::NAN; pool.symbol_count()];
+    for s in &sys.states {
+        env[s.sym.index()] = 0.0;
+    }
+    env[sys.time.index()] = 0.0;
+    for (sym, value) in sys.constant_values() {
+        env[sym.index()] = value;
+    }
+    let n = chain.order.len();
+    for &j in &chain.order[..n.saturating_sub(1)] {
+        for id in pool.reachable(&[sys.dynamics[j]]) {
+            let Node::Pow(base, exp) = &pool[id] else {
+                continue;
+            };
+            let fractional = pool.as_num(*exp).is_some_and(|r| !r.is_integer());
+            if fractional && pool.eval(*base, &env) == 0.0 {
+                return Err(Error::invalid_hint(
+                    Location::key(&sys.file, format!("dynamics.{}", sys.states[j].name)),
+                    format!(
+                        "the design must differentiate {}, which is not smooth where {} = 0, as at the origin",
+                        pool.display(id),
+                        pool.display(*base)
+                    ),
+                    "like abs, a root (or another fractional power) of an expression that vanishes at the origin may appear only in the last equation's drift; use a smooth form such as sqrt(x^2 + eps) or x itself",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The names of the error symbols `z1..zn`, with another prefix when a name of the system
 /// would clash with them (so `V = ½Σz_i²` never aliases a state called `z1`).
 pub(crate) fn error_symbols(sys: &mut System) -> Vec<SymId> {
@@ -197,6 +235,7 @@ pub fn derive(sys: &mut System) -> Result<Law> {
 /// As for [`derive()`].
 pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     let chain = Chain::detect(sys)?;
+    smooth_at_the_origin(sys, &chain)?;
     let mut law = match method {
         Method::Backstepping => {
             match backstepping::derive_bounded(sys, chain.clone(), SYMBOLIC_MAX_NODES)? {
