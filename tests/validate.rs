@@ -876,3 +876,14 @@ fn plant_overrides() {
     assert_eq!(sys.param_values(), [1.0, 2.0]);
     assert_eq!(sys.plant_param_values(), [1.0, 2.5]);
 }
+
+/// Names are checked for clashes through a map (a list took 42 s for 100 000 parameters):
+/// many parameters still validate, and a clash among them is still found.
+#[test]
+fn many_parameters_validate_and_clashes_among_them_are_found() {
+    let params: String = (0..20_000).map(|i| format!("p{i} = 1.0\n")).collect();
+    let sys = load(&edit("a = 1.0\n", &format!("a = 1.0\n{params}")));
+    assert_eq!(sys.parameters.len(), 20_001);
+    let clash = err(&edit("a = 1.0\n", &format!("a = 1.0\n{params}x2 = 3.0\n")));
+    assert!(clash.contains("parameter 'x2' clashes with the state 'x2'"), "{clash}");
+}

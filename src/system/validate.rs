@@ -1,6 +1,7 @@
 //! Raw system file → [`System`]: every rule of `system-file.md`, each broken rule an
 //! [`Error::Invalid`] naming the file, the dotted key and, for expressions, the column.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use indexmap::IndexMap;
@@ -390,7 +391,8 @@ impl Validator<'_> {
                 format!("{n} states exceed the limit of {MAX_STATES}"),
             ));
         }
-        let mut declared: Vec<(&str, Role)> = Vec::new();
+        // A map, not a list: a file may declare many thousands of parameters.
+        let mut declared: HashMap<&str, Role> = HashMap::new();
         for s in &raw.states {
             self.declare("states", s, Role::State, &mut declared)?;
         }
@@ -485,7 +487,7 @@ impl Validator<'_> {
         key: &str,
         name: &'n str,
         role: Role,
-        declared: &mut Vec<(&'n str, Role)>,
+        declared: &mut HashMap<&'n str, Role>,
     ) -> Result<()> {
         self.check_identifier(key, &format!("{} name", role.word()), name)?;
         let n = self.n;
@@ -534,8 +536,8 @@ impl Validator<'_> {
                 ),
             );
         }
-        if let Some((_, other)) = declared.iter().find(|(d, _)| *d == name) {
-            if *other == role {
+        if let Some(&other) = declared.get(name) {
+            if other == role {
                 return Err(Error::invalid(
                     self.at(key),
                     format!("{what} is listed twice"),
@@ -546,7 +548,7 @@ impl Validator<'_> {
                 "names must be unique; rename one of them".into(),
             );
         }
-        declared.push((name, role));
+        declared.insert(name, role);
         Ok(())
     }
 
