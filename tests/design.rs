@@ -422,3 +422,22 @@ fn a_perturbed_law_fails_its_certificate() {
     );
     assert!(!cert.holds());
 }
+
+/// A drift that overflows f64 at every random point (a product of 199 linear factors):
+/// the numeric check stops after `NUMERIC_POINTS` non-finite points instead of evaluating
+/// the identity at 2000 (which took 125 s at n = 3), and the exact proof still decides.
+#[test]
+fn identity_that_overflows_everywhere_stops_sampling_early() {
+    use baclns_codegen::internal::design::certificate::NUMERIC_POINTS;
+    let product: Vec<String> = (1..200).map(|k| format!("(x1+{k})")).collect();
+    let src = format!(
+        "name = \"product\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n\n[dynamics]\n\
+         x1 = \"{}*x1 + x2\"\nx2 = \"u\"\n\n[controller]\ngains = [1.0, 1.0]\n",
+        product.join("*")
+    );
+    let (_, law) = derive_src(&src);
+    let c = &law.certificate;
+    assert!(c.holds(), "{}", c.summary());
+    assert_eq!(c.exact(), Some(true), "{}", c.summary());
+    assert_eq!((c.points, c.skipped), (0, NUMERIC_POINTS), "{}", c.summary());
+}

@@ -161,7 +161,10 @@ fn check_identity(
     let mut rng = SplitMix64(0x0bac_1a5c_0de5_eed5);
     let (mut points, mut skipped, mut max_residual) = (0usize, 0usize, 0.0f64);
     for _ in 0..NUMERIC_POINTS * 20 {
-        if points == NUMERIC_POINTS {
+        // Enough points; or none of the first NUMERIC_POINTS was finite: the identity
+        // cannot be sampled in f64 (a product of 199 factors overflows everywhere), and
+        // 1900 more evaluations of a large tape would almost surely say the same.
+        if points == NUMERIC_POINTS || (points == 0 && skipped >= NUMERIC_POINTS) {
             break;
         }
         let env = random_env(sys, &mut rng);
