@@ -8,6 +8,8 @@
 //! with an underscore gets a `v` in front (`_a` → `v_a` in MATLAB). Every other name is
 //! kept exactly, so generated code reads like the system file.
 
+use std::collections::HashSet;
+
 use super::Target;
 
 /// How one target turns user names into identifiers (an entry of the backend table).
@@ -520,7 +522,8 @@ const PYTHON_STDLIB_MODULES: &[&str] = &[
 #[derive(Debug, Clone)]
 pub struct Namer {
     target: Target,
-    taken: Vec<String>,
+    /// A set, not a list: a file may have many thousands of parameters.
+    taken: HashSet<String>,
 }
 
 impl Namer {
@@ -528,7 +531,7 @@ impl Namer {
     pub fn new(target: Target) -> Namer {
         Namer {
             target,
-            taken: Vec::new(),
+            taken: HashSet::new(),
         }
     }
 
@@ -539,7 +542,7 @@ impl Namer {
         while self.taken.contains(&s) || is_reserved(self.target, &s) {
             s.push('_');
         }
-        self.taken.push(s.clone());
+        self.taken.insert(s.clone());
         s
     }
 }
