@@ -439,5 +439,10 @@ fn identity_that_overflows_everywhere_stops_sampling_early() {
     let c = &law.certificate;
     assert!(c.holds(), "{}", c.summary());
     assert_eq!(c.exact(), Some(true), "{}", c.summary());
-    assert_eq!((c.points, c.skipped), (0, NUMERIC_POINTS), "{}", c.summary());
+    assert_eq!(
+        (c.points, c.skipped),
+        (0, NUMERIC_POINTS),
+        "{}",
+        c.summary()
+    );
 }

@@ -885,5 +885,8 @@ fn many_parameters_validate_and_clashes_among_them_are_found() {
     let sys = load(&edit("a = 1.0\n", &format!("a = 1.0\n{params}")));
     assert_eq!(sys.parameters.len(), 20_001);
     let clash = err(&edit("a = 1.0\n", &format!("a = 1.0\n{params}x2 = 3.0\n")));
-    assert!(clash.contains("parameter 'x2' clashes with the state 'x2'"), "{clash}");
+    assert!(
+        clash.contains("parameter 'x2' clashes with the state 'x2'"),
+        "{clash}"
+    );
 }
