@@ -273,8 +273,10 @@ fn print(s: &str) {
 /// `simulate`: derive, run, write the files, print the metrics.
 #[cfg(feature = "sim")]
 mod simulate {
+    use std::cell::Cell;
     use std::io::IsTerminal;
     use std::path::Path;
+    use std::time::{Duration, Instant};
 
     use baclns_codegen::{Error, SimRequest, Simulation};
     use indicatif::{ProgressBar, ProgressStyle};
@@ -282,6 +284,10 @@ mod simulate {
     /// Runs with more fixed steps (or output samples) than this show a progress bar, when
     /// standard error is a terminal.
     const PROGRESS_MIN_STEPS: f64 = 200_000.0;
+
+    /// When standard error is not a terminal, runs that take longer than this print a
+    /// progress line per tenth of `t_final`.
+    const PROGRESS_QUIET: Duration = Duration::from_secs(3);
 
     pub fn run(path: &Path, output: &Path, request: &SimRequest) -> Result<(), Error> {
         let sim = Simulation::load(path, request)?;
@@ -291,6 +297,7 @@ mod simulate {
         }
         let options = sim.options();
         let long = options.t_final / options.dt > PROGRESS_MIN_STEPS;
+        let t_final = options.t_final;
         let run = if long && std::io::stderr().is_terminal() {
             let bar = ProgressBar::new(1000).with_style(
                 ProgressStyle::with_template(
@@ -298,7 +305,6 @@ mod simulate {
                 )
                 .expect("a valid template"),
             );
-            let t_final = options.t_final;
             let report = |t: f64| {
                 bar.set_position((1000.0 * t / t_final) as u64);
                 bar.set_message(format!("{t:.2}"));
@@ -307,7 +313,18 @@ mod simulate {
             bar.finish_and_clear();
             run
         } else {
-            sim.run(None)
+            // Not a terminal (a log, CI): once a run has taken PROGRESS_QUIET, one line
+            // per tenth of t_final.
+            let start = Instant::now();
+            let printed = Cell::new(0u32);
+            let report = |t: f64| {
+                let tenth = (10.0 * t / t_final).floor().clamp(0.0, 9.0) as u32;
+                if tenth > printed.get() && start.elapsed() >= PROGRESS_QUIET {
+                    printed.set(tenth);
+                    eprintln!("simulating: {}% (t = {t:.2} of {t_final})", 10 * tenth);
+                }
+            };
+            sim.run(Some(&report))
         }?;
         std::fs::create_dir_all(output).map_err(|source| Error::Write {
             file: output.to_path_buf(),

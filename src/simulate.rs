@@ -239,4 +239,10 @@ impl<C: ClosedLoop> ClosedLoop for Progress<'_, C> {
     fn state_name(&self, i: usize) -> String {
         self.inner.state_name(i)
     }
+    fn stage_ops(&self) -> usize {
+        self.inner.stage_ops()
+    }
+    fn sample_ops(&self) -> usize {
+        self.inner.sample_ops()
+    }
 }

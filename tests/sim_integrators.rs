@@ -408,3 +408,103 @@ fn default_initial_state_is_zero() {
     assert!(run.x.iter().all(|&x| x == 0.0));
     assert!(run.v.iter().all(|&v| v == 0.0));
 }
+
+/// `inner` with its stage cost declared as `stage_ops` operations.
+struct Heavy<C> {
+    inner: C,
+    stage_ops: usize,
+}
+
+impl<C: ClosedLoop> ClosedLoop for Heavy<C> {
+    fn n(&self) -> usize {
+        self.inner.n()
+    }
+    fn control(&self, t: f64, x: &[f64]) -> f64 {
+        self.inner.control(t, x)
+    }
+    fn dynamics(&self, t: f64, x: &[f64], u: f64, dx: &mut [f64]) {
+        self.inner.dynamics(t, x, u, dx)
+    }
+    fn reference(&self, t: f64) -> f64 {
+        self.inner.reference(t)
+    }
+    fn errors(&self, t: f64, x: &[f64], z: &mut [f64]) {
+        self.inner.errors(t, x, z)
+    }
+    fn stage_ops(&self) -> usize {
+        self.stage_ops
+    }
+}
+
+/// `ẋ_i = -x_i` with `n` states, in open loop.
+fn decay(n: usize) -> impl ClosedLoop {
+    Closures {
+        n,
+        control: |_t: f64, _x: &[f64]| 0.0,
+        dynamics: |_t: f64, x: &[f64], _u: f64, dx: &mut [f64]| {
+            for (d, &xi) in dx.iter_mut().zip(x) {
+                *d = -xi;
+            }
+        },
+        errors: |_t: f64, x: &[f64], z: &mut [f64]| z.copy_from_slice(x),
+        reference: |_| 0.0,
+        names: (1..=n).map(|i| format!("x{i}")).collect(),
+    }
+}
+
+/// The storage bound counts the values of a sample (`2n + 4` of them), so it refuses at
+/// n = 32 a run that stores far fewer samples than the old bound of 50 M samples allowed.
+#[test]
+fn storage_bound_counts_every_stored_column_and_refuses_up_front() {
+    let o = options(Integrator::Rk4, 10.0, 1e-5, &[]);
+    match simulate(&decay(32), &o) {
+        Err(SimError::InvalidOption { key, message }) => {
+            assert_eq!(key, "simulation.dt");
+            assert!(
+                message.contains("samples of 68 values") && message.contains("raise simulation.dt"),
+                "{message}"
+            );
+        }
+        other => panic!("expected a refusal, got {:?}", other.map(|r| r.len())),
+    }
+}
+
+/// Fixed-step work is steps × the programs' size, checked before the run starts.
+#[test]
+fn fixed_step_work_bound_scales_with_program_size() {
+    let o = options(Integrator::Rk4, 10.0, 0.001, &[1.0, 0.0]);
+    let light = Heavy {
+        inner: double_integrator(),
+        stage_ops: 1_000,
+    };
+    assert!(simulate(&light, &o).is_ok());
+    let heavy = Heavy {
+        inner: double_integrator(),
+        stage_ops: 1_000_000,
+    };
+    match simulate(&heavy, &o) {
+        Err(SimError::InvalidOption { key, message }) => {
+            assert_eq!(key, "simulation.dt");
+            assert!(message.contains("operations"), "{message}");
+        }
+        other => panic!("expected a refusal, got {:?}", other.map(|r| r.len())),
+    }
+}
+
+/// Dopri5's step budget shrinks with the size of its programs, and the error names the
+/// keys to change.
+#[test]
+fn dopri5_step_budget_follows_the_work_bound() {
+    let o = options(Integrator::Dopri5, 10.0, 0.01, &[1.0, 0.0]);
+    let heavy = Heavy {
+        inner: double_integrator(),
+        stage_ops: 1_000_000_000,
+    };
+    match simulate(&heavy, &o) {
+        Err(e @ SimError::TooManySteps { steps: 1, .. }) => {
+            let text = e.to_string();
+            assert!(text.contains("simulation.rtol"), "{text}");
+        }
+        other => panic!("expected too many steps, got {:?}", other.map(|r| r.len())),
+    }
+}

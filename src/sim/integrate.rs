@@ -4,7 +4,7 @@
 //! All three work on plain `f64` slices with buffers allocated once per run, and are
 //! generic over the [`ClosedLoop`] so that its calls inline.
 
-use super::{check_state, finite, ClosedLoop, Grid, Recorder, SimError, MAX_STEPS};
+use super::{check_state, finite, ClosedLoop, Grid, Recorder, SimError};
 
 /// Evaluation counters, folded into [`super::SimStats`] at the end of a run.
 #[derive(Default)]
@@ -244,10 +244,12 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
     let (mut steps, mut rejected) = (0usize, 0usize);
 
     while t < g.t_final {
-        if steps + rejected >= MAX_STEPS {
+        if steps + rejected >= g.max_steps {
             return Err(SimError::TooManySteps {
                 t,
-                steps: MAX_STEPS,
+                t_final: g.t_final,
+                steps: g.max_steps,
+                ops_per_step: g.dopri_step_ops,
             });
         }
         // Land exactly on t_final; avoid a sliver of a last step.

@@ -206,4 +206,12 @@ impl ClosedLoop for LawLoop {
     fn state_name(&self, i: usize) -> String {
         self.state_names[i].clone()
     }
+
+    fn stage_ops(&self) -> usize {
+        self.control.len() + self.dynamics.len()
+    }
+
+    fn sample_ops(&self) -> usize {
+        self.errors.len() + self.reference.len()
+    }
 }

@@ -107,6 +107,19 @@ pub trait ClosedLoop {
     fn state_name(&self, i: usize) -> String {
         format!("x{}", i + 1)
     }
+
+    /// The operations of one integrator stage (a [`control`](Self::control) and a
+    /// [`dynamics`](Self::dynamics) call), for the work bound [`MAX_WORK`]. Defaults to
+    /// `n`; [`LawLoop`] counts the instructions of its two programs.
+    fn stage_ops(&self) -> usize {
+        self.n()
+    }
+
+    /// The operations of one stored sample (a [`reference`](Self::reference) and an
+    /// [`errors`](Self::errors) call), for the work bound. Defaults to `n`.
+    fn sample_ops(&self) -> usize {
+        self.n()
+    }
 }
 
 impl<C: ClosedLoop + ?Sized> ClosedLoop for &C {
@@ -127,6 +140,12 @@ impl<C: ClosedLoop + ?Sized> ClosedLoop for &C {
     }
     fn state_name(&self, i: usize) -> String {
         (**self).state_name(i)
+    }
+    fn stage_ops(&self) -> usize {
+        (**self).stage_ops()
+    }
+    fn sample_ops(&self) -> usize {
+        (**self).sample_ops()
     }
 }
 
@@ -177,11 +196,26 @@ impl Default for SimOptions {
 /// The default [`SimOptions::divergence_limit`]: a run diverged when some `|x_i| > 1e6`.
 pub const DIVERGENCE_LIMIT: f64 = 1e6;
 
-/// The largest number of samples a run may store (guards against `dt` typos).
-pub const MAX_SAMPLES: usize = 50_000_000;
+/// The largest number of values a run may store: samples × [`columns`] (`t`, the `n`
+/// states, `u`, the reference, the `n` errors and `V`), 320 MB of `f64` (guards against
+/// `dt` typos, and scales with `n`).
+pub const MAX_STORED_VALUES: usize = 40_000_000;
 
 /// The largest number of integrator steps (accepted and rejected) a run may take.
 pub const MAX_STEPS: usize = 200_000_000;
+
+/// The largest amount of work a run may do, in program operations: integrator stages ×
+/// [`ClosedLoop::stage_ops`] plus stored samples × [`ClosedLoop::sample_ops`] (about a
+/// minute of evaluation). Fixed-step runs are checked before they start; a Dopri5 run,
+/// whose step count is not known in advance, stops with [`SimError::TooManySteps`] when
+/// its steps reach this budget.
+pub const MAX_WORK: f64 = 5e9;
+
+/// The values a [`Trajectory`] stores per sample for `n` states: `t`, `x_1..x_n`, `u`, the
+/// reference, `z_1..z_n` and `V`.
+pub fn columns(n: usize) -> usize {
+    2 * n + 4
+}
 
 /// Why a run could not be completed. `Display` is one lowercase line.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -229,13 +263,18 @@ pub enum SimError {
         /// The rejected step size.
         h: f64,
     },
-    /// The run needed more than [`MAX_STEPS`] integrator steps.
-    #[error("the simulation took more than {steps} steps and stopped at t = {}; the problem may be stiff: try rk4 with a small dt or looser rtol/atol", Short(*t, 6))]
+    /// The run needed more integrator steps than [`MAX_STEPS`], or than the [`MAX_WORK`]
+    /// budget allows for the size of its programs.
+    #[error("the simulation took more than {steps} steps ({} operations each, the work limit is {}) and stopped at t = {} of {}; the problem may be stiff: loosen simulation.rtol / simulation.atol, shorten simulation.t_final, or use integrator = \"rk4\" with a small simulation.dt", Short(*ops_per_step as f64, 6), Short(MAX_WORK, 3), Short(*t, 6), Short(*t_final, 6))]
     TooManySteps {
         /// The time reached.
         t: f64,
+        /// The end time.
+        t_final: f64,
         /// The step limit.
         steps: usize,
+        /// The operations of one step.
+        ops_per_step: usize,
     },
     /// An export was given the wrong number of state names.
     #[error("{expected} state names are needed, {got} were given")]
@@ -377,7 +416,7 @@ pub fn simulate<C: ClosedLoop + ?Sized>(
     options: &SimOptions,
 ) -> Result<Trajectory, SimError> {
     let n = system.n();
-    let grid = Grid::new(options, n)?;
+    let grid = Grid::new(options, n, system.stage_ops(), system.sample_ops())?;
     let x0 = if options.initial_state.is_empty() {
         vec![0.0; n]
     } else {
@@ -407,10 +446,20 @@ pub(crate) struct Grid {
     pub rtol: f64,
     pub atol: f64,
     pub limit: f64,
+    /// The operations of one Dopri5 step (seven stages).
+    pub dopri_step_ops: usize,
+    /// The most steps (accepted and rejected) Dopri5 may take: [`MAX_STEPS`], or fewer
+    /// when [`MAX_WORK`] says so.
+    pub max_steps: usize,
 }
 
 impl Grid {
-    fn new(o: &SimOptions, n: usize) -> Result<Grid, SimError> {
+    fn new(
+        o: &SimOptions,
+        n: usize,
+        stage_ops: usize,
+        sample_ops: usize,
+    ) -> Result<Grid, SimError> {
         let positive = |key: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -467,15 +516,50 @@ impl Grid {
             ratio.ceil()
         };
         let samples = steps / o.output_every as f64 + 2.0;
-        if samples > MAX_SAMPLES as f64 {
+        let cols = columns(n);
+        let values = samples * cols as f64;
+        if values > MAX_STORED_VALUES as f64 {
             return Err(SimError::InvalidOption {
                 key: "simulation.dt",
                 message: format!(
-                    "t_final / dt would store {samples:.0} samples, more than {MAX_SAMPLES}: \
-                     raise dt (or output_every)"
+                    "t_final / dt would store {samples:.0} samples of {cols} values \
+                     (t, {n} states, u, reference, {n} errors, V), {} values in all, more \
+                     than the limit of {MAX_STORED_VALUES} (320 MB): raise simulation.dt or \
+                     shorten simulation.t_final",
+                    Short(values, 3)
                 ),
             });
         }
+        let (stage_ops, sample_ops) = (stage_ops.max(1) as f64, sample_ops as f64);
+        let sample_work = samples * sample_ops;
+        let stages = match o.integrator {
+            Integrator::Rk4 => Some(4.0),
+            Integrator::Euler => Some(1.0),
+            Integrator::Dopri5 => None,
+        };
+        if let Some(stages) = stages {
+            let work = steps * stages * stage_ops + sample_work;
+            if work > MAX_WORK {
+                return Err(SimError::InvalidOption {
+                    key: "simulation.dt",
+                    message: format!(
+                        "t_final / dt = {steps:.0} steps of {} operations would take {} \
+                         operations, more than the limit of {} (about half a minute): raise \
+                         simulation.dt or shorten simulation.t_final",
+                        Short(stages * stage_ops, 6),
+                        Short(work, 3),
+                        Short(MAX_WORK, 3)
+                    ),
+                });
+            }
+        }
+        let dopri_step_ops = 7.0 * stage_ops;
+        let budget = ((MAX_WORK - sample_work).max(0.0) / dopri_step_ops).floor();
+        let max_steps = if budget < MAX_STEPS as f64 {
+            (budget as usize).max(1)
+        } else {
+            MAX_STEPS
+        };
         let last_dt = if integral {
             o.dt
         } else {
@@ -491,6 +575,8 @@ impl Grid {
             rtol: o.rtol,
             atol: o.atol,
             limit: o.divergence_limit,
+            dopri_step_ops: dopri_step_ops as usize,
+            max_steps,
         })
     }
 
