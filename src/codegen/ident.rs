@@ -11,6 +11,8 @@
 //! spelling in the C, Rust, Python, MATLAB and ROS 2 code of a system. Every other name is
 //! kept exactly, so generated code reads like the system file.
 
+use std::collections::HashSet;
+
 use super::Target;
 
 /// The names one target reserves (an entry of the backend table).
@@ -420,9 +422,11 @@ pub fn is_reserved(name: &str) -> bool {
     if tmp.is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit())) {
         return true;
     }
-    super::BACKENDS
-        .iter()
-        .any(|b| b.ident.keywords.iter().any(|list| list.contains(&name)))
+    // Every table, in one set built once: a file may have many thousands of names.
+    static RESERVED: std::sync::OnceLock<HashSet<&'static str>> = std::sync::OnceLock::new();
+    RESERVED
+        .get_or_init(|| all_reserved().into_iter().collect())
+        .contains(name)
 }
 
 /// The spelling of `name` in every target, ignoring collisions with other user names.
@@ -694,7 +698,8 @@ const PYTHON_STDLIB_MODULES: &[&str] = &[
 /// ```
 #[derive(Debug, Clone)]
 pub struct Namer {
-    taken: Vec<String>,
+    /// A set, not a list: a file may have many thousands of parameters.
+    taken: HashSet<String>,
 }
 
 impl Namer {
@@ -702,7 +707,7 @@ impl Namer {
     /// system defines for itself (its macros, types and functions).
     pub fn new(generated: &[String]) -> Namer {
         Namer {
-            taken: generated.to_vec(),
+            taken: generated.iter().cloned().collect(),
         }
     }
 
@@ -713,7 +718,7 @@ impl Namer {
         while self.taken.contains(&s) || is_reserved(&s) {
             s.push('_');
         }
-        self.taken.push(s.clone());
+        self.taken.insert(s.clone());
         s
     }
 }
