@@ -216,6 +216,10 @@ impl Pool {
                     None | Some(false) => Decision::Modular,
                 }
             }
+            // An expansion that cannot fit is not tried: abandoning it costs most of the
+            // time of long chains (the bound is linear to compute; 4x leaves room for
+            // terms that cancel on the way).
+            _ if self.expanded_terms_bound(e) > max_terms.saturating_mul(4) => Decision::Undecided,
             _ => match self.is_identically_zero(e, max_terms) {
                 Some(true) => Decision::Expansion,
                 Some(false) => Decision::Refuted,
