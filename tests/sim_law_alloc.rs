@@ -15,16 +15,28 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Whether this thread's allocations are counted: only the test's own thread counts, so
+    /// that the test harness's threads (which allocate when they print or wait) do not.
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count_one() {
+    if COUNTED.try_with(|c| c.get()).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count_one();
         unsafe { Sys.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { Sys.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count_one();
         unsafe { Sys.realloc(ptr, layout, new_size) }
     }
 }
@@ -35,6 +47,7 @@ static GLOBAL: Counting = Counting;
 // One test only: the counter is global, and tests in one binary run in parallel.
 #[test]
 fn law_loop_calls_and_runs_do_not_allocate_per_step() {
+    COUNTED.with(|c| c.set(true));
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/jerk_tracking.toml");
     let mut sys = System::from_file(&path).unwrap();
     let law = design::derive(&mut sys).unwrap();
