@@ -1,17 +1,19 @@
-//! Snapshots of the generated sources of the hand-built systems, one per (system, target,
-//! variant); a multi-file set is one snapshot with `// ==== <path> ====` banners in path
-//! order. Review changes with `cargo insta review`.
+//! Snapshots of the generated sources of the hand-built systems and of every example, one
+//! `#[test]` per (system, target, variant), so that one mismatch does not hide the others; a
+//! multi-file set is one snapshot with `// ==== <path> ====` banners in path order. The
+//! snapshots are `snapshots/codegen_snapshots__<system>@<target><variant>.snap`. Review
+//! changes with `cargo insta review`.
 
 mod codegen_support;
+
+use std::sync::OnceLock;
 
 use baclns_codegen::internal::codegen::{generate, Float, Options, Target};
 use codegen_support::{coverage, example, example_files, pendulum, tracking, System};
 
-fn snapshot(sys: &System, target: Target, opts: &Options, variant: &str) {
-    snapshot_named(&sys.name, sys, target, opts, variant);
-}
-
-fn snapshot_named(name: &str, sys: &System, target: Target, opts: &Options, variant: &str) {
+/// Generates `sys` for `target` with `opts` and snapshots it as
+/// `codegen_snapshots__<name>@<target><variant>`.
+fn snapshot(name: &str, sys: &System, target: Target, opts: &Options, variant: &str) {
     let files = generate(&sys.lowered(), target, opts).unwrap();
     let mut text = String::new();
     for f in &files {
@@ -20,72 +22,152 @@ fn snapshot_named(name: &str, sys: &System, target: Target, opts: &Options, vari
     }
     let mut settings = insta::Settings::clone_current();
     settings.set_snapshot_path("../snapshots");
+    // The names are spelled out in full (with the prefix of the test binary these snapshots
+    // were first written by), so they do not depend on this file's name or module path.
+    settings.set_prepend_module_to_snapshot(false);
     settings.set_snapshot_suffix(format!("{target}{variant}"));
     settings.set_omit_expression(true);
-    settings.bind(|| insta::assert_snapshot!(name, text));
+    settings.bind(|| insta::assert_snapshot!(format!("codegen_snapshots__{name}"), text));
 }
 
-fn all_targets(sys: &System) {
-    for t in Target::ALL {
-        snapshot(sys, t, &Options::default(), "");
-    }
-    let single = Options {
+/// The default options: f64, a file set.
+fn default_opts() -> Options {
+    Options::default()
+}
+
+/// C as one header of `static inline` functions.
+fn single_opts() -> Options {
+    Options {
         single_file: true,
         ..Default::default()
-    };
-    snapshot(sys, Target::C, &single, "_single");
-    let f32 = Options {
+    }
+}
+
+/// Single precision.
+fn f32_opts() -> Options {
+    Options {
         float: Float::F32,
         ..Default::default()
-    };
-    snapshot(sys, Target::C, &f32, "_f32");
-    let no_std = Options {
+    }
+}
+
+/// Single precision without `std` (Rust).
+fn f32_no_std_opts() -> Options {
+    Options {
         float: Float::F32,
         no_std: true,
         ..Default::default()
-    };
-    snapshot(sys, Target::Rust, &no_std, "_f32_no_std");
-}
-
-#[test]
-fn pendulum_sources() {
-    all_targets(&pendulum());
-}
-
-#[test]
-fn tracking_sources() {
-    all_targets(&tracking());
-}
-
-#[test]
-fn coverage_sources() {
-    let sys = coverage();
-    for t in [Target::C, Target::Rust, Target::Python, Target::Matlab] {
-        snapshot(&sys, t, &Options::default(), "");
     }
 }
 
-/// Every example system file × every target (plus the C single header and f32 variants),
-/// derived and bridged as the CLI does.
-#[test]
-fn example_sources() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    for path in example_files() {
-        let sys = example(path.strip_prefix(root).unwrap());
-        let stem = path.file_stem().unwrap().to_str().unwrap();
-        let name = format!("example_{stem}");
-        for t in Target::ALL {
-            snapshot_named(&name, &sys, t, &Options::default(), "");
+/// An example system file, derived and bridged as the CLI does.
+fn example_named(stem: &str) -> System {
+    example(std::path::Path::new(&format!("examples/{stem}.toml")))
+}
+
+/// A module `$module` with one test per listed `$test => ($target, $options, $variant)`,
+/// each snapshotting `$make` (built once per module) as `$name`.
+macro_rules! snapshots {
+    ($module:ident, $name:expr, $make:expr, [$($test:ident => ($target:ident, $opts:ident, $variant:literal)),* $(,)?]) => {
+        mod $module {
+            use super::*;
+
+            fn sys() -> &'static System {
+                static SYS: OnceLock<System> = OnceLock::new();
+                SYS.get_or_init(|| $make)
+            }
+
+            $(
+                #[test]
+                fn $test() {
+                    snapshot($name, sys(), Target::$target, &$opts(), $variant);
+                }
+            )*
         }
-        let single = Options {
-            single_file: true,
-            ..Default::default()
-        };
-        snapshot_named(&name, &sys, Target::C, &single, "_single");
-        let f32 = Options {
-            float: Float::F32,
-            ..Default::default()
-        };
-        snapshot_named(&name, &sys, Target::C, &f32, "_f32");
-    }
+    };
 }
+
+/// Every target, the C single header and f32 variants (the examples' set).
+macro_rules! every_target {
+    ($module:ident, $name:expr, $make:expr $(, $extra:ident => ($target:ident, $opts:ident, $variant:literal))* $(,)?) => {
+        snapshots!($module, $name, $make, [
+            c => (C, default_opts, ""),
+            rust => (Rust, default_opts, ""),
+            python => (Python, default_opts, ""),
+            matlab => (Matlab, default_opts, ""),
+            ros2 => (Ros2, default_opts, ""),
+            c_single => (C, single_opts, "_single"),
+            c_f32 => (C, f32_opts, "_f32"),
+            $($extra => ($target, $opts, $variant),)*
+        ]);
+    };
+}
+
+/// The targets the macros above list, which must be all of them.
+#[test]
+fn every_target_is_snapshotted() {
+    assert_eq!(
+        Target::ALL,
+        [
+            Target::C,
+            Target::Rust,
+            Target::Python,
+            Target::Matlab,
+            Target::Ros2
+        ]
+    );
+}
+
+// ----- the hand-built systems ----------------------------------------------------------------
+
+every_target!(pendulum, "pendulum", pendulum(), rust_f32_no_std => (Rust, f32_no_std_opts, "_f32_no_std"));
+every_target!(tracking, "jerk_tracking", tracking(), rust_f32_no_std => (Rust, f32_no_std_opts, "_f32_no_std"));
+snapshots!(coverage, "coverage", coverage(), [
+    c => (C, default_opts, ""),
+    rust => (Rust, default_opts, ""),
+    python => (Python, default_opts, ""),
+    matlab => (Matlab, default_opts, ""),
+]);
+
+// ----- every example system file, derived and bridged as the CLI does -----------------------
+
+/// The examples listed below (`example_<stem>`), which must be every `examples/*.toml`.
+const EXAMPLES: [&str; 12] = [
+    "baclns_readme",
+    "double_integrator",
+    "jerk_external",
+    "jerk_tracking",
+    "paper_jerk",
+    "paper_linear_2d",
+    "paper_linear_3d",
+    "paper_nonlinear_2d",
+    "paper_pendulum",
+    "paper_vanderpol",
+    "pendulum",
+    "varying_gain",
+];
+
+#[test]
+fn every_example_is_snapshotted() {
+    let stems: Vec<String> = example_files()
+        .iter()
+        .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        stems, EXAMPLES,
+        "add the new example to EXAMPLES and to the example tests"
+    );
+}
+
+every_target!(example_baclns_readme, "example_baclns_readme", example_named("baclns_readme"));
+every_target!(example_double_integrator, "example_double_integrator", example_named("double_integrator"));
+every_target!(example_jerk_external, "example_jerk_external", example_named("jerk_external"));
+every_target!(example_jerk_tracking, "example_jerk_tracking", example_named("jerk_tracking"));
+every_target!(example_paper_jerk, "example_paper_jerk", example_named("paper_jerk"));
+every_target!(example_paper_linear_2d, "example_paper_linear_2d", example_named("paper_linear_2d"));
+every_target!(example_paper_linear_3d, "example_paper_linear_3d", example_named("paper_linear_3d"));
+every_target!(example_paper_nonlinear_2d, "example_paper_nonlinear_2d", example_named("paper_nonlinear_2d"));
+every_target!(example_paper_pendulum, "example_paper_pendulum", example_named("paper_pendulum"));
+every_target!(example_paper_vanderpol, "example_paper_vanderpol", example_named("paper_vanderpol"));
+every_target!(example_pendulum, "example_pendulum", example_named("pendulum"));
+every_target!(example_varying_gain, "example_varying_gain", example_named("varying_gain"));

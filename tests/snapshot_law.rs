@@ -1,5 +1,10 @@
 //! Snapshots of `law --format text|latex|json` for every example system, produced by the real
 //! binary. Review changes with `cargo insta review`; CI runs with `INSTA_UPDATE=no`.
+//!
+//! Inside `insta::glob!` a snapshot that differs is counted, not raised, and the glob fails
+//! at the end listing every one, so each (example, format) is reported on its own. Keep
+//! this the binary's only glob test: insta's count of failures is one per process, so two
+//! globs running in parallel threads would blame each other's failures.
 
 use std::process::Command;
 
