@@ -7,12 +7,9 @@
 //! The C test needs `gcc`; without it, it prints why it skipped (it fails instead when
 //! `BACLNS_REQUIRE_ALL_TOOLS=1`).
 
-#[path = "../bench/chains.rs"]
-mod chains;
-mod codegen_support;
-
-use chains::{sin_chain, square_chain};
-use codegen_support::harness::run;
+use crate::chains::{sin_chain, square_chain};
+use crate::codegen_support::{self, harness::run};
+use crate::{derived, Family, BACLNS_LOWERED, SWEEP};
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -130,12 +127,13 @@ fn check_both_lowerings(sys: &mut System, law: &Law, what: &str) -> (usize, usiz
 }
 
 /// Both lowerings of the family's backstepping laws for n = 2..12 (the symbolic law is built
-/// up to n = 12 for these chains), and of two BaCLNS laws.
-fn family_agrees(name: &str, family: fn(usize) -> String) {
-    for n in 2..=12 {
+/// up to n = 12 for these chains), and of two BaCLNS laws; the laws are derived once for the
+/// binary ([`derived`]).
+fn family_agrees(family: Family) {
+    let name = family.name();
+    for n in SWEEP {
         let what = format!("{name} chain n = {n}");
-        let mut sys = system(&family(n));
-        let law = design::derive(&mut sys).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let (mut sys, law) = derived(family, n, Method::Backstepping);
         assert!(
             law.certificate.holds(),
             "{what}: {}",
@@ -148,22 +146,21 @@ fn family_agrees(name: &str, family: fn(usize) -> String) {
         }
     }
     // The BaCLNS recursion differentiates once: both lowerings agree there too.
-    for n in [3, 8] {
+    for n in BACLNS_LOWERED {
         let what = format!("{name} chain n = {n} (baclns)");
-        let mut sys = system(&family(n));
-        let law = design::derive_with(&mut sys, Method::Baclns).expect("baclns law");
+        let (mut sys, law) = derived(family, n, Method::Baclns);
         check_both_lowerings(&mut sys, &law, &what);
     }
 }
 
 #[test]
 fn both_lowerings_agree_on_the_sin_chains_n_2_to_12() {
-    family_agrees("sin", sin_chain);
+    family_agrees(Family::Sin);
 }
 
 #[test]
 fn both_lowerings_agree_on_the_square_chains_n_2_to_12() {
-    family_agrees("square", square_chain);
+    family_agrees(Family::Square);
 }
 
 #[test]

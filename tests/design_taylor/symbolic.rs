@@ -3,10 +3,8 @@
 //! two chain families up to n = 12, every smooth function of the grammar, and (through the
 //! certificate) chains too long for the symbolic law.
 
-#[path = "../bench/chains.rs"]
-mod chains;
-
-use chains::{sin_chain, square_chain};
+use crate::chains::{sin_chain, square_chain};
+use crate::{derived, Family, BACLNS_LOWERED, SWEEP};
 use std::path::{Path, PathBuf};
 
 use baclns_codegen::internal::design::taylor::{self, Series, Source, TaylorFlow, TaylorLaw};
@@ -215,38 +213,42 @@ fn examples_agree_with_the_symbolic_laws_for_both_methods() {
 
 // ----- the two chain families -----------------------------------------------------------------
 
-#[test]
-fn sin_chains_agree_for_n_2_to_12() {
-    for n in 2..=12 {
-        let worst = compare_src(
-            &sin_chain(n),
+/// The chain's law, derived once for the binary ([`derived`]), against its Taylor lowering.
+fn compare_derived(family: Family, n: usize, method: Method, what: &str) -> f64 {
+    let (mut sys, law) = derived(family, n, method);
+    let t = taylor_law(&mut sys, &law.chain, method).unwrap_or_else(|e| panic!("{what}: {e}"));
+    assert_law_same(&mut sys, &law, &t, Exact::Proven, what)
+}
+
+/// The family's backstepping and BaCLNS laws for n = 2..12: those the lowering checks use
+/// too from [`derived`], the other BaCLNS laws by the recursion alone.
+fn family_agrees(family: Family) {
+    let name = family.name();
+    for n in SWEEP {
+        let worst = compare_derived(
+            family,
+            n,
             Method::Backstepping,
-            &format!("sin chain n = {n}"),
+            &format!("{name} chain n = {n}"),
         );
-        eprintln!("sin chain n = {n}: max relative difference {worst:.1e}");
-        compare_src(
-            &sin_chain(n),
-            Method::Baclns,
-            &format!("sin chain n = {n} (baclns)"),
-        );
+        eprintln!("{name} chain n = {n}: max relative difference {worst:.1e}");
+        let what = format!("{name} chain n = {n} (baclns)");
+        if BACLNS_LOWERED.contains(&n) {
+            compare_derived(family, n, Method::Baclns, &what);
+        } else {
+            compare_src(&family.source(n), Method::Baclns, &what);
+        }
     }
 }
 
 #[test]
+fn sin_chains_agree_for_n_2_to_12() {
+    family_agrees(Family::Sin);
+}
+
+#[test]
 fn square_chains_agree_for_n_2_to_12() {
-    for n in 2..=12 {
-        let worst = compare_src(
-            &square_chain(n),
-            Method::Backstepping,
-            &format!("square chain n = {n}"),
-        );
-        eprintln!("square chain n = {n}: max relative difference {worst:.1e}");
-        compare_src(
-            &square_chain(n),
-            Method::Baclns,
-            &format!("square chain n = {n} (baclns)"),
-        );
-    }
+    family_agrees(Family::Square);
 }
 
 #[test]
