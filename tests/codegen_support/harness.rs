@@ -1,7 +1,7 @@
 //! The harnesses that run generated code: a fresh work folder per test, the C and
 //! Python programs that read random cases and print `control` and `dynamics`, and the
 //! check of their output against the lowered program's tape and direct evaluation of the
-//! canonical expressions. Shared by `compile_generated.rs` and the property tests.
+//! canonical expressions. Shared by `codegen_compile_e2e.rs` and the property tests.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

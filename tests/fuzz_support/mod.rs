@@ -1,6 +1,6 @@
 //! The code paths the fuzz targets drive (`fuzz/fuzz_targets/*.rs`), shared with
-//! `tests/fuzz_regressions.rs` so that every input the fuzzers found interesting runs through
-//! exactly the same checks in the normal test suite.
+//! `tests/pipeline_fuzz_regressions.rs` so that every input the fuzzers found interesting
+//! runs through exactly the same checks in the normal test suite.
 //!
 //! A check either returns (the input was handled: accepted, or rejected with an input
 //! error) or panics, which libFuzzer reports as a crash and the regression test as a

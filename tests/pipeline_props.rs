@@ -8,7 +8,7 @@
 //!   grows and falls by many orders of magnitude.
 //!
 //! The case counts are kept small so the suite stays fast; `PROPTEST_CASES=1000 cargo test
-//! --release --test properties` runs many more (the variable overrides every block's count).
+//! --release --test pipeline_props` runs many more (the variable overrides every block's count).
 
 mod codegen_support;
 

@@ -131,21 +131,41 @@ snapshots!(coverage, "coverage", coverage(), [
 
 // ----- every example system file, derived and bridged as the CLI does -----------------------
 
-/// The examples listed below (`example_<stem>`), which must be every `examples/*.toml`.
-const EXAMPLES: [&str; 12] = [
-    "baclns_readme",
-    "double_integrator",
-    "jerk_external",
-    "jerk_tracking",
-    "paper_jerk",
-    "paper_linear_2d",
-    "paper_linear_3d",
-    "paper_nonlinear_2d",
-    "paper_pendulum",
-    "paper_vanderpol",
-    "pendulum",
-    "varying_gain",
-];
+/// A module `examples` with an [`every_target!`] module per listed example stem
+/// (`examples::<stem>::<target>`, snapshotted as `example_<stem>`), and the list itself.
+macro_rules! examples {
+    ($($stem:ident),* $(,)?) => {
+        /// The examples that have tests, which must be every `examples/*.toml`.
+        const EXAMPLES: &[&str] = &[$(stringify!($stem)),*];
+
+        mod examples {
+            use super::*;
+
+            $(
+                every_target!(
+                    $stem,
+                    concat!("example_", stringify!($stem)),
+                    example_named(stringify!($stem))
+                );
+            )*
+        }
+    };
+}
+
+examples!(
+    baclns_readme,
+    double_integrator,
+    jerk_external,
+    jerk_tracking,
+    paper_jerk,
+    paper_linear_2d,
+    paper_linear_3d,
+    paper_nonlinear_2d,
+    paper_pendulum,
+    paper_vanderpol,
+    pendulum,
+    varying_gain,
+);
 
 #[test]
 fn every_example_is_snapshotted() {
@@ -153,21 +173,5 @@ fn every_example_is_snapshotted() {
         .iter()
         .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(
-        stems, EXAMPLES,
-        "add the new example to EXAMPLES and to the example tests"
-    );
+    assert_eq!(stems, EXAMPLES, "add the new example to `examples!`");
 }
-
-every_target!(example_baclns_readme, "example_baclns_readme", example_named("baclns_readme"));
-every_target!(example_double_integrator, "example_double_integrator", example_named("double_integrator"));
-every_target!(example_jerk_external, "example_jerk_external", example_named("jerk_external"));
-every_target!(example_jerk_tracking, "example_jerk_tracking", example_named("jerk_tracking"));
-every_target!(example_paper_jerk, "example_paper_jerk", example_named("paper_jerk"));
-every_target!(example_paper_linear_2d, "example_paper_linear_2d", example_named("paper_linear_2d"));
-every_target!(example_paper_linear_3d, "example_paper_linear_3d", example_named("paper_linear_3d"));
-every_target!(example_paper_nonlinear_2d, "example_paper_nonlinear_2d", example_named("paper_nonlinear_2d"));
-every_target!(example_paper_pendulum, "example_paper_pendulum", example_named("paper_pendulum"));
-every_target!(example_paper_vanderpol, "example_paper_vanderpol", example_named("paper_vanderpol"));
-every_target!(example_pendulum, "example_pendulum", example_named("pendulum"));
-every_target!(example_varying_gain, "example_varying_gain", example_named("varying_gain"));
