@@ -1,7 +1,7 @@
 //! The two chain families of the benchmarks and the long-chain tests, as system files:
 //! `ẋ_i = sin(x_i) + x_{i+1}`, `ẋ_n = cos(x_1) x_n + u` ("sin") and
 //! `ẋ_i = x_i² + x_{i+1}`, `ẋ_n = x_1 x_n + u` ("square"), with unit gains. Included with
-//! `#[path]` by `benches/*.rs` and `tests/taylor*.rs`, which each use part of it.
+//! `#[path]` by `benches/*.rs` and `tests/design_taylor/`, which each use part of it.
 #![allow(dead_code)]
 
 /// A chain as a system file (`name = "chain{n}"`): `eq(i)` for `ẋ_i`, i < n, and `last`

@@ -2,7 +2,7 @@
 //! reports, and C code generation.
 #![no_main]
 
-// Shared with tests/fuzz_regressions.rs; each target uses one of its entry points.
+// Shared with tests/pipeline_fuzz_regressions.rs; each target uses one of its entry points.
 #[allow(dead_code)]
 #[path = "../../tests/fuzz_support/mod.rs"]
 mod fuzz_support;
