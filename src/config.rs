@@ -498,9 +498,15 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
         pool: &sys.pool,
         name: sys.name.clone(),
         description: sys.description.clone(),
-        // The path as given may hold line breaks (legal on Linux and in git): it reaches
-        // the comments of generated code only escaped.
-        source_file: text::escaped(&sys.file.display().to_string()),
+        // The file's name, not the path as given: generated files are the same however the
+        // file was named on the command line (the SHA-256 identifies it). A name may hold
+        // line breaks (legal on Linux and in git): it reaches comments only escaped.
+        source_file: text::escaped(&sys.file.file_name().map_or_else(
+            || sys.file.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        )),
+        source_sha256: sys.source_sha256.clone(),
+        license: sys.license.clone(),
         method: law.method.name().to_string(),
         law_text: report::control_text(sys, law),
         law_nodes: sys.pool.dag_size(&[law.control]),

@@ -9,7 +9,7 @@ use super::{Field, Float, Function, Job, Model, Options};
 #[derive(Serialize)]
 struct Context {
     preamble: Vec<String>,
-    /// The preamble lines made safe inside an XML comment (no `--`).
+    /// The preamble lines made safe inside an XML or Markdown comment (no `--`).
     xml_preamble: Vec<String>,
     name: String,
     package: String,
@@ -17,6 +17,9 @@ struct Context {
     guard: String,
     header: String,
     description: String,
+    /// The package's `<license>`: the system file's, or the placeholder of
+    /// `ros2 pkg create`.
+    license: String,
     n: usize,
     states: String,
     input: String,
@@ -99,7 +102,8 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     let xml_preamble = preamble
         .iter()
         .map(|l| {
-            let mut s = xml_escape(l);
+            // Inside a comment only `--` matters (markup characters stay as they are).
+            let mut s = l.clone();
             while s.contains("--") {
                 s = s.replace("--", "- -");
             }
@@ -118,6 +122,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         guard: format!("{}__{}_HPP_", package.to_uppercase(), base.to_uppercase()),
         header: format!("{package}/{base}.hpp"),
         description,
+        license: xml_escape(i.license.as_deref().unwrap_or("TODO: License declaration")),
         n: m.n(),
         states: m.state_list(),
         input: i.input.clone(),

@@ -42,8 +42,12 @@ pub struct LawSpec<'a> {
     pub name: String,
     /// The system's one-line description.
     pub description: Option<String>,
-    /// The system file as the user named it.
+    /// The system file's name, as generated files cite it.
     pub source_file: String,
+    /// The SHA-256 of the system file's bytes, in lowercase hex.
+    pub source_sha256: String,
+    /// The SPDX license expression of the generated files, if any.
+    pub license: Option<String>,
     /// The design method's name (`backstepping`, `baclns`).
     pub method: String,
     /// The law `u` in the system-file grammar, without `u =` (`None` when it is too large
@@ -99,8 +103,12 @@ pub struct Lowered {
     pub name: String,
     /// The system's one-line description.
     pub description: Option<String>,
-    /// The system file as the user named it.
+    /// The system file's name, as generated files cite it.
     pub source_file: String,
+    /// The SHA-256 of the system file's bytes, in lowercase hex.
+    pub source_sha256: String,
+    /// The SPDX license expression of the generated files, if any.
+    pub license: Option<String>,
     /// The design method's name.
     pub method: String,
     /// The law `u` in the system-file grammar, without `u =` (`None` when it is too large
@@ -257,6 +265,8 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
         name: spec.name.clone(),
         description: spec.description.clone(),
         source_file: spec.source_file.clone(),
+        source_sha256: spec.source_sha256.clone(),
+        license: spec.license.clone(),
         method: spec.method.clone(),
         law_text: spec.law_text.clone(),
         law_nodes: spec.law_nodes,

@@ -23,6 +23,8 @@ pub struct RawSystem {
     pub name: String,
     /// `description`: one line for the header comment of generated code.
     pub description: Option<String>,
+    /// `license`: an SPDX license expression for the generated files.
+    pub license: Option<String>,
     /// `states`: the state vector, in order.
     pub states: Vec<String>,
     /// `input`: the control input.

@@ -196,6 +196,11 @@ pub struct System {
     pub name: String,
     /// The one-line description, if any.
     pub description: Option<String>,
+    /// The SPDX license expression of the generated files, if any.
+    pub license: Option<String>,
+    /// The SHA-256 of the system file's bytes, in lowercase hex: generated files name it
+    /// so a pasted law can be traced to its source.
+    pub source_sha256: String,
     /// The arena holding every expression and symbol of the system.
     pub pool: Pool,
     /// The states, in file order.

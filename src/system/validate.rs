@@ -32,6 +32,7 @@ pub(super) fn validate(src: &str, file: &Path) -> Result<System> {
         pool: Pool::new(),
         n: raw.states.len(),
         external: raw.controller.reference.trim() == "external",
+        sha256: sha256_hex(src.as_bytes()),
     }
     .run(raw)
 }
@@ -343,6 +344,17 @@ struct Validator<'a> {
     n: usize,
     /// Whether the reference is `"external"`, which reserves `yr0..yrn`.
     external: bool,
+    /// The SHA-256 of the file's bytes, in lowercase hex.
+    sha256: String,
+}
+
+/// The SHA-256 of `bytes` in lowercase hex.
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// The names an expression may use, for the identifier check.
@@ -381,6 +393,9 @@ impl Validator<'_> {
         }
         if let Some(d) = &raw.description {
             self.check_description(d)?;
+        }
+        if let Some(l) = &raw.license {
+            self.check_license(l)?;
         }
 
         // states and input
@@ -454,6 +469,8 @@ impl Validator<'_> {
             file: self.file.to_path_buf(),
             name: raw.name,
             description: raw.description,
+            license: raw.license,
+            source_sha256: self.sha256.clone(),
             pool: self.pool,
             states,
             input,
@@ -468,7 +485,102 @@ impl Validator<'_> {
         })
     }
 
-    /// `name`, a `what` (e.g. "state name") at `key`, must be an identifier.
+    /// The license is an SPDX license expression: license identifiers (letters, digits,
+    /// `.`, `-`, an optional trailing `+`, or `LicenseRef-…`) joined by `AND`, `OR` and
+    /// `WITH`, with parentheses. It is copied into a comment line of every generated file.
+    fn check_license(&self, l: &str) -> Result<()> {
+        let bad = |column: usize, what: String| {
+            Err(Error::invalid_hint(
+                self.at("license").at_column(column),
+                what,
+                "write an SPDX license expression such as \"MIT\" or \"Apache-2.0 OR MIT\"",
+            ))
+        };
+        if l.trim().is_empty() {
+            return bad(1, "the license is empty".into());
+        }
+        if l.chars().count() > 200 {
+            return bad(201, "the license is longer than 200 characters".into());
+        }
+        // Tokens with their 1-based columns; an operand must follow an operator or `(`.
+        let mut expect_operand = true;
+        let mut depth = 0usize;
+        let chars: Vec<char> = l.chars().collect();
+        let mut i = 0;
+        while i < chars.len() {
+            let c = chars[i];
+            if c == ' ' {
+                i += 1;
+                continue;
+            }
+            let column = i + 1;
+            if c == '(' || c == ')' {
+                if c == '(' {
+                    if !expect_operand {
+                        return bad(
+                            column,
+                            "the license has `(` where an operator belongs".into(),
+                        );
+                    }
+                    depth += 1;
+                } else {
+                    if expect_operand || depth == 0 {
+                        return bad(
+                            column,
+                            "the license has an unbalanced or misplaced `)`".into(),
+                        );
+                    }
+                    depth -= 1;
+                }
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < chars.len()
+                && (chars[i].is_ascii_alphanumeric() || matches!(chars[i], '.' | '-' | '+' | ':'))
+            {
+                i += 1;
+            }
+            if i == start {
+                return bad(
+                    column,
+                    format!(
+                        "the license contains `{}`, which no SPDX expression has",
+                        text::escaped(&c.to_string())
+                    ),
+                );
+            }
+            let word: String = chars[start..i].iter().collect();
+            match word.as_str() {
+                "AND" | "OR" | "WITH" => {
+                    if expect_operand {
+                        return bad(
+                            column,
+                            format!("the license has `{word}` where a license belongs"),
+                        );
+                    }
+                    expect_operand = true;
+                }
+                _ => {
+                    if !expect_operand {
+                        return bad(
+                            column,
+                            format!("the license has `{word}` where AND, OR or WITH belongs"),
+                        );
+                    }
+                    expect_operand = false;
+                }
+            }
+        }
+        if expect_operand || depth != 0 {
+            return bad(
+                chars.len() + 1,
+                "the license expression is incomplete".into(),
+            );
+        }
+        Ok(())
+    }
+
     /// The description is one line of at most [`MAX_DESCRIPTION_CHARS`] printable
     /// characters ([`text::is_printable`]): it is copied into comments, docstrings, XML and
     /// YAML of the generated code.
@@ -503,6 +615,7 @@ impl Validator<'_> {
         Ok(())
     }
 
+    /// `name`, a `what` (e.g. "state name") at `key`, must be an identifier.
     fn check_identifier(&self, key: &str, what: &str, name: &str) -> Result<()> {
         if name.is_empty() {
             return Err(Error::invalid_hint(

@@ -37,6 +37,10 @@ pub struct System {
     pub method: String,
     /// The system file named in the header comment.
     pub source_file: String,
+    /// The SHA-256 of the system file (zeros for the hand-built systems).
+    pub source_sha256: String,
+    /// The SPDX license of the generated files.
+    pub license: Option<String>,
 }
 
 impl System {
@@ -57,6 +61,8 @@ impl System {
             name: self.name.clone(),
             description: self.description.clone(),
             source_file: self.source_file.clone(),
+            source_sha256: self.source_sha256.clone(),
+            license: self.license.clone(),
             method: self.method.clone(),
             law_text: Some(self.law_text.clone()),
             law_nodes: self.pool.dag_size(&[self.control]),
@@ -307,6 +313,8 @@ fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
         symbolic_unavailable: spec.symbolic_unavailable.clone(),
         method: spec.method.clone(),
         source_file: spec.source_file.clone(),
+        source_sha256: spec.source_sha256.clone(),
+        license: spec.license.clone(),
         pool: baclns_codegen::internal::expr::Pool::new(),
     };
     drop(spec);
@@ -468,6 +476,8 @@ pub fn pendulum() -> System {
         symbolic_unavailable: None,
         method: "backstepping".into(),
         source_file: "tests/systems/pendulum.toml".into(),
+        source_sha256: "0".repeat(64),
+        license: None,
     }
 }
 
@@ -533,6 +543,8 @@ pub fn tracking() -> System {
         symbolic_unavailable: None,
         method: "backstepping".into(),
         source_file: "tests/systems/jerk_tracking.toml".into(),
+        source_sha256: "0".repeat(64),
+        license: None,
     }
 }
 
@@ -669,6 +681,8 @@ pub fn coverage() -> System {
         symbolic_unavailable: None,
         method: "backstepping".into(),
         source_file: "tests/systems/coverage.toml".into(),
+        source_sha256: "0".repeat(64),
+        license: None,
     }
 }
 
