@@ -128,7 +128,10 @@ fn target_c_prints_a_header_that_compiles_on_its_own() {
         header.contains("static inline double pendulum_control("),
         "{header}"
     );
-    assert!(header.contains("from pendulum.toml — do not edit"), "{header}");
+    assert!(
+        header.contains("from pendulum.toml — do not edit"),
+        "{header}"
+    );
     if !have_gcc("target_c_prints_a_header_that_compiles_on_its_own") {
         return;
     }

@@ -103,7 +103,7 @@ fn unknown_top_level_key() {
     assert_eq!(
         err(&format!("nam = \"x\"\n{BASE}")),
         "sys.toml: nam: unknown top-level key 'nam'\n  \
-         hint: did you mean 'name'? the top level accepts name, description, states, input, parameters, \
+         hint: did you mean 'name'? the top level accepts name, description, license, states, input, parameters, \
          dynamics, controller, simulation"
     );
 }
