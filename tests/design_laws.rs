@@ -241,7 +241,9 @@ fn chain_is_found_when_states_are_out_of_order() {
 
 #[test]
 fn vanishing_coefficient_is_a_warning_and_a_bounded_one_is_not() {
-    let (_, law) = derive_src("name = \"w\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"x1*x2\"\nx2 = \"u\"\n");
+    // g_1 = x1 + 2 vanishes at x1 = -2, not at the equilibrium (the origin): a warning.
+    // (g_1 = x1, zero at the origin itself, is an error: tests/systems/bad/singular_*.)
+    let (_, law) = derive_src("name = \"w\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"(x1 + 2)*x2\"\nx2 = \"u\"\n");
     assert_eq!(law.warnings.len(), 1, "{:?}", law.warnings);
     assert!(
         law.warnings[0].contains("can vanish"),
@@ -252,6 +254,71 @@ fn vanishing_coefficient_is_a_warning_and_a_bounded_one_is_not() {
     assert!(law.warnings.is_empty(), "{:?}", law.warnings);
     let (_, law) = derive("pendulum");
     assert!(law.warnings.is_empty(), "{:?}", law.warnings);
+}
+
+/// The warnings of a two-state chain `x1' = g1*x2`, `x2' = u`, with `[controller]` lines.
+fn g1_warnings(g1: &str, controller: &str) -> Vec<String> {
+    let src = format!(
+        "name = \"w\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[parameters]\nc = 3.0\n[dynamics]\nx1 = \"({g1})*x2\"\nx2 = \"u\"\n[controller]\n{controller}\n"
+    );
+    derive_src(&src)
+        .1
+        .warnings
+        .into_iter()
+        .filter(|w| w.contains("can vanish"))
+        .collect()
+}
+
+#[test]
+fn positive_coefficients_give_no_warning() {
+    for g1 in [
+        "exp(x1)",
+        "1 + x1^2",
+        "1/(1 + x1^2)",
+        "cosh(x1)",
+        "c + x1^2 + x1^4",
+        "exp(-x1^2)/cosh(x1)",
+        "sqrt(1 + x1^2)",
+    ] {
+        assert_eq!(g1_warnings(g1, ""), Vec::<String>::new(), "{g1}");
+    }
+    // A coefficient that vanishes away from the origin still warns.
+    for g1 in ["x1 + 2", "exp(x1) - 0.5", "2 + 3*sin(x1)"] {
+        let w = g1_warnings(g1, "");
+        assert_eq!(w.len(), 1, "{g1}: {w:?}");
+        assert!(w[0].contains("g_1 = "), "{}", w[0]);
+    }
+}
+
+#[test]
+fn assumptions_silence_coefficients_that_cannot_vanish_under_them() {
+    assert_eq!(g1_warnings("x1 + 2", "assume = [\"x1 > -2\"]").len(), 0);
+    assert_eq!(g1_warnings("x1 + 2", "assume = [\"x1 >= -1\", \"x1 < 5\"]").len(), 0);
+    // x1 = -2 is allowed by `>=`: the warning stays.
+    assert_eq!(g1_warnings("x1 + 2", "assume = [\"x1 >= -2\"]").len(), 1);
+    // A bound on another state says nothing about x1.
+    assert_eq!(g1_warnings("x1 + 2", "assume = [\"x2 > 0\"]").len(), 1);
+}
+
+#[test]
+fn magnetic_levitation_coefficient_under_its_assumption() {
+    // The current enters through w = i^2 > 0: g_3 = 2*sqrt(w)/L(y), L(y) = L0 + L1/(1 + y^2).
+    let src = |assume: &str| {
+        format!(
+            "name = \"maglev\"\nstates = [\"y\", \"v\", \"w\"]\ninput = \"u\"\n[parameters]\nL0 = 0.5\nL1 = 0.2\ng = 9.81\n[dynamics]\ny = \"v\"\nv = \"g - w\"\nw = \"-w + 2*sqrt(w)/(L0 + L1/(1 + y^2))*u\"\n[controller]\n{assume}\n[simulation]\ninitial_state = [0.1, 0.0, 9.0]\n"
+        )
+    };
+    let (sys, law) = derive_src(&src("assume = [\"w > 0\"]"));
+    assert!(law.warnings.iter().all(|w| !w.contains("can vanish")), "{:?}", law.warnings);
+    assert_eq!(sys.assumptions.len(), 1);
+    assert_eq!(sys.assumptions[0].to_string(), "w > 0");
+    let (_, law) = derive_src(&src(""));
+    assert_eq!(
+        law.warnings.iter().filter(|w| w.contains("can vanish")).count(),
+        1,
+        "{:?}",
+        law.warnings
+    );
 }
 
 #[test]

@@ -5,7 +5,7 @@
 //! order; if it is one, it is kept.
 
 use crate::expr::{ExprId, Node, Pool, SymId};
-use crate::system::System;
+use crate::system::{Assumption, Comparison, System};
 use crate::{Error, Location, Result};
 
 use super::interval::Interval;
@@ -108,6 +108,24 @@ fn vanishes_everywhere(sys: &mut System, g: ExprId) -> Option<&'static str> {
         }
     }
     None
+}
+
+/// The values a `[controller] assume` entry allows.
+fn assumed_interval(a: &Assumption) -> Interval {
+    match a.op {
+        Comparison::Greater => Interval::above(a.bound, true),
+        Comparison::GreaterEq => Interval::above(a.bound, false),
+        Comparison::Less => Interval::below(a.bound, true),
+        Comparison::LessEq => Interval::below(a.bound, false),
+    }
+}
+
+/// The bounds of `[controller] assume`, for [`Interval::of_bounded`].
+fn assumed_bounds(sys: &System) -> Vec<(SymId, Interval)> {
+    sys.assumptions
+        .iter()
+        .map(|a| (a.sym, assumed_interval(a)))
+        .collect()
 }
 
 impl Chain {
@@ -257,7 +275,8 @@ impl Chain {
                 ));
             }
             let values = sys.constant_values();
-            if Interval::of(&sys.pool, gi, &values).contains_zero() {
+            let bounds = assumed_bounds(sys);
+            if Interval::of_bounded(&sys.pool, gi, &values, &bounds).contains_zero() {
                 warnings.push(format!(
                     "the coefficient of {next_name} in dynamics.{} (g_{} = {}) can vanish; the law is singular where {} = 0",
                     sys.states[j].name,

@@ -51,6 +51,9 @@ pub struct RawController {
     /// `reference`: an expression in `t` and parameters, or `"external"`; default `"0"`.
     #[serde(default = "default_reference")]
     pub reference: String,
+    /// `assume`: bounds `"NAME OP NUMBER"` on states and parameters, default `[]`. Kept as
+    /// a TOML value so that validation names a wrong type at `controller.assume`.
+    pub assume: Option<toml::Value>,
 }
 
 impl Default for RawController {
@@ -59,6 +62,7 @@ impl Default for RawController {
             method: Method::default(),
             gains: None,
             reference: default_reference(),
+            assume: None,
         }
     }
 }

@@ -107,6 +107,64 @@ pub enum Reference {
     },
 }
 
+/// The comparison of an [`Assumption`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Comparison {
+    /// `>`
+    Greater,
+    /// `>=`
+    GreaterEq,
+    /// `<`
+    Less,
+    /// `<=`
+    LessEq,
+}
+
+impl Comparison {
+    /// Every comparison, longest spelling first (so `>=` is matched before `>`).
+    pub const ALL: [Comparison; 4] = [
+        Comparison::GreaterEq,
+        Comparison::LessEq,
+        Comparison::Greater,
+        Comparison::Less,
+    ];
+
+    /// The operator as written (`>`, `>=`, `<`, `<=`).
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Comparison::Greater => ">",
+            Comparison::GreaterEq => ">=",
+            Comparison::Less => "<",
+            Comparison::LessEq => "<=",
+        }
+    }
+}
+
+/// One entry of `[controller] assume`: a bound `NAME OP NUMBER` on a state or a parameter
+/// that the user asserts along every trajectory of interest. It is used only to decide
+/// whether an input coefficient `g_i` can vanish, and is an assumption of the law (for the
+/// header of generated code).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assumption {
+    /// The state or parameter bounded.
+    pub name: String,
+    /// Its symbol in [`System::pool`].
+    pub sym: SymId,
+    /// The comparison.
+    pub op: Comparison,
+    /// The bound, a finite number.
+    pub bound: f64,
+    /// The bound as written in the file (`0`, `-2.5`, `1e-3`).
+    pub bound_text: String,
+}
+
+impl std::fmt::Display for Assumption {
+    /// `w > 0`: name, operator and bound as written, separated by single spaces.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {} {}", self.name, self.op.symbol(), self.bound_text)
+    }
+}
+
 /// The integration scheme of a run (`simulation.integrator` in the system file).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -216,6 +274,8 @@ pub struct System {
     pub method: Method,
     /// What the first state tracks.
     pub reference: Reference,
+    /// `[controller] assume`, in file order.
+    pub assumptions: Vec<Assumption>,
     /// The simulation settings.
     pub simulation: Simulation,
 }

@@ -11,8 +11,8 @@ use serde_path_to_error::Segment;
 
 use super::file::{Number, RawSystem};
 use super::{
-    text, Parameter, Reference, Simulation, Symbol, System, MAX_DESCRIPTION_CHARS, MAX_NAME_CHARS,
-    MAX_STATES,
+    text, Assumption, Comparison, Parameter, Reference, Simulation, Symbol, System,
+    MAX_DESCRIPTION_CHARS, MAX_NAME_CHARS, MAX_STATES,
 };
 use crate::error::{Error, Location, Result};
 use crate::expr::parse::{decimal_value, parse_spanned, Parsed};
@@ -446,6 +446,12 @@ impl Validator<'_> {
         // controller
         let gains = self.gains(raw.controller.gains.as_deref())?;
         let reference = self.reference(&raw.controller.reference, &param_names)?;
+        let assumptions = self.assumptions(
+            raw.controller.assume.as_ref(),
+            &states,
+            &parameters,
+            &raw.input,
+        )?;
 
         // simulation
         let simulation = self.simulation(raw.simulation, &state_names, &param_names)?;
@@ -464,6 +470,7 @@ impl Validator<'_> {
             dynamics_source,
             method: raw.controller.method,
             reference,
+            assumptions,
             simulation,
         })
     }
@@ -873,6 +880,205 @@ impl Validator<'_> {
         Ok(Reference::Expr(parsed.id))
     }
 
+    /// `[controller] assume`: an array of strings `"NAME OP NUMBER"`, `NAME` a state or a
+    /// parameter, `OP` one of `> >= < <=`, `NUMBER` finite. A parameter's nominal value must
+    /// satisfy its bounds, and the bounds on one name must leave some value.
+    fn assumptions(
+        &self,
+        raw: Option<&toml::Value>,
+        states: &[Symbol],
+        parameters: &[Parameter],
+        input: &str,
+    ) -> Result<Vec<Assumption>> {
+        let key = "controller.assume";
+        const FORM: &str =
+            "write assume = [\"NAME OP NUMBER\", ...], e.g. assume = [\"w > 0\", \"x1 >= -2\"], with NAME a state or parameter and OP one of > >= < <=";
+        let Some(raw) = raw else {
+            return Ok(Vec::new());
+        };
+        let Some(entries) = raw.as_array() else {
+            return Err(Error::invalid_hint(
+                self.at(key),
+                format!(
+                    "invalid type: {}, expected an array of strings",
+                    toml_type(raw)
+                ),
+                FORM,
+            ));
+        };
+        let mut out: Vec<Assumption> = Vec::with_capacity(entries.len());
+        for (i, entry) in entries.iter().enumerate() {
+            let what = format!("assumption {}", i + 1);
+            let Some(src) = entry.as_str() else {
+                return Err(Error::invalid_hint(
+                    self.at(key),
+                    format!(
+                        "{what} is {}, but each assumption is a string \"NAME OP NUMBER\"",
+                        toml_type(entry)
+                    ),
+                    FORM,
+                ));
+            };
+            let err = |column: usize, message: String, hint: String| {
+                Err(Error::invalid_hint(
+                    self.at(key).at_column(column),
+                    message,
+                    hint,
+                ))
+            };
+            let chars: Vec<char> = src.chars().collect();
+            let skip_spaces = |mut p: usize| {
+                while p < chars.len() && chars[p].is_whitespace() {
+                    p += 1;
+                }
+                p
+            };
+            // NAME
+            let name_start = skip_spaces(0);
+            if name_start == chars.len() {
+                return err(1, format!("{what} is empty"), FORM.to_string());
+            }
+            let mut p = name_start;
+            while p < chars.len() && (chars[p].is_ascii_alphanumeric() || chars[p] == '_') {
+                p += 1;
+            }
+            let name: String = chars[name_start..p].iter().collect();
+            if !is_identifier(&name) {
+                return err(
+                    name_start + 1,
+                    format!("{what}, \"{src}\", does not start with a state or parameter name"),
+                    FORM.to_string(),
+                );
+            }
+            let sym = match states
+                .iter()
+                .map(|s| (&s.name, s.sym))
+                .chain(parameters.iter().map(|q| (&q.name, q.sym)))
+                .find(|(n, _)| **n == name)
+            {
+                Some((_, sym)) => sym,
+                None => {
+                    let state_names: Vec<&str> = states.iter().map(|s| s.name.as_str()).collect();
+                    let param_names: Vec<&str> =
+                        parameters.iter().map(|q| q.name.as_str()).collect();
+                    let what_it_is = if name == input {
+                        format!("'{name}', the input, which is not a state or parameter")
+                    } else if name == "t" {
+                        "'t', the time, which is not a state or parameter".to_string()
+                    } else {
+                        format!("'{name}', which is not a state or parameter")
+                    };
+                    return err(
+                        name_start + 1,
+                        format!("{what} bounds {what_it_is}"),
+                        format!(
+                            "assumptions bound the states ({}) and the parameters ({})",
+                            state_names.join(", "),
+                            list(&param_names)
+                        ),
+                    );
+                }
+            };
+            // OP
+            let op_start = skip_spaces(p);
+            let rest: String = chars[op_start..].iter().collect();
+            let Some(op) = Comparison::ALL
+                .into_iter()
+                .find(|op| rest.starts_with(op.symbol()))
+            else {
+                let found: String = chars[op_start..]
+                    .iter()
+                    .take_while(|c| !c.is_whitespace() && !c.is_ascii_alphanumeric() && **c != '.' && **c != '-' && **c != '+')
+                    .collect();
+                let message = if op_start == chars.len() {
+                    format!("{what}, \"{src}\", has no comparison after '{name}'")
+                } else if found.is_empty() {
+                    format!("{what}, \"{src}\", has no comparison after '{name}'")
+                } else {
+                    format!("{what} compares with '{found}', which is not one of > >= < <=")
+                };
+                return err(
+                    op_start + 1,
+                    message,
+                    "an assumption is a strict or non-strict bound: NAME > NUMBER, NAME >= NUMBER, NAME < NUMBER or NAME <= NUMBER".to_string(),
+                );
+            };
+            // NUMBER
+            let number_start = skip_spaces(op_start + op.symbol().chars().count());
+            let number: String = chars[number_start..].iter().collect::<String>().trim_end().to_string();
+            let bound = match number.parse::<f64>() {
+                Ok(v) if number.chars().all(|c| c.is_ascii_digit() || "+-.eE".contains(c)) => v,
+                Ok(v) => {
+                    return err(
+                        number_start + 1,
+                        format!("{what} bounds {name} by {number}, which is not a finite number (it is {} in f64)", toml_number(v)),
+                        "the bound must be a finite number such as 0, -2.5 or 1e-3".to_string(),
+                    );
+                }
+                Err(_) => {
+                    let message = if number.is_empty() {
+                        format!("{what}, \"{src}\", has no number after '{}'", op.symbol())
+                    } else {
+                        format!("{what} bounds {name} by '{number}', which is not a number")
+                    };
+                    return err(
+                        number_start + 1,
+                        message,
+                        "the bound must be a number such as 0, -2.5 or 1e-3 (not an expression or a name)".to_string(),
+                    );
+                }
+            };
+            if !bound.is_finite() {
+                return err(
+                    number_start + 1,
+                    format!(
+                        "{what} bounds {name} by {number}, which is not a finite number (it is {} in f64)",
+                        toml_number(bound)
+                    ),
+                    "the bound must be a finite number, within the range of f64 (magnitudes up to about 1e308)".to_string(),
+                );
+            }
+            let assumption = Assumption {
+                name: name.clone(),
+                sym,
+                op,
+                bound,
+                bound_text: number,
+            };
+            // A parameter's nominal value must satisfy the bound.
+            if let Some(param) = parameters.iter().find(|q| q.name == name) {
+                if !holds(op, param.value, bound) {
+                    return err(
+                        name_start + 1,
+                        format!(
+                            "{what}, {assumption}, does not hold for the nominal value {name} = {}",
+                            toml_number(param.value)
+                        ),
+                        format!("change the assumption or parameters.{name}"),
+                    );
+                }
+            }
+            // The bounds on one name must leave some value.
+            for earlier in out.iter().filter(|a| a.name == name) {
+                let (lower, upper) = match (earlier.op, op) {
+                    (Comparison::Greater | Comparison::GreaterEq, Comparison::Less | Comparison::LessEq) => (earlier, &assumption),
+                    (Comparison::Less | Comparison::LessEq, Comparison::Greater | Comparison::GreaterEq) => (&assumption, earlier),
+                    _ => continue,
+                };
+                let strict = matches!(lower.op, Comparison::Greater) || matches!(upper.op, Comparison::Less);
+                if lower.bound > upper.bound || (strict && lower.bound == upper.bound) {
+                    return err(
+                        name_start + 1,
+                        format!("{what}, {assumption}, contradicts {earlier}: no value of {name} satisfies both"),
+                        "the assumptions on one name must leave some value for it".to_string(),
+                    );
+                }
+            }
+            out.push(assumption);
+        }
+        Ok(out)
+    }
+
     /// The `[simulation]` table, with the defaults that depend on `n` filled in.
     fn simulation(
         &self,
@@ -991,6 +1197,29 @@ pub(crate) fn short_text(text: &str) -> String {
     let head: String = text.chars().take(KEEP).collect();
     let tail: String = text.chars().skip(count - KEEP).collect();
     format!("{head}...{tail} ({count} characters)")
+}
+
+/// Whether `value OP bound` holds.
+fn holds(op: Comparison, value: f64, bound: f64) -> bool {
+    match op {
+        Comparison::Greater => value > bound,
+        Comparison::GreaterEq => value >= bound,
+        Comparison::Less => value < bound,
+        Comparison::LessEq => value <= bound,
+    }
+}
+
+/// A TOML value's type, as messages name it (`a string "w > 0"`, `an integer 1`).
+fn toml_type(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => format!("a string \"{}\"", short_text(s)),
+        toml::Value::Integer(i) => format!("an integer {i}"),
+        toml::Value::Float(x) => format!("a float {}", toml_number(*x)),
+        toml::Value::Boolean(b) => format!("a boolean {b}"),
+        toml::Value::Datetime(d) => format!("a datetime {d}"),
+        toml::Value::Array(_) => "an array".to_string(),
+        toml::Value::Table(_) => "a table".to_string(),
+    }
 }
 
 /// `i` when `name` is `prefix` followed by the decimal `i` without leading zeros (`k3`).
