@@ -5,7 +5,7 @@
 //! order; if it is one, it is kept.
 
 use crate::expr::{ExprId, Node, Pool, SymId};
-use crate::system::{Assumption, Comparison, System};
+use crate::system::{Assumption, Comparison, Reference, System};
 use crate::{Error, Location, Result};
 
 use super::interval::Interval;
@@ -126,6 +126,134 @@ fn assumed_bounds(sys: &System) -> Vec<(SymId, Interval)> {
         .iter()
         .map(|a| (a.sym, assumed_interval(a)))
         .collect()
+}
+
+/// Whether `g` is zero at `env` up to a few roundings of its evaluation.
+fn zero_at(pool: &Pool, g: ExprId, env: &[f64]) -> bool {
+    let (v, scale) = pool.tape(&[g]).eval_with_error_scale(env)[0];
+    v.is_finite() && scale.is_finite() && v.abs() <= 64.0 * f64::EPSILON * scale
+}
+
+/// `x1 = 0, x2 = 0.5`: the chain states `order[..count]` at `env`.
+fn point_text(sys: &System, order: &[usize], count: usize, env: &[f64]) -> String {
+    order[..count]
+        .iter()
+        .map(|&j| {
+            let s = &sys.states[j];
+            // `+ 0.0` prints -0 as 0.
+            format!("{} = {}", s.name, env[s.sym.index()] + 0.0)
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A law whose input coefficient is zero where it must work is singular there: the error
+/// when some `g_i` is zero at the closed-loop operating point, or at the simulation's
+/// initial state (both with nominal parameters and `t = 0`).
+///
+/// The operating point is the point where every error `z_i` is zero and the state is at
+/// rest for the reference frozen at its value at `t = 0`: `x_1 = y_r(0)` (`0` for an
+/// external reference), and `x_{i+1} = -f_i/g_i` there, which is what `ẋ_i = 0` requires.
+/// For regulation (`reference = "0"`) of a system with `f(0) = 0` that is the origin; for a
+/// tracking reference it is the point of the reference at `t = 0` without its derivatives.
+/// Where `f_i/g_i` is not finite the later coordinates are unknown and not checked.
+fn nonzero_at_the_operating_points(
+    sys: &System,
+    order: &[usize],
+    f: &[ExprId],
+    g: &[ExprId],
+) -> Result<()> {
+    let pool = &sys.pool;
+    let mut env = vec![f64::NAN; pool.symbol_count()];
+    env[sys.time.index()] = 0.0;
+    for (sym, value) in sys.constant_values() {
+        env[sym.index()] = value;
+    }
+    let r0 = match &sys.reference {
+        Reference::Expr(r) => pool.eval(*r, &env),
+        Reference::External { yr } => {
+            for s in yr {
+                env[s.index()] = 0.0;
+            }
+            0.0
+        }
+    };
+    let n = order.len();
+    let next_name = |i: usize| {
+        if i + 1 < n {
+            sys.states[order[i + 1]].name.clone()
+        } else {
+            sys.input.name.clone()
+        }
+    };
+    let singular = |i: usize, key: String, at: String, hint: String| {
+        let j = order[i];
+        Err(Error::invalid_hint(
+            Location::key(&sys.file, key),
+            format!(
+                "the coefficient of {} in dynamics.{}, g_{} = {}, is zero at {at}, so the law is singular where it must work",
+                next_name(i),
+                sys.states[j].name,
+                i + 1,
+                crate::system::short_text(&pool.display(g[i]).to_string())
+            ),
+            hint,
+        ))
+    };
+    // The closed-loop operating point, coordinate by coordinate.
+    let mut x = r0;
+    for i in 0..n {
+        if !x.is_finite() {
+            break;
+        }
+        env[sys.states[order[i]].sym.index()] = x;
+        if zero_at(pool, g[i], &env) {
+            let what = match &sys.reference {
+                Reference::Expr(r) if pool.is_zero(*r) => "regulation to 0",
+                Reference::Expr(_) => "the reference at t = 0",
+                Reference::External { .. } => "an external reference y_r = 0",
+            };
+            return singular(
+                i,
+                format!("dynamics.{}", sys.states[order[i]].name),
+                format!(
+                    "the closed-loop equilibrium ({}, t = 0, nominal parameters)",
+                    point_text(sys, order, i + 1, &env)
+                ),
+                format!(
+                    "backstepping divides by each g_i, and at the equilibrium of {what} (where every z_i = 0) g_{} vanishes; write dynamics.{} so that {} enters with a coefficient that is not zero there",
+                    i + 1,
+                    sys.states[order[i]].name,
+                    next_name(i)
+                ),
+            );
+        }
+        let (fi, gi) = (pool.eval(f[i], &env), pool.eval(g[i], &env));
+        x = -fi / gi;
+    }
+    // The simulation's initial state.
+    for s in &sys.states {
+        env[s.sym.index()] = f64::NAN;
+    }
+    let x0 = &sys.simulation.initial_state;
+    for (i, &j) in order.iter().enumerate() {
+        env[sys.states[j].sym.index()] = x0[j];
+        if zero_at(pool, g[i], &env) {
+            return singular(
+                i,
+                "simulation.initial_state".to_string(),
+                format!(
+                    "the simulation's initial state ({}, t = 0, nominal parameters)",
+                    point_text(sys, order, i + 1, &env)
+                ),
+                format!(
+                    "backstepping divides by each g_i, so the simulated law would start at a singular point; change [simulation] initial_state so that g_{} is not zero there",
+                    i + 1
+                ),
+            );
+        }
+    }
+    Ok(())
 }
 
 impl Chain {
@@ -288,6 +416,7 @@ impl Chain {
             f.push(fi);
             g.push(gi);
         }
+        nonzero_at_the_operating_points(sys, &order, &f, &g)?;
         Ok(Chain {
             order,
             x,
