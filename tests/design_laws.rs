@@ -293,7 +293,10 @@ fn positive_coefficients_give_no_warning() {
 #[test]
 fn assumptions_silence_coefficients_that_cannot_vanish_under_them() {
     assert_eq!(g1_warnings("x1 + 2", "assume = [\"x1 > -2\"]").len(), 0);
-    assert_eq!(g1_warnings("x1 + 2", "assume = [\"x1 >= -1\", \"x1 < 5\"]").len(), 0);
+    assert_eq!(
+        g1_warnings("x1 + 2", "assume = [\"x1 >= -1\", \"x1 < 5\"]").len(),
+        0
+    );
     // x1 = -2 is allowed by `>=`: the warning stays.
     assert_eq!(g1_warnings("x1 + 2", "assume = [\"x1 >= -2\"]").len(), 1);
     // A bound on another state says nothing about x1.
@@ -309,12 +312,19 @@ fn magnetic_levitation_coefficient_under_its_assumption() {
         )
     };
     let (sys, law) = derive_src(&src("assume = [\"w > 0\"]"));
-    assert!(law.warnings.iter().all(|w| !w.contains("can vanish")), "{:?}", law.warnings);
+    assert!(
+        law.warnings.iter().all(|w| !w.contains("can vanish")),
+        "{:?}",
+        law.warnings
+    );
     assert_eq!(sys.assumptions.len(), 1);
     assert_eq!(sys.assumptions[0].to_string(), "w > 0");
     let (_, law) = derive_src(&src(""));
     assert_eq!(
-        law.warnings.iter().filter(|w| w.contains("can vanish")).count(),
+        law.warnings
+            .iter()
+            .filter(|w| w.contains("can vanish"))
+            .count(),
         1,
         "{:?}",
         law.warnings

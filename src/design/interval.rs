@@ -370,7 +370,10 @@ mod tests {
 
     #[test]
     fn assumptions_bound_symbols() {
-        assert!(!can_vanish("2*sqrt(w)/(1 + x1^2)", Some(Interval::above(0.0, true))));
+        assert!(!can_vanish(
+            "2*sqrt(w)/(1 + x1^2)",
+            Some(Interval::above(0.0, true))
+        ));
         assert!(can_vanish("2*sqrt(w)", Some(Interval::above(0.0, false))));
         assert!(!can_vanish("w + 2", Some(Interval::above(-2.0, true))));
         assert!(can_vanish("w + 2", Some(Interval::above(-2.0, false))));

@@ -988,7 +988,13 @@ impl Validator<'_> {
             else {
                 let found: String = chars[op_start..]
                     .iter()
-                    .take_while(|c| !c.is_whitespace() && !c.is_ascii_alphanumeric() && **c != '.' && **c != '-' && **c != '+')
+                    .take_while(|c| {
+                        !c.is_whitespace()
+                            && !c.is_ascii_alphanumeric()
+                            && **c != '.'
+                            && **c != '-'
+                            && **c != '+'
+                    })
                     .collect();
                 let message = if op_start == chars.len() {
                     format!("{what}, \"{src}\", has no comparison after '{name}'")
@@ -1005,9 +1011,19 @@ impl Validator<'_> {
             };
             // NUMBER
             let number_start = skip_spaces(op_start + op.symbol().chars().count());
-            let number: String = chars[number_start..].iter().collect::<String>().trim_end().to_string();
+            let number: String = chars[number_start..]
+                .iter()
+                .collect::<String>()
+                .trim_end()
+                .to_string();
             let bound = match number.parse::<f64>() {
-                Ok(v) if number.chars().all(|c| c.is_ascii_digit() || "+-.eE".contains(c)) => v,
+                Ok(v)
+                    if number
+                        .chars()
+                        .all(|c| c.is_ascii_digit() || "+-.eE".contains(c)) =>
+                {
+                    v
+                }
                 Ok(v) => {
                     return err(
                         number_start + 1,
@@ -1061,11 +1077,18 @@ impl Validator<'_> {
             // The bounds on one name must leave some value.
             for earlier in out.iter().filter(|a| a.name == name) {
                 let (lower, upper) = match (earlier.op, op) {
-                    (Comparison::Greater | Comparison::GreaterEq, Comparison::Less | Comparison::LessEq) => (earlier, &assumption),
-                    (Comparison::Less | Comparison::LessEq, Comparison::Greater | Comparison::GreaterEq) => (&assumption, earlier),
+                    (
+                        Comparison::Greater | Comparison::GreaterEq,
+                        Comparison::Less | Comparison::LessEq,
+                    ) => (earlier, &assumption),
+                    (
+                        Comparison::Less | Comparison::LessEq,
+                        Comparison::Greater | Comparison::GreaterEq,
+                    ) => (&assumption, earlier),
                     _ => continue,
                 };
-                let strict = matches!(lower.op, Comparison::Greater) || matches!(upper.op, Comparison::Less);
+                let strict =
+                    matches!(lower.op, Comparison::Greater) || matches!(upper.op, Comparison::Less);
                 if lower.bound > upper.bound || (strict && lower.bound == upper.bound) {
                     return err(
                         name_start + 1,
