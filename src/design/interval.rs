@@ -144,7 +144,7 @@ impl Interval {
             if a.v == 0.0 || b.v == 0.0 {
                 End {
                     v: 0.0,
-                    open: !(zero(a) || zero(b) || (!a.open && !b.open)),
+                    open: (a.open || b.open) && !zero(a) && !zero(b),
                 }
             } else {
                 End {

@@ -996,9 +996,7 @@ impl Validator<'_> {
                             && **c != '+'
                     })
                     .collect();
-                let message = if op_start == chars.len() {
-                    format!("{what}, \"{src}\", has no comparison after '{name}'")
-                } else if found.is_empty() {
+                let message = if found.is_empty() {
                     format!("{what}, \"{src}\", has no comparison after '{name}'")
                 } else {
                     format!("{what} compares with '{found}', which is not one of > >= < <=")
