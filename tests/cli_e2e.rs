@@ -46,7 +46,7 @@ fn warnings_go_to_stderr_and_do_not_fail() {
     let dir = std::env::temp_dir().join(format!("baclns-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("vanish.toml");
-    std::fs::write(&file, "name = \"v\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"x1*x2\"\nx2 = \"u\"\n").unwrap();
+    std::fs::write(&file, "name = \"v\"\nstates = [\"x1\", \"x2\"]\ninput = \"u\"\n[dynamics]\nx1 = \"(x1 + 2)*x2\"\nx2 = \"u\"\n").unwrap();
     let out = run(&["law", file.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0));
     let stderr = String::from_utf8(out.stderr).unwrap();

@@ -113,7 +113,7 @@ fn unknown_controller_key() {
     assert_eq!(
         err(&with("[controller]\ngain = [1, 2]\n")),
         "sys.toml: controller.gain: unknown key 'gain' in [controller]\n  \
-         hint: did you mean 'gains'? [controller] accepts method, gains, reference"
+         hint: did you mean 'gains'? [controller] accepts method, gains, reference, assume"
     );
 }
 
@@ -131,7 +131,7 @@ fn unknown_subtable() {
     assert_eq!(
         err(&with("[controller.extra]\nx = 1\n")),
         "sys.toml: controller.extra: unknown key 'extra' in [controller]\n  \
-         hint: [controller] accepts method, gains, reference"
+         hint: [controller] accepts method, gains, reference, assume"
     );
 }
 
