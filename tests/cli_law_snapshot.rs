@@ -37,3 +37,35 @@ fn law_outputs() {
         });
     });
 }
+
+/// A long law is broken over lines at its top-level `+` / `-` inside `aligned`; a short
+/// one stays on one line.
+#[test]
+fn long_latex_laws_are_broken_over_lines() {
+    let latex = run_law("examples/varying_gain.toml", "latex");
+    let start = latex.find("\nu &= ").unwrap_or_else(|| panic!("{latex}")) + 1;
+    let end = start
+        + latex[start..]
+            .find("\\end{aligned}")
+            .expect("an aligned block");
+    let u = &latex[start..end];
+    assert!(u.starts_with("u &= \\begin{aligned}[t]\n&"), "{u}");
+    let breaks = u.matches(" \\\\\n&{} ").count();
+    assert!(breaks >= 3, "{breaks} breaks: {u}");
+    // Lines pack terms up to 100 characters (plus `&{} ` and ` \\`); a single term
+    // longer than that (two fractions here) gets a line of its own.
+    for line in latex.lines() {
+        let n = line.chars().count();
+        assert!(n <= 125, "{n} chars: {line}");
+    }
+    assert!(
+        latex.lines().filter(|l| l.chars().count() > 107).count() <= 2,
+        "{latex}"
+    );
+    assert_eq!(
+        latex.matches("\\begin{aligned}").count(),
+        latex.matches("\\end{aligned}").count()
+    );
+    let short = run_law("examples/double_integrator.toml", "latex");
+    assert!(!short.contains("aligned"), "{short}");
+}

@@ -267,12 +267,102 @@ fn linearization_line(lin: &crate::design::linearization::Linearization) -> Stri
     )
 }
 
-/// `law --format latex`: one `align*` environment.
+/// The longest right-hand side, in characters of LaTeX, that `law --format latex` keeps on
+/// one line; longer ones are broken into an `aligned` block at their top-level `+` / `-`.
+pub const LATEX_LINE_MAX: usize = 100;
+
+/// The top-level terms of the LaTeX sum `s`: it is cut before every ` + ` / ` - ` outside
+/// braces and `\left ... \right` pairs, and each piece after the first keeps its operator
+/// (`"a", "+ b", "- c"`).
+fn latex_terms(s: &str) -> Vec<&str> {
+    let bytes = s.as_bytes();
+    let mut depth: i64 = 0;
+    let mut cuts = vec![0];
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'{' => depth += 1,
+            b'}' => depth -= 1,
+            b'\\' if s[i..].starts_with("\\left") => depth += 1,
+            b'\\' if s[i..].starts_with("\\right") => depth -= 1,
+            // The backslash of a command, or an escaped character: skip the next byte so
+            // that `\{` or `\}` do not count as braces.
+            b'\\' => i += 1,
+            b' ' if depth == 0
+                && i > 0
+                && (s[i..].starts_with(" + ") || s[i..].starts_with(" - ")) =>
+            {
+                cuts.push(i + 1);
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    cuts.push(s.len());
+    cuts.windows(2)
+        .map(|w| s[w[0]..w[1]].trim_end())
+        .filter(|t| !t.is_empty())
+        .collect()
+}
+
+/// `rhs` as it goes after `&=` in the `align*` of `law --format latex`: unchanged when it
+/// has at most [`LATEX_LINE_MAX`] characters (or no top-level `+` / `-` to break at), else
+/// an `aligned` block whose lines pack as many top-level terms as fit in
+/// [`LATEX_LINE_MAX`] characters (a single longer term gets a line of its own), unless
+/// that leaves a line longer than three quarters of the whole. A continuation line starts
+/// with `{}` so that its sign stays a binary operator.
+fn latex_broken(rhs: String) -> String {
+    if rhs.chars().count() <= LATEX_LINE_MAX {
+        return rhs;
+    }
+    let terms = latex_terms(&rhs);
+    if terms.len() < 2 {
+        return rhs;
+    }
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    for term in terms {
+        if cur.is_empty() {
+            cur.push_str(term);
+        } else if cur.chars().count() + 1 + term.chars().count() <= LATEX_LINE_MAX {
+            cur.push(' ');
+            cur.push_str(term);
+        } else {
+            lines.push(std::mem::take(&mut cur));
+            cur.push_str(term);
+        }
+    }
+    lines.push(cur);
+    // A break that leaves the longest line nearly as long as the whole (one long
+    // parenthesised term after a short one) only adds lines.
+    let longest = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+    if 4 * longest > 3 * rhs.chars().count() {
+        return rhs;
+    }
+    let body: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                format!("&{l}")
+            } else {
+                format!("&{{}} {l}")
+            }
+        })
+        .collect();
+    format!(
+        "\\begin{{aligned}}[t]\n{}\n\\end{{aligned}}",
+        body.join(" \\\\\n")
+    )
+}
+
+/// `law --format latex`: one `align*` environment. A right-hand side longer than
+/// [`LATEX_LINE_MAX`] characters is broken over lines (see [`latex_broken`]).
 pub fn law_latex(sys: &System, law: &Law) -> String {
     let mut rows: Vec<String> = Vec::new();
     let n = sys.n();
     let or_too_large =
-        |s: Option<String>| s.unwrap_or_else(|| "\\text{(too large to print)}".into());
+        |s: Option<String>| s.map_or_else(|| "\\text{(too large to print)}".into(), latex_broken);
     for i in 0..n {
         let lhs = format!("z_{{{}}}", i + 1);
         let rhs = or_too_large(expr_latex(sys, law.errors[i]));
@@ -331,4 +421,46 @@ pub fn check_summary(sys: &System, law: &Law) -> String {
         out.push_str(&format!("  {note}\n"));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{latex_broken, latex_terms, LATEX_LINE_MAX};
+
+    #[test]
+    fn terms_are_cut_at_top_level_signs_only() {
+        let s = r"-x_{1} + \frac{a - b}{2} - k \left|y - 1\right| + \sin\left(x - y\right) - e^{-x - 1}";
+        assert_eq!(
+            latex_terms(s),
+            [
+                "-x_{1}",
+                r"+ \frac{a - b}{2}",
+                r"- k \left|y - 1\right|",
+                r"+ \sin\left(x - y\right)",
+                "- e^{-x - 1}"
+            ]
+        );
+    }
+
+    #[test]
+    fn long_sums_are_packed_into_aligned_lines() {
+        let short = "a + b".to_string();
+        assert_eq!(latex_broken(short.clone()), short);
+        let long: Vec<String> = (0..40).map(|i| format!("k_{{{i}}} x_{{{i}}}")).collect();
+        let out = latex_broken(long.join(" - "));
+        assert!(
+            out.starts_with("\\begin{aligned}[t]\n&k_{0} x_{0} - "),
+            "{out}"
+        );
+        assert!(out.ends_with("\n\\end{aligned}"), "{out}");
+        let lines: Vec<&str> = out.lines().collect();
+        assert!(lines.len() >= 6, "{out}");
+        for l in &lines[2..lines.len() - 1] {
+            assert!(l.starts_with("&{} - "), "{l}");
+        }
+        assert!(lines.iter().all(|l| l.len() <= LATEX_LINE_MAX + 8), "{out}");
+        // No top-level sign to break at: unchanged however long.
+        let one = format!("\\frac{{{}}}{{2}}", long.join(" + "));
+        assert_eq!(latex_broken(one.clone()), one);
+    }
 }
