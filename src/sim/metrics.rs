@@ -8,8 +8,13 @@ use serde::Serialize;
 use super::Trajectory;
 
 /// `V` counts as non-increasing when no sample exceeds the one before it by more than
-/// `V_TOLERANCE_REL · max_t V(t)`.
+/// `V_TOLERANCE_REL` times the scale of the run so far: the largest of `V(0)`, the `V` of
+/// the samples before, and `½ |x|²` of the states before (see [`LyapunovMetrics`]).
+/// Smaller rises are round-off and integration error, not a rise of `V`.
 pub const V_TOLERANCE_REL: f64 = 1e-9;
+
+/// How the tolerance of [`V_TOLERANCE_REL`] reads in the metrics table.
+pub const V_TOLERANCE_TEXT: &str = "rises below 1e-9*max(V, |x|^2/2) so far ignored";
 
 /// Figures of one signal `e(t)`: a state `x_i` itself, or the tracking error `z_1`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -57,10 +62,15 @@ pub struct LyapunovMetrics {
     pub final_value: f64,
     /// `max_t V(t)`.
     pub max: f64,
-    /// Whether `V` is non-increasing along the samples, within
-    /// [`V_TOLERANCE_REL`]` · max`.
+    /// Whether `V` is non-increasing along the samples: no rise
+    /// `V(t_{k+1}) − V(t_k)` exceeds [`V_TOLERANCE_REL`]` · s_k`, where the scale `s_k` is
+    /// the largest `V(t_j)` and `½ |x(t_j)|²` for `j <= k` (`V(0)` and the largest `V`
+    /// seen so far, for a decaying `V` simply `V(0)`). The state term gives a scale to a
+    /// run that starts with `V(0) = 0` (on the reference), where `V` should stay 0 and
+    /// only rises by round-off (1e-26 for errors of 1e-13).
     pub non_increasing: bool,
-    /// The largest increase `V(t_{k+1}) − V(t_k)` between consecutive samples (0 if none).
+    /// The largest increase `V(t_{k+1}) − V(t_k)` between consecutive samples (0 if none),
+    /// including those within the tolerance.
     pub max_increase: f64,
     /// The first sample time at which `V` rose beyond the tolerance.
     pub first_increase: Option<f64>,
@@ -101,9 +111,16 @@ impl Metrics {
                 peak_abs: traj.u.iter().fold(0.0, |m, u| m.max(u.abs())),
                 integral_u2: trapezoid(&traj.t, |k| traj.u[k] * traj.u[k]),
             },
-            lyapunov: LyapunovMetrics::compute(&traj.t, &traj.v),
+            lyapunov: LyapunovMetrics::compute_scaled(&traj.t, &traj.v, &half_squares(traj)),
         }
     }
+}
+
+/// `½ |x(t_k)|²` for every sample `k`.
+fn half_squares(traj: &Trajectory) -> Vec<f64> {
+    (0..traj.len())
+        .map(|k| 0.5 * traj.state(k).iter().map(|x| x * x).sum::<f64>())
+        .collect()
 }
 
 /// `∫ g dt` by the trapezoidal rule, `g` given by sample index.
@@ -178,26 +195,45 @@ impl SignalMetrics {
 }
 
 impl LyapunovMetrics {
-    /// The figures of `V` sampled at the times `t` (same length, at least 1).
+    /// The figures of `V` sampled at the times `t` (same length, at least 1), with the
+    /// tolerance scaled by `V` alone (no states: see [`LyapunovMetrics::compute_scaled`]).
     ///
     /// # Panics
     ///
     /// If the lengths differ or are 0.
     pub fn compute(t: &[f64], v: &[f64]) -> LyapunovMetrics {
+        LyapunovMetrics::compute_scaled(t, v, &[])
+    }
+
+    /// The figures of `V` sampled at the times `t`, where `floor[k]` (when given) is a
+    /// further scale of sample `k` for the tolerance, `½ |x(t_k)|²` in [`Metrics::compute`].
+    /// A rise from sample `k − 1` to `k` counts when it exceeds [`V_TOLERANCE_REL`] times
+    /// the largest `V` and `floor` of the samples `0..k`.
+    ///
+    /// # Panics
+    ///
+    /// If the lengths differ (`floor` may be empty) or are 0.
+    pub fn compute_scaled(t: &[f64], v: &[f64], floor: &[f64]) -> LyapunovMetrics {
         assert!(
             t.len() == v.len() && !v.is_empty(),
             "V needs as many samples as times, at least one"
         );
+        assert!(
+            floor.is_empty() || floor.len() == v.len(),
+            "the scale needs one entry per sample"
+        );
         let max = v.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
-        let tol = V_TOLERANCE_REL * max.abs();
+        let floor_at = |k: usize| floor.get(k).map_or(0.0, |f| f.abs());
+        let mut scale = v[0].abs().max(floor_at(0));
         let mut max_increase: f64 = 0.0;
         let mut first_increase = None;
         for k in 1..v.len() {
             let d = v[k] - v[k - 1];
             max_increase = max_increase.max(d);
-            if d > tol && first_increase.is_none() {
+            if d > V_TOLERANCE_REL * scale && first_increase.is_none() {
                 first_increase = Some(t[k]);
             }
+            scale = scale.max(v[k].abs()).max(floor_at(k));
         }
         LyapunovMetrics {
             initial: v[0],
@@ -263,5 +299,31 @@ mod tests {
         assert!(!bad.non_increasing);
         assert_eq!(bad.first_increase, Some(2.0));
         assert!((bad.max_increase - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn round_off_rises_are_ignored_and_real_ones_reported() {
+        let t = grid(6, 1.0);
+        // Decaying from V(0) = 0.5 with round-off wobbles of 1e-26 near zero.
+        let v = [0.5, 1e-3, 1e-20, 2e-26, 3e-26, 1e-26];
+        let m = LyapunovMetrics::compute(&t, &v);
+        assert!(m.non_increasing, "{m:?}");
+        assert!(m.max_increase > 0.0);
+        // A run on the reference: V(0) = 0 and only round-off, with states of size 1.
+        let v = [0.0, 1e-26, 0.5e-26, 2e-26, 1e-26, 1.5e-26];
+        let x2 = [0.5; 6];
+        let m = LyapunovMetrics::compute_scaled(&t, &v, &x2);
+        assert!(m.non_increasing, "{m:?}");
+        // Scaled by V alone, the first of those rises is everything.
+        assert!(!LyapunovMetrics::compute(&t, &v).non_increasing);
+        // A real rise from V(0) = 0 (a tracking run that leaves the reference) and one
+        // after a decay are reported.
+        let v = [0.0, 1e-26, 1e-6, 1e-3, 1e-3, 1e-3];
+        let m = LyapunovMetrics::compute_scaled(&t, &v, &x2);
+        assert_eq!(m.first_increase, Some(2.0), "{m:?}");
+        let v = [0.5, 0.1, 0.01, 0.02, 0.0, 0.0];
+        let m = LyapunovMetrics::compute_scaled(&t, &v, &x2);
+        assert_eq!(m.first_increase, Some(3.0), "{m:?}");
+        assert!((m.max_increase - 0.01).abs() < 1e-15);
     }
 }

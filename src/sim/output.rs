@@ -1,6 +1,8 @@
 //! What `baclns-codegen simulate` writes: the file set of a run and its metrics table.
 
-use super::{to_csv, to_json, Metrics, RunInfo, SignalMetrics, SimError, Trajectory};
+use super::{
+    to_csv, to_json, Metrics, RunInfo, SignalMetrics, SimError, Trajectory, V_TOLERANCE_TEXT,
+};
 
 /// The data file format of `simulate --format`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -160,9 +162,9 @@ pub fn metrics_table(
     ));
     let v = &metrics.lyapunov;
     let trend = match v.first_increase {
-        None => "yes".to_string(),
+        None => format!("yes ({V_TOLERANCE_TEXT})"),
         Some(t) => format!(
-            "no (first rise at t = {}, largest rise {})",
+            "no (first rise at t = {}, largest rise {}; {V_TOLERANCE_TEXT})",
             short(t),
             short(v.max_increase)
         ),
