@@ -331,20 +331,43 @@ mod simulate {
                 }
             };
             sim.run(Some(&report))
-        }?;
+        };
+        let run = match run {
+            Ok(run) => run,
+            Err(failure) => {
+                // A run that stopped part way: write what it stored, so there is something
+                // to look at, then fail with its error.
+                if let Some(partial) = &failure.partial {
+                    let names = write(output, &partial.files)?;
+                    let at = format!("{:.6}", failure.stopped_at);
+                    eprintln!(
+                        "the run stopped at t = {} of {t_final}; wrote the run up to there: {}",
+                        at.trim_end_matches('0').trim_end_matches('.'),
+                        names.join(", ")
+                    );
+                }
+                return Err(failure.error);
+            }
+        };
+        let names = write(output, &run.files)?;
+        let mut text = run.table;
+        text.push_str(&format!("files: {}\n", names.join(", ")));
+        super::print(&text)
+    }
+
+    /// Writes `files` into `output` (created when missing); returns their paths.
+    fn write(output: &Path, files: &[baclns_codegen::GeneratedFile]) -> Result<Vec<String>, Error> {
         std::fs::create_dir_all(output).map_err(|source| Error::Write {
             file: output.to_path_buf(),
             source,
         })?;
-        let mut names = Vec::with_capacity(run.files.len());
-        for f in &run.files {
+        let mut names = Vec::with_capacity(files.len());
+        for f in files {
             let file = output.join(&f.path);
             baclns_codegen::write_if_changed(&file, &f.contents)?;
             names.push(file.display().to_string());
         }
-        let mut text = run.table;
-        text.push_str(&format!("files: {}\n", names.join(", ")));
-        super::print(&text)
+        Ok(names)
     }
 }
 

@@ -60,6 +60,38 @@ pub struct SimRun {
     pub metrics: Metrics,
 }
 
+/// The error of [`Simulation::run`]: why the run failed and, when it got under way before
+/// it stopped (a divergence, a law that is not finite along the run, Dopri5 giving up),
+/// the files and metrics of the samples it stored until then. `Display` is the error's.
+#[derive(Debug)]
+pub struct SimFailure {
+    /// Why the run failed ([`Error::Simulation`], or [`Error::Invalid`] for a plot).
+    pub error: Error,
+    /// The run up to where it stopped: the same files as a complete run (data file and
+    /// plots), ending at [`SimFailure::stopped_at`].
+    pub partial: Option<Box<SimRun>>,
+    /// The time of the last sample of `partial` (0 when there is none).
+    pub stopped_at: f64,
+}
+
+impl std::fmt::Display for SimFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(&self.error, f)
+    }
+}
+
+impl std::error::Error for SimFailure {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
+
+impl From<SimFailure> for Error {
+    fn from(failure: SimFailure) -> Error {
+        failure.error
+    }
+}
+
 /// Plant evaluations between two progress reports.
 const PROGRESS_EVERY: u32 = 10_000;
 
@@ -128,35 +160,63 @@ impl Simulation {
     /// # Errors
     /// [`Error::Simulation`] when the run diverges, the law is singular along it, or a
     /// `[simulation]` setting is out of range for the integrator; [`Error::Invalid`] when a
-    /// plot cannot be drawn.
-    pub fn run(&self, progress: Option<&dyn Fn(f64)>) -> Result<SimRun> {
+    /// plot cannot be drawn. A run that stopped after it started comes with its files up
+    /// to there, in [`SimFailure::partial`].
+    pub fn run(&self, progress: Option<&dyn Fn(f64)>) -> std::result::Result<SimRun, SimFailure> {
         let plant = LawLoop::new(&self.lowered, &self.plant_parameters);
         let fail = |e: sim::SimError| Error::Simulation {
             file: self.file.clone(),
             message: e.to_string(),
         };
-        let traj = match progress {
+        let result = match progress {
             Some(report) => {
                 let watched = Progress {
                     inner: &plant,
                     report,
                     calls: Cell::new(0),
                 };
-                sim::simulate(&watched, &self.options)
+                sim::simulate_partial(&watched, &self.options)
             }
-            None => sim::simulate(&plant, &self.options),
+            None => sim::simulate_partial(&plant, &self.options),
+        };
+        let bare = |error: Error| SimFailure {
+            error,
+            partial: None,
+            stopped_at: 0.0,
+        };
+        match result {
+            Ok(traj) => self.files(&traj).map_err(|e| bare(fail(e))),
+            Err(stopped) => {
+                let error = fail(stopped.error);
+                match stopped.partial {
+                    None => Err(bare(error)),
+                    Some(traj) => {
+                        let stopped_at = traj.t.last().copied().unwrap_or(0.0);
+                        // A partial run whose plots cannot be drawn still reports why the
+                        // run stopped.
+                        let partial = self.files(&traj).ok().map(Box::new);
+                        Err(SimFailure {
+                            error,
+                            partial,
+                            stopped_at,
+                        })
+                    }
+                }
+            }
         }
-        .map_err(fail)?;
-        let metrics = Metrics::compute(&traj);
-        let files = sim::run_files(&traj, &metrics, &self.info, self.format)
-            .map_err(fail)?
+    }
+
+    /// The files, metrics table and metrics of a (complete or partial) run.
+    fn files(&self, traj: &sim::Trajectory) -> std::result::Result<SimRun, sim::SimError> {
+        let metrics = Metrics::compute(traj);
+        let files = sim::run_files(traj, &metrics, &self.info, self.format)?
             .into_iter()
             .map(|(path, contents)| GeneratedFile {
                 path: path.into(),
                 contents,
             })
             .collect();
-        let table = sim::metrics_table(&traj, &metrics, &self.info, self.linearization.as_deref());
+        let table = sim::metrics_table(traj, &metrics, &self.info, self.linearization.as_deref());
         Ok(SimRun {
             files,
             table,

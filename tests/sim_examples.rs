@@ -225,7 +225,32 @@ fn a_divergent_run_exits_1_with_the_time_it_diverged() {
     assert!((12.0..20.0).contains(&t), "t = {t}: {line}");
     assert!(line.contains("state x"), "{line}");
     assert!(text(&out.stdout).is_empty());
-    assert!(!out_dir.join("unstable_drift.csv").exists());
+    // The run up to the divergence is written, and stderr says so before the error.
+    let csv_path = out_dir.join("unstable_drift.csv");
+    let wrote = stderr
+        .lines()
+        .find(|l| l.starts_with("the run stopped at t = "))
+        .unwrap_or_else(|| panic!("{stderr}"));
+    assert!(
+        wrote.contains(" of 40; wrote the run up to there: "),
+        "{wrote}"
+    );
+    assert!(wrote.contains(&csv_path.display().to_string()), "{wrote}");
+    assert!(stderr.find(wrote).unwrap() < stderr.find("error: ").unwrap());
+    let (header, rows) = parse_csv(&std::fs::read_to_string(&csv_path).unwrap());
+    assert_eq!(header[0], "t");
+    let last = rows.last().unwrap();
+    assert_eq!(rows[0][0], 0.0);
+    // The last sample is the last grid point before the state passed the limit.
+    assert!(last[0] < t && last[0] > t - 0.01, "{} vs {t}", last[0]);
+    assert!(last[1..3].iter().all(|x| x.is_finite() && x.abs() <= 1e6));
+    assert!(last[1..3].iter().any(|x| x.abs() > 1e5), "{last:?}");
+    #[cfg(feature = "plots")]
+    for plot in ["states", "control", "errors", "lyapunov", "phase"] {
+        let svg = out_dir.join(format!("unstable_drift_{plot}.svg"));
+        assert!(svg.exists(), "{}", svg.display());
+        assert!(wrote.contains(&svg.display().to_string()), "{wrote}");
+    }
 
     // The textbook law on the same system (as the file has it) converges.
     let out = cli(&[

@@ -4,7 +4,7 @@
 mod sim_support;
 
 use baclns_codegen::internal::sim::{
-    simulate, ClosedLoop, Integrator, Metrics, SimError, SimOptions,
+    simulate, simulate_partial, ClosedLoop, Integrator, Metrics, SimError, SimOptions,
 };
 use sim_support::{double_integrator, exact, triple_integrator_tracking, Closures};
 
@@ -301,6 +301,48 @@ fn finite_time_blow_up_is_an_error_not_a_panic() {
     .to_string();
     assert!(e.starts_with("the simulation diverged at t = 1.0"), "{e}");
     assert!(e.contains("state q = "), "{e}");
+}
+
+#[test]
+fn a_diverged_run_keeps_its_samples_up_to_the_divergence() {
+    // x = e^t passes 1e6 at t ≈ 13.8155; output every 10th point of dt = 0.001.
+    for integrator in Integrator::ALL {
+        let o = SimOptions {
+            output_every: 10,
+            ..options(integrator, 20.0, 0.001, &[1.0])
+        };
+        let stopped = simulate_partial(&scalar(|_, x| x), &o).unwrap_err();
+        let SimError::Diverged { t, .. } = stopped.error else {
+            panic!("{integrator}: {:?}", stopped.error);
+        };
+        let partial = stopped.partial.expect("samples before the divergence");
+        let last = *partial.t.last().unwrap();
+        assert_eq!(partial.t[0], 0.0);
+        // Within a fixed step's output spacing (dopri5: within its last step).
+        assert!(last < t && last > t - 0.5, "{integrator}: {last} vs {t}");
+        if integrator != Integrator::Dopri5 {
+            assert!(last > t - 0.011, "{integrator}: {last} vs {t}");
+        }
+        let x = partial.final_state()[0];
+        assert!(x <= 1e6 && x > 0.5e6, "{integrator}: {x}");
+        assert_eq!(partial.len(), partial.v.len());
+        assert!(partial.stats.steps > 0 && partial.stats.dynamics_evals > 0);
+        assert!(!Metrics::compute(&partial).lyapunov.non_increasing);
+    }
+    // Stopped before the first sample: nothing to keep.
+    let o = SimOptions {
+        dt: -1.0,
+        ..options(Integrator::Rk4, 1.0, 0.1, &[1.0])
+    };
+    assert_eq!(
+        simulate_partial(&scalar(|_, x| x), &o).unwrap_err().partial,
+        None
+    );
+    let o = options(Integrator::Rk4, 1.0, 0.1, &[2e6]);
+    assert_eq!(
+        simulate_partial(&scalar(|_, x| x), &o).unwrap_err().partial,
+        None
+    );
 }
 
 #[test]

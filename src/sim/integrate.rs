@@ -13,6 +13,26 @@ struct Evals {
     control: usize,
 }
 
+/// The work counters of a run, kept up to date as it goes so that a run that stops early
+/// still reports the work it did.
+#[derive(Default)]
+struct Counts {
+    ev: Evals,
+    steps: usize,
+    rejected: usize,
+}
+
+impl Counts {
+    /// Folds the counters into the recorder's [`super::SimStats`].
+    fn store(&self, rec: &mut Recorder) {
+        let stats = rec.stats();
+        stats.steps = self.steps;
+        stats.rejected = self.rejected;
+        stats.dynamics_evals = self.ev.dynamics;
+        stats.control_evals = self.ev.control;
+    }
+}
+
 /// `dx = f(t, x, u(t, x))` (or `u = 0` in open loop); returns the `u` used.
 #[inline(always)]
 fn rhs<C: ClosedLoop + ?Sized>(
@@ -71,6 +91,20 @@ pub(crate) fn fixed_step<C: ClosedLoop + ?Sized>(
     rk4: bool,
     rec: &mut Recorder,
 ) -> Result<(), SimError> {
+    let mut counts = Counts::default();
+    let result = fixed_step_counted(sys, g, x0, rk4, rec, &mut counts);
+    counts.store(rec);
+    result
+}
+
+fn fixed_step_counted<C: ClosedLoop + ?Sized>(
+    sys: &C,
+    g: &Grid,
+    x0: &[f64],
+    rk4: bool,
+    rec: &mut Recorder,
+    counts: &mut Counts,
+) -> Result<(), SimError> {
     let n = x0.len();
     let mut x = x0.to_vec();
     let mut k1 = vec![0.0; n];
@@ -79,12 +113,12 @@ pub(crate) fn fixed_step<C: ClosedLoop + ?Sized>(
     } else {
         Default::default()
     };
-    let mut ev = Evals::default();
+    let ev = &mut counts.ev;
     let open = g.open_loop;
     for k in 0..g.steps {
         let t = g.time(k);
         let h = if k + 1 == g.steps { g.last_dt } else { g.dt };
-        let u = rhs(sys, open, t, &x, &mut k1, &mut ev);
+        let u = rhs(sys, open, t, &x, &mut k1, ev);
         if g.stored(k) {
             rec.push(sys, t, &x, u)?;
         } else {
@@ -101,13 +135,13 @@ pub(crate) fn fixed_step<C: ClosedLoop + ?Sized>(
         if rk4 {
             let th = t + 0.5 * h;
             axpy(&mut tmp, &x, 0.5 * h, &k1);
-            let u2 = rhs(sys, open, th, &tmp, &mut k2, &mut ev);
+            let u2 = rhs(sys, open, th, &tmp, &mut k2, ev);
             blame(th, u2, &tmp);
             axpy(&mut tmp, &x, 0.5 * h, &k2);
-            let u3 = rhs(sys, open, th, &tmp, &mut k3, &mut ev);
+            let u3 = rhs(sys, open, th, &tmp, &mut k3, ev);
             blame(th, u3, &tmp);
             axpy(&mut tmp, &x, h, &k3);
-            let u4 = rhs(sys, open, t + h, &tmp, &mut k4, &mut ev);
+            let u4 = rhs(sys, open, t + h, &tmp, &mut k4, ev);
             blame(t + h, u4, &tmp);
             let h6 = h / 6.0;
             for i in 0..n {
@@ -118,6 +152,7 @@ pub(crate) fn fixed_step<C: ClosedLoop + ?Sized>(
                 *xi += h * ki;
             }
         }
+        counts.steps = k + 1;
         if let Err(e) = check_state(sys, g.time(k + 1), &x, g.limit) {
             if let Some((ts, us)) = culprit {
                 return Err(SimError::NonFinite {
@@ -130,12 +165,8 @@ pub(crate) fn fixed_step<C: ClosedLoop + ?Sized>(
         }
     }
     let t = g.time(g.steps);
-    let u = control(sys, open, t, &x, &mut ev);
+    let u = control(sys, open, t, &x, ev);
     rec.push(sys, t, &x, u)?;
-    let stats = rec.stats();
-    stats.steps = g.steps;
-    stats.dynamics_evals = ev.dynamics;
-    stats.control_evals = ev.control;
     Ok(())
 }
 
@@ -208,10 +239,23 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
     x0: &[f64],
     rec: &mut Recorder,
 ) -> Result<(), SimError> {
+    let mut counts = Counts::default();
+    let result = dopri5_counted(sys, g, x0, rec, &mut counts);
+    counts.store(rec);
+    result
+}
+
+fn dopri5_counted<C: ClosedLoop + ?Sized>(
+    sys: &C,
+    g: &Grid,
+    x0: &[f64],
+    rec: &mut Recorder,
+    counts: &mut Counts,
+) -> Result<(), SimError> {
     let n = x0.len();
     let open = g.open_loop;
     let (rtol, atol) = (g.rtol, g.atol);
-    let mut ev = Evals::default();
+    let ev = &mut counts.ev;
     let mut y = x0.to_vec();
     let mut y1 = vec![0.0; n];
     let mut tmp = vec![0.0; n];
@@ -225,7 +269,7 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
     let mut r5 = vec![0.0; n];
 
     let mut t = 0.0;
-    let u0 = rhs(sys, open, t, &y, &mut k1, &mut ev);
+    let u0 = rhs(sys, open, t, &y, &mut k1, ev);
     rec.push(sys, t, &y, u0)?;
     // The next grid point to store.
     let next_stored = |k: usize| {
@@ -238,13 +282,12 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
     let mut next = next_stored(0);
 
     let hmax = g.t_final;
-    let mut h = initial_step(sys, g, &y, &k1, &mut tmp, &mut k2, hmax, &mut ev);
+    let mut h = initial_step(sys, g, &y, &k1, &mut tmp, &mut k2, hmax, ev);
     let mut facold: f64 = 1e-4;
     let mut last_rejected = false;
-    let (mut steps, mut rejected) = (0usize, 0usize);
 
     while t < g.t_final {
-        if steps + rejected >= g.max_steps {
+        if counts.steps + counts.rejected >= g.max_steps {
             return Err(SimError::TooManySteps {
                 t,
                 t_final: g.t_final,
@@ -260,30 +303,30 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
         for i in 0..n {
             tmp[i] = y[i] + h * A21 * k1[i];
         }
-        rhs(sys, open, t + C2 * h, &tmp, &mut k2, &mut ev);
+        rhs(sys, open, t + C2 * h, &tmp, &mut k2, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
         }
-        rhs(sys, open, t + C3 * h, &tmp, &mut k3, &mut ev);
+        rhs(sys, open, t + C3 * h, &tmp, &mut k3, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
         }
-        rhs(sys, open, t + C4 * h, &tmp, &mut k4, &mut ev);
+        rhs(sys, open, t + C4 * h, &tmp, &mut k4, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
         }
-        rhs(sys, open, t + C5 * h, &tmp, &mut k5, &mut ev);
+        rhs(sys, open, t + C5 * h, &tmp, &mut k5, ev);
         for i in 0..n {
             tmp[i] =
                 y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
         let t_new = if last { g.t_final } else { t + h };
-        rhs(sys, open, t_new, &tmp, &mut k6, &mut ev);
+        rhs(sys, open, t_new, &tmp, &mut k6, ev);
         for i in 0..n {
             y1[i] =
                 y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
-        rhs(sys, open, t_new, &y1, &mut k7, &mut ev);
+        rhs(sys, open, t_new, &y1, &mut k7, ev);
         let err = weighted_rms(
             (0..n).map(|i| {
                 let e = h
@@ -298,7 +341,7 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
         let h_new;
         if err <= 1.0 {
             // Accepted (a NaN error fails the test above and is rejected).
-            steps += 1;
+            counts.steps += 1;
             check_state(sys, t_new, &y1, g.limit)?;
             let fac11 = err.powf(EXPO1);
             let fac = (fac11 / facold.powf(BETA) / SAFE).clamp(FACC2, FACC1);
@@ -335,7 +378,7 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
                             tmp[i] = y[i] + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5[i])));
                         }
                     }
-                    let u = control(sys, open, tk, &tmp, &mut ev);
+                    let u = control(sys, open, tk, &tmp, ev);
                     rec.push(sys, tk, &tmp, u)?;
                     next = if next == g.steps {
                         g.steps + 1
@@ -348,7 +391,7 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
             std::mem::swap(&mut y, &mut y1);
             std::mem::swap(&mut k1, &mut k7);
         } else {
-            rejected += 1;
+            counts.rejected += 1;
             last_rejected = true;
             h_new = if err.is_finite() {
                 h / FACC1.min(err.powf(EXPO1) / SAFE)
@@ -361,7 +404,7 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
                 // The trial blew up, however short: blame the law if it is not finite
                 // just ahead of the current (finite) state, else name the state.
                 let t_try = t + h;
-                let u = control(sys, open, t_try, &y, &mut ev);
+                let u = control(sys, open, t_try, &y, ev);
                 finite(t_try, "u", u)?;
                 check_state(sys, t, &y1, g.limit)?;
             }
@@ -369,11 +412,6 @@ pub(crate) fn dopri5<C: ClosedLoop + ?Sized>(
         }
         h = h_new.min(hmax);
     }
-    let stats = rec.stats();
-    stats.steps = steps;
-    stats.rejected = rejected;
-    stats.dynamics_evals = ev.dynamics;
-    stats.control_evals = ev.control;
     Ok(())
 }
 

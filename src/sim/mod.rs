@@ -11,7 +11,8 @@
 //! The pieces:
 //!
 //! - [`simulate`] integrates `ẋ = f(t, x, u(t, x))` with the [`Integrator`] chosen in
-//!   [`SimOptions`] and returns a [`Trajectory`] sampled every `dt`.
+//!   [`SimOptions`] and returns a [`Trajectory`] sampled every `dt`;
+//!   [`simulate_partial`] also returns the samples of a run that stopped early.
 //! - [`Metrics::compute`] summarises a trajectory (IAE, ISE, ITAE, settling time,
 //!   overshoot, control effort, whether `V` decreased).
 //! - [`to_csv`] and [`to_json`] export it; [`plots::render`] draws it as SVG (feature
@@ -413,25 +414,65 @@ impl Trajectory {
 ///   `divergence_limit` (the error names the time and the state);
 /// - [`SimError::NonFinite`] when `u`, the reference or a `z_i` stops being finite;
 /// - [`SimError::StepSizeTooSmall`] / [`SimError::TooManySteps`] when Dopri5 gives up.
+///
+/// [`simulate_partial`] is the same run, but keeps the samples stored before an error.
 pub fn simulate<C: ClosedLoop + ?Sized>(
     system: &C,
     options: &SimOptions,
 ) -> Result<Trajectory, SimError> {
+    simulate_partial(system, options).map_err(|stopped| stopped.error)
+}
+
+/// A run that stopped before `t_final`: why, and what it had stored until then.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stopped {
+    /// Why the run stopped.
+    pub error: SimError,
+    /// The samples stored before it stopped, from `t = 0` to the last output-grid point
+    /// the run reached with a finite state (the state that diverged is not among them),
+    /// with the work counters up to there. `None` when the run stopped before storing its
+    /// first sample: an invalid option, a diverging `x(0)`, or a law that is not finite
+    /// at `t = 0`.
+    pub partial: Option<Box<Trajectory>>,
+}
+
+/// [`simulate`], keeping the samples of a run that stops early (a divergence, a law
+/// that is not finite along the run, Dopri5 giving up) in [`Stopped::partial`], so that
+/// they can be exported and plotted.
+///
+/// # Errors
+///
+/// As for [`simulate`], with the partial trajectory.
+pub fn simulate_partial<C: ClosedLoop + ?Sized>(
+    system: &C,
+    options: &SimOptions,
+) -> Result<Trajectory, Stopped> {
+    let bare = |error| Stopped {
+        error,
+        partial: None,
+    };
     let n = system.n();
-    let grid = Grid::new(options, n, system.stage_ops(), system.sample_ops())?;
+    let grid = Grid::new(options, n, system.stage_ops(), system.sample_ops()).map_err(bare)?;
     let x0 = if options.initial_state.is_empty() {
         vec![0.0; n]
     } else {
         options.initial_state.clone()
     };
     let mut rec = Recorder::new(n, grid.samples(), options.clone());
-    check_state(system, 0.0, &x0, options.divergence_limit)?;
-    match options.integrator {
-        Integrator::Rk4 => integrate::fixed_step(system, &grid, &x0, true, &mut rec)?,
-        Integrator::Euler => integrate::fixed_step(system, &grid, &x0, false, &mut rec)?,
-        Integrator::Dopri5 => integrate::dopri5(system, &grid, &x0, &mut rec)?,
+    check_state(system, 0.0, &x0, options.divergence_limit).map_err(bare)?;
+    let result = match options.integrator {
+        Integrator::Rk4 => integrate::fixed_step(system, &grid, &x0, true, &mut rec),
+        Integrator::Euler => integrate::fixed_step(system, &grid, &x0, false, &mut rec),
+        Integrator::Dopri5 => integrate::dopri5(system, &grid, &x0, &mut rec),
+    };
+    let traj = rec.finish();
+    match result {
+        Ok(()) => Ok(traj),
+        Err(error) => Err(Stopped {
+            error,
+            partial: (!traj.is_empty()).then(|| Box::new(traj)),
+        }),
     }
-    Ok(rec.finish())
 }
 
 /// The output (and fixed-step) grid of a validated run.

@@ -108,6 +108,15 @@ pub fn metrics_table(
         o.t_final,
         traj.stats.steps
     );
+    if let Some(&last) = traj.t.last() {
+        if last < o.t_final {
+            // A partial run (see `simulate_partial`): the figures are up to `last`.
+            out.insert_str(
+                out.len() - 1,
+                &format!(", stopped at t = {} (figures up to there)", Short(last, 6)),
+            );
+        }
+    }
     let rows: Vec<(&str, &SignalMetrics)> = info
         .states
         .iter()
