@@ -123,7 +123,7 @@ pub use program::{Construction, UnknownConstruction};
 #[cfg(feature = "sim")]
 pub use sim::{ExportFormat, Integrator, Metrics, SimOptions};
 #[cfg(feature = "sim")]
-pub use simulate::{SimFailure, SimRequest, SimRun, Simulation};
+pub use simulate::{PartialRun, SimFailure, SimRequest, SimRun, Simulation};
 pub use system::Method;
 pub use write::{write_files, write_if_changed, WriteReport};
 

@@ -338,8 +338,8 @@ mod simulate {
                 // A run that stopped part way: write what it stored, so there is something
                 // to look at, then fail with its error.
                 if let Some(partial) = &failure.partial {
-                    let names = write(output, &partial.files)?;
-                    let at = format!("{:.6}", failure.stopped_at);
+                    let names = write(output, &partial.run.files)?;
+                    let at = format!("{:.6}", partial.stopped_at);
                     eprintln!(
                         "the run stopped at t = {} of {t_final}; wrote the run up to there: {}",
                         at.trim_end_matches('0').trim_end_matches('.'),

@@ -67,10 +67,17 @@ pub struct SimRun {
 pub struct SimFailure {
     /// Why the run failed ([`Error::Simulation`], or [`Error::Invalid`] for a plot).
     pub error: Error,
-    /// The run up to where it stopped: the same files as a complete run (data file and
-    /// plots), ending at [`SimFailure::stopped_at`].
-    pub partial: Option<Box<SimRun>>,
-    /// The time of the last sample of `partial` (0 when there is none).
+    /// The run up to where it stopped (boxed to keep the error small).
+    pub partial: Option<Box<PartialRun>>,
+}
+
+/// The part of a run before it stopped, in a [`SimFailure`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartialRun {
+    /// The same files, table and metrics as a complete run, for the samples up to
+    /// `stopped_at`.
+    pub run: SimRun,
+    /// The time of the last sample.
     pub stopped_at: f64,
 }
 
@@ -182,7 +189,6 @@ impl Simulation {
         let bare = |error: Error| SimFailure {
             error,
             partial: None,
-            stopped_at: 0.0,
         };
         match result {
             Ok(traj) => self.files(&traj).map_err(|e| bare(fail(e))),
@@ -194,12 +200,11 @@ impl Simulation {
                         let stopped_at = traj.t.last().copied().unwrap_or(0.0);
                         // A partial run whose plots cannot be drawn still reports why the
                         // run stopped.
-                        let partial = self.files(&traj).ok().map(Box::new);
-                        Err(SimFailure {
-                            error,
-                            partial,
-                            stopped_at,
-                        })
+                        let partial = self
+                            .files(&traj)
+                            .ok()
+                            .map(|run| Box::new(PartialRun { run, stopped_at }));
+                        Err(SimFailure { error, partial })
                     }
                 }
             }
