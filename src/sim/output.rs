@@ -1,6 +1,8 @@
 //! What `baclns-codegen simulate` writes: the file set of a run and its metrics table.
 
-use super::{to_csv, to_json, Metrics, RunInfo, SignalMetrics, SimError, Trajectory};
+use super::{
+    to_csv, to_json, Metrics, RunInfo, SignalMetrics, SimError, Trajectory, V_TOLERANCE_TEXT,
+};
 
 /// The data file format of `simulate --format`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -106,6 +108,15 @@ pub fn metrics_table(
         o.t_final,
         traj.stats.steps
     );
+    if let Some(&last) = traj.t.last() {
+        if last < o.t_final {
+            // A partial run (see `simulate_partial`): the figures are up to `last`.
+            out.insert_str(
+                out.len() - 1,
+                &format!(", stopped at t = {} (figures up to there)", Short(last, 6)),
+            );
+        }
+    }
     let rows: Vec<(&str, &SignalMetrics)> = info
         .states
         .iter()
@@ -160,9 +171,9 @@ pub fn metrics_table(
     ));
     let v = &metrics.lyapunov;
     let trend = match v.first_increase {
-        None => "yes".to_string(),
+        None => format!("yes ({V_TOLERANCE_TEXT})"),
         Some(t) => format!(
-            "no (first rise at t = {}, largest rise {})",
+            "no (first rise at t = {}, largest rise {}; {V_TOLERANCE_TEXT})",
             short(t),
             short(v.max_increase)
         ),
