@@ -322,7 +322,7 @@ fn every_smooth_function_agrees() {
             Proven,
         ),
         (
-            ["x1^7 + x1^4*x2", "x2^6 - x1^3 + x3", "x3^2*x1 + u"],
+            ["x1^7 + (1 + x1^4)*x2", "x2^6 - x1^3 + x3", "x3^2*x1 + u"],
             "0",
             Proven,
         ),
@@ -334,7 +334,7 @@ fn every_smooth_function_agrees() {
         ),
         (["sin(x1) + x2", "x2^2 + x3", "u"], "external", Proven),
         (
-            ["x1*p + sin(t)*x2", "x3", "abs(x1) + u"],
+            ["x1*p + (2 + sin(t))*x2", "x3", "abs(x1) + u"],
             "external",
             Proven,
         ),
@@ -456,7 +456,7 @@ fn taylor_laws_pass_the_certificate() {
         Method::Backstepping,
     ));
     cases.push((
-        three_state(["x1^3 + x2", "t*x3", "u"], "p = 1", "sin(t)"),
+        three_state(["x1^3 + x2", "(1 + t^2)*x3", "u"], "p = 1", "sin(t)"),
         Method::Backstepping,
     ));
     for (src, method) in cases {
