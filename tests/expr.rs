@@ -195,6 +195,18 @@ same_case!(
     "exp(2)*exp(2)*exp(4)",
     "exp(8)"
 );
+// A power too big to fold whole still folds its rational root (found by fuzzing
+// parse_expr): the printed `1e400*sqrt(1e400)` parses back to the same constant.
+same_case!(
+    same_half_power_of_huge_square,
+    "1e400^1.5",
+    "1e400*sqrt(1e400)"
+);
+same_case!(
+    same_half_power_of_huge_square_is_1e600,
+    "1e400^1.5",
+    "1e600"
+);
 same_case!(same_nested_parens, "((((x))))", "x");
 same_case!(same_whitespace, " \tx\n*  y ", "x*y");
 same_case!(same_call_space, "sin (x)", "sin(x)");

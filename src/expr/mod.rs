@@ -657,7 +657,9 @@ impl Pool {
                 if let Some(whole) = rational_pow(&b, &fl).filter(|_| !fl.is_zero()) {
                     let frac_part = &r - &fl;
                     let fp = self.num(frac_part);
-                    let rest = self.add_node(Node::Pow(base, fp));
+                    // Folded when rational ((1e400)^(1/2) = 1e200), as the printed
+                    // `w*sqrt(b)` parses back.
+                    let rest = self.pow(base, fp);
                     let w = self.num(whole);
                     return self.mul(&[w, rest]);
                 }
