@@ -39,12 +39,22 @@ fn xml_escape(s: &str) -> String {
 /// declared under its renamed spelling instead.
 const RCLCPP_PARAMETERS: &[&str] = &["use_sim_time", "start_type_description_service"];
 
-/// A field as the node declares it: under its system-file name, unless rclcpp owns that.
-fn ros_parameter(mut f: Field) -> Field {
-    if RCLCPP_PARAMETERS.contains(&f.name.as_str()) {
-        f.name = f.ident.clone();
+/// The fields as the node declares them: under their system-file names, except that a
+/// name rclcpp owns gets `_` appended until it is the name of no other field (a system
+/// with both `use_sim_time` and `use_sim_time_` declares `use_sim_time__` for the first).
+fn ros_parameters(mut fields: Vec<Field>) -> Vec<Field> {
+    let mut taken: Vec<String> = fields.iter().map(|f| f.name.clone()).collect();
+    for f in &mut fields {
+        if RCLCPP_PARAMETERS.contains(&f.name.as_str()) {
+            let mut name = format!("{}_", f.name);
+            while taken.contains(&name) {
+                name.push('_');
+            }
+            taken.push(name.clone());
+            f.name = name;
+        }
     }
-    f
+    fields
 }
 
 /// The node's class: `pendulum_cart` → `PendulumCartControllerNode`. A C++ identifier
@@ -121,11 +131,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         n: m.n(),
         states: m.state_list(),
         input: i.input.clone(),
-        fields: names
-            .fields(i, |v| super::Lang::literal(&lang, v))
-            .into_iter()
-            .map(ros_parameter)
-            .collect(),
+        fields: ros_parameters(names.fields(i, |v| super::Lang::literal(&lang, v))),
         has_time: m.has_time(),
         has_reference: m.has_reference(),
         sign: uses_sign(&m.control) || uses_sign(&m.dynamics),
@@ -161,4 +167,44 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
             format!("src/{package}_node.cpp"),
         ),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field(name: &str, ident: &str) -> Field {
+        Field {
+            name: name.into(),
+            ident: ident.into(),
+            value: "1.0".into(),
+            kind: "parameter",
+            description: String::new(),
+        }
+    }
+
+    #[test]
+    fn rclcpp_owned_names_get_a_name_no_other_field_has() {
+        // The namer gives `use_sim_time` the ident `use_sim_time_` first, and the system's
+        // own `use_sim_time_` becomes `use_sim_time__`; the ROS names must differ too.
+        let fields = ros_parameters(vec![
+            field("use_sim_time", "use_sim_time_"),
+            field("use_sim_time_", "use_sim_time__"),
+            field(
+                "start_type_description_service",
+                "start_type_description_service_",
+            ),
+            field("k1", "k1"),
+        ]);
+        let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "use_sim_time__",
+                "use_sim_time_",
+                "start_type_description_service_",
+                "k1"
+            ]
+        );
+    }
 }
