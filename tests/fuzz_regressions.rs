@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 const PER_INPUT_LIMIT: Duration = Duration::from_secs(60);
 
 /// Runs `check` on every file of `tests/fuzz_regressions/<target>/`, reporting all failures.
-fn run_corpus(target: &str, check: fn(&[u8])) {
+fn run_corpus(target: &str, check: &dyn Fn(&[u8])) {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fuzz_regressions")
         .join(target);
@@ -48,10 +48,56 @@ fn run_corpus(target: &str, check: fn(&[u8])) {
 
 #[test]
 fn parse_expr_corpus() {
-    run_corpus("parse_expr", fuzz_support::parse_expr);
+    run_corpus("parse_expr", &fuzz_support::parse_expr);
 }
 
 #[test]
 fn load_and_derive_corpus() {
-    run_corpus("load_and_derive", fuzz_support::load_and_derive);
+    run_corpus("load_and_derive", &fuzz_support::load_and_derive);
+}
+
+/// The generate_all corpus; the fuzz target only looks at the Python files, so here
+/// Python itself compiles them (in one process, when python3 is installed).
+#[test]
+fn generate_all_corpus() {
+    let python = std::sync::Mutex::new(Vec::new());
+    run_corpus("generate_all", &|data| {
+        let files = fuzz_support::generate_all_checked(data);
+        python.lock().unwrap().extend(files);
+    });
+    let python = python.into_inner().unwrap();
+    assert!(!python.is_empty(), "no input of the corpus generates code");
+    let ok = std::process::Command::new("python3")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        eprintln!("python3 is not installed: the generated Python is not compiled");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("baclns-fuzz-python-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut args = vec![
+        "-c".to_string(),
+        "import sys\nfor f in sys.argv[1:]:\n    compile(open(f, encoding='utf-8').read(), f, 'exec')".to_string(),
+    ];
+    let mut shown = Vec::new();
+    for (i, (name, source)) in python.iter().enumerate() {
+        let file = dir.join(format!("{i}.py"));
+        std::fs::write(&file, source).unwrap();
+        args.push(file.display().to_string());
+        shown.push(format!("{i}.py: {name}"));
+    }
+    let out = std::process::Command::new("python3")
+        .args(&args)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "generated Python does not compile:\n{}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        shown.join("\n")
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
