@@ -415,7 +415,7 @@ fn check_f32(lowered: &Lowered, path: &Path) -> Result<()> {
             let key = program
                 .outputs()
                 .iter()
-                .position(|&o| uses(program, o, i))
+                .position(|&o| program.reaches(o, i))
                 .and_then(|o| keys.get(o).cloned())
                 .unwrap_or_else(|| "dynamics".to_string());
             return refuse(
@@ -426,21 +426,6 @@ fn check_f32(lowered: &Lowered, path: &Path) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Whether node `from` of `program` is node `to` or computes it from it.
-fn uses(program: &program::Program, from: usize, to: usize) -> bool {
-    let mut seen = vec![false; program.len()];
-    let mut stack = vec![from];
-    while let Some(i) = stack.pop() {
-        if i == to {
-            return true;
-        }
-        if !std::mem::replace(&mut seen[i], true) {
-            stack.extend(program.node(i).operands());
-        }
-    }
-    false
 }
 
 /// A system file with its derived law (internal: the steps every entry point shares).

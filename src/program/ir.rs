@@ -242,6 +242,21 @@ impl Program {
             .any(|op| matches!(op, Op::Call1(g, _) | Op::Call2(g, _, _) if *g == f))
     }
 
+    /// Whether node `to` is node `from` or one of its operands, transitively.
+    pub fn reaches(&self, from: usize, to: usize) -> bool {
+        let mut seen = vec![false; self.ops.len()];
+        let mut stack = vec![from];
+        while let Some(i) = stack.pop() {
+            if i == to {
+                return true;
+            }
+            if !std::mem::replace(&mut seen[i], true) {
+                stack.extend(self.ops[i].operands());
+            }
+        }
+        false
+    }
+
     /// The flat `f64` evaluator of this program.
     pub fn tape(&self) -> Tape {
         Tape::new(self)

@@ -308,7 +308,7 @@ fn finite_constants(
     let key = program
         .outputs()
         .iter()
-        .position(|&o| reaches(program, o, bad))
+        .position(|&o| program.reaches(o, bad))
         .and_then(|o| keys.get(o).cloned())
         .unwrap_or_else(|| "dynamics".to_string());
     Err(ProgramError::Constant {
@@ -317,21 +317,6 @@ fn finite_constants(
         value: format!("{value}"),
         problem: "is not a finite f64",
     })
-}
-
-/// Whether node `to` is `from` or one of its operands, transitively.
-pub(super) fn reaches(program: &Program, from: usize, to: usize) -> bool {
-    let mut seen = vec![false; program.len()];
-    let mut stack = vec![from];
-    while let Some(i) = stack.pop() {
-        if i == to {
-            return true;
-        }
-        if !std::mem::replace(&mut seen[i], true) {
-            stack.extend(program.node(i).operands());
-        }
-    }
-    false
 }
 
 /// The lists of `spec` fit together: one equation (and at most one alternative) and one
