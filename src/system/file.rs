@@ -51,6 +51,9 @@ pub struct RawController {
     /// `reference`: an expression in `t` and parameters, or `"external"`; default `"0"`.
     #[serde(default = "default_reference")]
     pub reference: String,
+    /// `input_limits`: the actuator range `[lo, hi]`, none by default (checked by
+    /// validation: two finite numbers, `lo < hi`).
+    pub input_limits: Option<Vec<Number>>,
 }
 
 impl Default for RawController {
@@ -59,6 +62,7 @@ impl Default for RawController {
             method: Method::default(),
             gains: None,
             reference: default_reference(),
+            input_limits: None,
         }
     }
 }

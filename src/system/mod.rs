@@ -216,6 +216,9 @@ pub struct System {
     pub method: Method,
     /// What the first state tracks.
     pub reference: Reference,
+    /// The actuator range `(lo, hi)` of `[controller] input_limits`: finite, `lo < hi`.
+    /// Every target and the simulation clamp `u` to it after evaluating the law.
+    pub input_limits: Option<(f64, f64)>,
     /// The simulation settings.
     pub simulation: Simulation,
 }

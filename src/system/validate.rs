@@ -446,6 +446,7 @@ impl Validator<'_> {
         // controller
         let gains = self.gains(raw.controller.gains.as_deref())?;
         let reference = self.reference(&raw.controller.reference, &param_names)?;
+        let input_limits = self.input_limits(raw.controller.input_limits.as_deref())?;
 
         // simulation
         let simulation = self.simulation(raw.simulation, &state_names, &param_names)?;
@@ -464,6 +465,7 @@ impl Validator<'_> {
             dynamics_source,
             method: raw.controller.method,
             reference,
+            input_limits,
             simulation,
         })
     }
@@ -833,6 +835,40 @@ impl Validator<'_> {
             });
         }
         Ok(gains)
+    }
+
+    /// `[controller] input_limits`: `[lo, hi]`, two finite numbers with `lo < hi`.
+    fn input_limits(&self, raw: Option<&[Number]>) -> Result<Option<(f64, f64)>> {
+        let key = "controller.input_limits";
+        let Some(raw) = raw else {
+            return Ok(None);
+        };
+        let [lo, hi] = raw else {
+            return Err(Error::invalid_hint(
+                self.at(key),
+                format!(
+                    "expected two numbers [lo, hi], found {} {}",
+                    raw.len(),
+                    if raw.len() == 1 { "entry" } else { "entries" }
+                ),
+                "write the actuator range as input_limits = [lo, hi], e.g. [-2.0, 2.0]",
+            ));
+        };
+        let (lo, hi) = (lo.to_f64(), hi.to_f64());
+        self.check_finite(key, "the lower limit", lo)?;
+        self.check_finite(key, "the upper limit", hi)?;
+        if lo >= hi {
+            return Err(Error::invalid_hint(
+                self.at(key),
+                format!(
+                    "the lower limit {} is not below the upper limit {}",
+                    toml_number(lo),
+                    toml_number(hi)
+                ),
+                "write the range as [lo, hi] with lo < hi",
+            ));
+        }
+        Ok(Some((lo, hi)))
     }
 
     /// `[controller] reference`: `"external"` or an expression in `t` and parameters.
