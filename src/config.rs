@@ -533,6 +533,7 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
             Reference::Expr(_) => law.reference_derivatives.first().copied(),
             Reference::External { .. } => None,
         },
+        input_limits: sys.input_limits,
     }
 }
 

@@ -219,7 +219,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     let (control, dynamics) = functions(m, &lang, &n_macro, &params_ty, &format!("{name}_"));
     let sign = (uses_sign(&m.control) || uses_sign(&m.dynamics)).then(|| lang.sign.clone());
     let ctx = Context {
-        preamble: m.preamble(),
+        preamble: m.header(),
         header: format!("{name}.h"),
         guard: format!("{upper}_H"),
         n: m.n(),

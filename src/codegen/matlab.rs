@@ -145,7 +145,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     let dynamics = mfun("dynamics", "dx", &dargs, ddoc, db);
 
     let ctx = Context {
-        preamble: m.preamble(),
+        preamble: m.header(),
         n: m.n(),
         states: m.state_list(),
         fields: names.fields(i, |v| lang.literal(v)),

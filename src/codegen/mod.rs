@@ -32,7 +32,7 @@ use std::str::FromStr;
 
 use serde::Serialize;
 
-use crate::program::{BinOp, Construction, Form, Fun, Lowered, Op, Program, Slot};
+use crate::program::{BinOp, Construction, Form, Fun, Func, Lowered, Op, Program, Slot};
 use backend::{Backend, BACKENDS};
 
 /// A target language.
@@ -310,6 +310,7 @@ impl Model<'_> {
             true,
             states,
             &cn,
+            self.input.input_limits,
         );
         let dynamics = body(
             &self.dynamics,
@@ -318,6 +319,7 @@ impl Model<'_> {
             false,
             states,
             &dn,
+            None,
         );
         (control, dynamics)
     }
@@ -371,6 +373,32 @@ impl Model<'_> {
         lines.push(format!("  control   {}", self.control.op_count()));
         lines.push(format!("  dynamics  {}", self.dynamics.op_count()));
         lines.into_iter().map(comment_safe).collect()
+    }
+
+    /// The header lines of every file: the [preamble](Self::preamble), then the
+    /// [input limits](Self::limits_lines) when there are any.
+    fn header(&self) -> Vec<String> {
+        let mut lines = self.preamble();
+        lines.extend(self.limits_lines().into_iter().map(comment_safe));
+        lines
+    }
+
+    /// The header's statement of `[controller] input_limits` (nothing without them): the
+    /// range, that the clamp comes after the law and outside the operation counts, and that
+    /// the certificate holds only while the law's `u` stays inside the range.
+    fn limits_lines(&self) -> Vec<String> {
+        let i = self.input;
+        let Some((lo, hi)) = i.input_limits else {
+            return Vec::new();
+        };
+        wrap(
+            &format!(
+                "Input limits: {u} is returned clamped to [{lo:?}, {hi:?}], min(max({u}, {lo:?}), {hi:?}), after the law (one max and one min, not in the operation counts); the certificate holds only while the law's {u} stays inside [{lo:?}, {hi:?}]",
+                u = i.input
+            ),
+            PREAMBLE_WIDTH,
+            "  ",
+        )
     }
 
     /// The law as the header states it: `u = …`, or a note where it is too long to repeat
@@ -591,6 +619,7 @@ fn body(
     control: bool,
     state_names: &[String],
     output_names: &[String],
+    clamp: Option<(f64, f64)>,
 ) -> Body {
     let mut uses = Uses::default();
     let mut loads = Vec::new();
@@ -623,6 +652,14 @@ fn body(
             let e = match p.temp_of(node) {
                 Some(k) => lang.temp(k),
                 None => print_op(p, node, lang, slots),
+            };
+            // The actuator range: min(max(u, lo), hi), after the law.
+            let e = match clamp {
+                Some((lo, hi)) => {
+                    let max = lang.call(Fun::Func(Func::Max), &[e, lang.literal(lo)]);
+                    lang.call(Fun::Func(Func::Min), &[max, lang.literal(hi)])
+                }
+                None => e,
             };
             lang.store(i, control, &e)
         })

@@ -173,7 +173,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         doc.extend(super::wrap(&d, 72, ""));
     }
     let ctx = Context {
-        preamble: m.preamble(),
+        preamble: m.header(),
         doc: docstring(&doc, ""),
         control_doc: docstring(&cdoc, "    "),
         dynamics_doc: docstring(&ddoc, "    "),

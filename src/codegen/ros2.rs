@@ -95,7 +95,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         call_args.push("reference_.data()");
     }
     call_args.push("params_");
-    let preamble = m.preamble();
+    let preamble = m.header();
     let xml_preamble = preamble
         .iter()
         .map(|l| {

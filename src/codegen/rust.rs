@@ -185,7 +185,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     }
     let module = ident::sanitize(&i.name);
     let ctx = Context {
-        preamble: m.preamble(),
+        preamble: m.header(),
         doc,
         n: m.n(),
         states: m.state_list(),

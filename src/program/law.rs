@@ -86,6 +86,8 @@ pub struct LawSpec<'a> {
     pub errors: Vec<ExprId>,
     /// The reference signal `y_r(t)`, when it is an expression (`None`: external).
     pub reference_signal: Option<ExprId>,
+    /// The actuator range `(lo, hi)`, `lo < hi`, when `u` is clamped to it after the law.
+    pub input_limits: Option<(f64, f64)>,
 }
 
 /// A law and its plant as straight-line programs, owning everything later stages read:
@@ -138,12 +140,31 @@ pub struct Lowered {
     pub reference_slots: Vec<Slot>,
     /// Which construction of the control law `control` is, and why.
     pub selection: Selection,
+    /// The actuator range `(lo, hi)`, `lo < hi`: every target and the simulation return
+    /// `min(max(u, lo), hi)` of the `control` program's `u`. The clamp is not part of
+    /// `control` (nor of its op count).
+    pub input_limits: Option<(f64, f64)>,
 }
 
 impl Lowered {
     /// The number of states.
     pub fn n(&self) -> usize {
         self.states.len()
+    }
+
+    /// The input actually applied for the law's value `u`: `min(max(u, lo), hi)` with
+    /// [`Lowered::input_limits`], `u` itself without them. (`f64::max`/`min`, like C's
+    /// `fmax`/`fmin`: a NaN `u` becomes `lo`.)
+    pub fn clamp(&self, u: f64) -> f64 {
+        clamp(self.input_limits, u)
+    }
+}
+
+/// `min(max(u, lo), hi)` with `limits`, `u` itself without.
+pub fn clamp(limits: Option<(f64, f64)>, u: f64) -> f64 {
+    match limits {
+        Some((lo, hi)) => u.max(lo).min(hi),
+        None => u,
     }
 }
 
@@ -275,6 +296,7 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
         reference,
         reference_slots,
         selection,
+        input_limits: spec.input_limits,
     })
 }
 
