@@ -147,7 +147,8 @@ impl Simulation {
             None => sim::simulate(&plant, &self.options),
         }
         .map_err(fail)?;
-        let metrics = Metrics::compute(&traj);
+        let mut metrics = Metrics::compute(&traj);
+        metrics.saturation = plant.saturation(&traj);
         let files = sim::run_files(&traj, &metrics, &self.info, self.format)
             .map_err(fail)?
             .into_iter()

@@ -15,14 +15,17 @@
 //! parameters that differ from the nominal ones, a run studies the nominal law on a
 //! mismatched plant.
 //!
+//! With `[controller] input_limits` the control is clamped to `[lo, hi]` after the law, as
+//! in every generated target; [`LawLoop::saturation`] reports how much the clamp cut off.
+//!
 //! With an external reference there is no reference signal to simulate with: the run
 //! uses `y_r ≡ 0` (every `yr_k = 0`), which makes it a regulation run, and
 //! [`LawLoop::external_reference`] says so.
 
 use std::cell::RefCell;
 
-use super::ClosedLoop;
-use crate::program::{Lowered, Program, Selection, Slot, Tape};
+use super::{ClosedLoop, SaturationMetrics, Trajectory};
+use crate::program::{clamp, Lowered, Program, Selection, Slot, Tape};
 
 /// One lowered program evaluated at `(t, x[, u])`, with every other input slot bound once.
 ///
@@ -132,6 +135,7 @@ pub struct LawLoop {
     state_names: Vec<String>,
     external_reference: bool,
     selection: Selection,
+    input_limits: Option<(f64, f64)>,
 }
 
 impl LawLoop {
@@ -156,7 +160,36 @@ impl LawLoop {
             state_names: law.states.clone(),
             external_reference: law.external_reference,
             selection: law.selection.clone(),
+            input_limits: law.input_limits,
         }
+    }
+
+    /// The actuator range `(lo, hi)` that [`ClosedLoop::control`] clamps the law to.
+    pub fn input_limits(&self) -> Option<(f64, f64)> {
+        self.input_limits
+    }
+
+    /// The law's value at `(t, x)` before the clamp to the input limits (what
+    /// [`ClosedLoop::control`] returns when there are none).
+    #[inline]
+    pub fn unclamped_control(&self, t: f64, x: &[f64]) -> f64 {
+        let mut u = [0.0];
+        self.control.eval(t, x, 0.0, &mut u);
+        u[0]
+    }
+
+    /// The saturation figures of a closed-loop run `traj` of this loop: the unclamped law
+    /// at every stored sample against the input limits. `None` without limits or for an
+    /// open-loop run.
+    pub fn saturation(&self, traj: &Trajectory) -> Option<SaturationMetrics> {
+        let limits = self.input_limits?;
+        if traj.options.open_loop || traj.is_empty() {
+            return None;
+        }
+        let raw: Vec<f64> = (0..traj.len())
+            .map(|k| self.unclamped_control(traj.t[k], traj.state(k)))
+            .collect();
+        Some(SaturationMetrics::compute(&traj.t, &raw, limits))
     }
 
     /// Which construction of the control law the loop evaluates, and why.
@@ -183,9 +216,8 @@ impl ClosedLoop for LawLoop {
 
     #[inline]
     fn control(&self, t: f64, x: &[f64]) -> f64 {
-        let mut u = [0.0];
-        self.control.eval(t, x, 0.0, &mut u);
-        u[0]
+        // The same clamp as every generated target: min(max(u, lo), hi).
+        clamp(self.input_limits, self.unclamped_control(t, x))
     }
 
     #[inline]

@@ -48,6 +48,47 @@ pub struct ControlMetrics {
     pub integral_u2: f64,
 }
 
+/// How much of a run the actuator range `[lo, hi]` of `[controller] input_limits` cut
+/// off: figures of the law's value before the clamp.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SaturationMetrics {
+    /// The range `[lo, hi]`.
+    pub limits: (f64, f64),
+    /// The fraction of `[0, t_final]` in which the unclamped law lies outside `[lo, hi]`
+    /// (the trapezoidal rule on the indicator, as every integral here), in `[0, 1]`.
+    pub time_fraction: f64,
+    /// `max_t |u_law(t)|`, the peak of the unclamped law.
+    pub peak_unclamped_abs: f64,
+}
+
+impl SaturationMetrics {
+    /// The figures of the unclamped law `raw` sampled at the times `t` (same length, at
+    /// least 1) against `limits = (lo, hi)`.
+    ///
+    /// # Panics
+    ///
+    /// If the lengths differ or are 0.
+    pub fn compute(t: &[f64], raw: &[f64], limits: (f64, f64)) -> SaturationMetrics {
+        assert!(
+            t.len() == raw.len() && !raw.is_empty(),
+            "a signal needs as many samples as times, at least one"
+        );
+        let (lo, hi) = limits;
+        let saturated = |k: usize| f64::from(u8::from(!(lo..=hi).contains(&raw[k])));
+        let span = t[t.len() - 1] - t[0];
+        let time_fraction = if span > 0.0 {
+            (trapezoid(t, saturated) / span).clamp(0.0, 1.0)
+        } else {
+            saturated(0)
+        };
+        SaturationMetrics {
+            limits,
+            time_fraction,
+            peak_unclamped_abs: raw.iter().fold(0.0, |m: f64, u| m.max(u.abs())),
+        }
+    }
+}
+
 /// The Lyapunov function `V = ½ Σ z_i²` along the run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LyapunovMetrics {
@@ -77,6 +118,11 @@ pub struct Metrics {
     pub control: ControlMetrics,
     /// The Lyapunov function.
     pub lyapunov: LyapunovMetrics,
+    /// The saturation of the input, for a law with `input_limits` (`None` otherwise and
+    /// from [`Metrics::compute`], which sees only the clamped input; see
+    /// [`LawLoop::saturation`](super::LawLoop::saturation)).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub saturation: Option<SaturationMetrics>,
 }
 
 impl Metrics {
@@ -102,6 +148,7 @@ impl Metrics {
                 integral_u2: trapezoid(&traj.t, |k| traj.u[k] * traj.u[k]),
             },
             lyapunov: LyapunovMetrics::compute(&traj.t, &traj.v),
+            saturation: None,
         }
     }
 }

@@ -76,7 +76,9 @@ pub mod plots;
 pub use crate::system::Integrator;
 pub use export::{to_csv, to_json, RunInfo};
 pub use law::{Evaluator, LawLoop};
-pub use metrics::{ControlMetrics, LyapunovMetrics, Metrics, SignalMetrics, V_TOLERANCE_REL};
+pub use metrics::{
+    ControlMetrics, LyapunovMetrics, Metrics, SaturationMetrics, SignalMetrics, V_TOLERANCE_REL,
+};
 use output::Short;
 pub use output::{metrics_table, run_files, ExportFormat};
 

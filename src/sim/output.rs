@@ -158,6 +158,16 @@ pub fn metrics_table(
         short(c.integral_u2),
         u = info.input
     ));
+    if let Some(s) = &metrics.saturation {
+        out.push_str(&format!(
+            "saturation: {u} clamped to [{}, {}] for {} % of the time, peak unclamped |{u}| = {}\n",
+            short(s.limits.0),
+            short(s.limits.1),
+            short(100.0 * s.time_fraction),
+            short(s.peak_unclamped_abs),
+            u = info.input
+        ));
+    }
     let v = &metrics.lyapunov;
     let trend = match v.first_increase {
         None => "yes".to_string(),
