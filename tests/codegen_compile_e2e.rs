@@ -29,9 +29,41 @@ use codegen_support::{
 const CASES: usize = 128;
 
 fn systems() -> Vec<System> {
-    let mut all = vec![pendulum(), tracking(), coverage()];
+    let mut all = vec![pendulum(), tracking(), coverage(), limited()];
     all.extend(examples());
     all
+}
+
+/// The pendulum with `input_limits = [-3.0, 2.0]`: every target returns the law clamped
+/// to the range, and the harness compares with the clamped tape.
+fn limited() -> System {
+    example(Path::new(LIMITED))
+}
+
+const LIMITED: &str = "tests/systems/pendulum_limits.toml";
+
+/// The limits of [`limited`] are tight: at the random states of these tests the law leaves
+/// the range on both sides often, so the clamp is exercised on both sides in every target.
+#[test]
+fn the_limited_system_saturates_on_both_sides() {
+    let sys = limited();
+    let (lo, hi) = sys.input_limits.expect("the system has input limits");
+    let unclamped = System {
+        input_limits: None,
+        ..sys.clone()
+    };
+    let cases = sys.cases(CASES, 1);
+    let (tape, _) = codegen_support::harness::expected(&unclamped, &cases);
+    let below = tape.iter().filter(|row| row[0] < lo).count();
+    let above = tape.iter().filter(|row| row[0] > hi).count();
+    assert!(
+        below >= CASES / 8 && above >= CASES / 8,
+        "{below} cases below {lo}, {above} above {hi}, of {CASES}"
+    );
+    let (clamped, _) = codegen_support::harness::expected(&sys, &cases);
+    for (c, u) in clamped.iter().zip(&tape) {
+        assert_eq!(c[0], u[0].max(lo).min(hi));
+    }
 }
 
 /// The systems of a test at `float`: in double precision also a six-state chain whose

@@ -122,6 +122,13 @@ fn every_target_is_snapshotted() {
 
 every_target!(pendulum, "pendulum", pendulum(), rust_f32_no_std => (Rust, f32_no_std_opts, "_f32_no_std"));
 every_target!(tracking, "jerk_tracking", tracking(), rust_f32_no_std => (Rust, f32_no_std_opts, "_f32_no_std"));
+// The pendulum with `input_limits = [-3.0, 2.0]`: the clamp in every target, the header line.
+every_target!(
+    limits,
+    "pendulum_limits",
+    example(std::path::Path::new("tests/systems/pendulum_limits.toml")),
+    rust_f32_no_std => (Rust, f32_no_std_opts, "_f32_no_std"),
+);
 snapshots!(coverage, "coverage", coverage(), [
     c => (C, default_opts, ""),
     rust => (Rust, default_opts, ""),

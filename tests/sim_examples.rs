@@ -168,6 +168,58 @@ fn open_loop_runs_with_zero_input() {
     assert!((z[1] - (x[1] + 2.0 * x[0])).abs() < 1e-12);
 }
 
+/// `tests/systems/pendulum_limits.toml` with the torque limited to `[-0.5, 0.5]`: holding
+/// `theta = 0.5` needs about 4.7, so the law saturates from the start.
+fn tightly_limited() -> System {
+    let rel = "tests/systems/pendulum_limits.toml";
+    let path = Path::new(ROOT).join(rel);
+    let src = std::fs::read_to_string(&path).unwrap();
+    let src = src.replace("input_limits = [-3.0, 2.0]", "input_limits = [-0.5, 0.5]");
+    assert!(src.contains("[-0.5, 0.5]"));
+    System::from_str(&src, &path).unwrap_or_else(|e| panic!("{rel}: {e}"))
+}
+
+#[test]
+fn the_simulation_clamps_the_law_to_the_input_limits() {
+    let mut sys = tightly_limited();
+    assert_eq!(sys.input_limits, Some((-0.5, 0.5)));
+    let law = design::derive(&mut sys).unwrap();
+    let plant = baclns_codegen::internal::law_loop(&sys, &law, Construction::Auto).unwrap();
+    assert_eq!(plant.input_limits(), Some((-0.5, 0.5)));
+    let traj = simulate(&plant, &baclns_codegen::internal::run_options(&sys)).unwrap();
+    // Every applied input is the law clamped to the range.
+    let raw: Vec<f64> = (0..traj.len())
+        .map(|k| plant.unclamped_control(traj.t[k], traj.state(k)))
+        .collect();
+    for (k, (&u, &r)) in traj.u.iter().zip(&raw).enumerate() {
+        assert_eq!(u, r.clamp(-0.5, 0.5), "sample {k} at t = {}", traj.t[k]);
+    }
+    assert!(raw[0] > 1.0, "the law saturates at the start: {}", raw[0]);
+    assert!(raw.iter().any(|&r| r < -0.5), "and on the lower side");
+    // The saturation figures: the time the unclamped law is outside the range (the
+    // trapezoidal rule on the indicator, recomputed here) and its peak.
+    let m = plant.saturation(&traj).expect("a limited closed-loop run");
+    assert_eq!(m.limits, (-0.5, 0.5));
+    let outside = |k: usize| if raw[k].abs() > 0.5 { 1.0 } else { 0.0 };
+    let time: f64 = (1..traj.len())
+        .map(|k| 0.5 * (traj.t[k] - traj.t[k - 1]) * (outside(k - 1) + outside(k)))
+        .sum();
+    let fraction = time / traj.t[traj.len() - 1];
+    assert!((m.time_fraction - fraction).abs() < 1e-12, "{m:?} vs {fraction}");
+    assert!(m.time_fraction > 0.01 && m.time_fraction < 0.99, "{m:?}");
+    assert_eq!(m.peak_unclamped_abs, max_abs(&raw));
+    assert!(m.peak_unclamped_abs > 0.5);
+    // The clamped run still settles (gravity brings the pendulum down, the law holds it).
+    assert!(max_abs(traj.final_state()) < 1e-3, "{:?}", traj.final_state());
+    // Without limits nothing changes: no saturation figures.
+    let mut free = load("examples/pendulum.toml");
+    let law = design::derive(&mut free).unwrap();
+    let plant = baclns_codegen::internal::law_loop(&free, &law, Construction::Auto).unwrap();
+    let traj = simulate(&plant, &baclns_codegen::internal::run_options(&free)).unwrap();
+    assert!(plant.saturation(&traj).is_none());
+    assert!(Metrics::compute(&traj).saturation.is_none());
+}
+
 // ---- the command line ------------------------------------------------------------------
 
 fn cli(args: &[&str]) -> Output {
@@ -187,6 +239,31 @@ fn temp_dir(name: &str) -> PathBuf {
 
 fn text(b: &[u8]) -> String {
     String::from_utf8(b.to_vec()).unwrap()
+}
+
+#[test]
+fn the_metrics_table_reports_the_saturation_only_with_limits() {
+    let dir = temp_dir("limits");
+    let out = cli(&[
+        "simulate",
+        "tests/systems/pendulum_limits.toml",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("saturation: "))
+        .unwrap_or_else(|| panic!("no saturation line:\n{stdout}"));
+    assert!(
+        line.starts_with("saturation: tau clamped to [-3, 2] for ")
+            && line.contains(" % of the time, peak unclamped |tau| = "),
+        "{line}"
+    );
+    let out = cli(&["simulate", "examples/pendulum.toml", "-o", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(!text(&out.stdout).contains("saturation"));
 }
 
 #[test]

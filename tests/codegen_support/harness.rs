@@ -9,7 +9,7 @@ use std::process::Command;
 
 use baclns_codegen::internal::codegen::ident::Namer;
 use baclns_codegen::internal::codegen::{generate, Options, Target};
-use baclns_codegen::internal::program::{lower_law, Construction};
+use baclns_codegen::internal::program::{clamp, lower_law, Construction};
 
 use super::{close, Case, System};
 
@@ -153,11 +153,12 @@ pub fn expected(sys: &System, cases: &[Case]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) 
         let mut dx = vec![0.0; sys.states.len()];
         ct.eval(&cin, &mut cregs, &mut u);
         dt.eval(&din, &mut dregs, &mut dx);
-        let mut row = vec![u[0]];
+        // Every target returns the law clamped to the input limits.
+        let mut row = vec![clamp(sys.input_limits, u[0])];
         row.extend(dx);
         tape.push(row);
         let (ru, rdx) = sys.reference_values(case);
-        let mut row = vec![ru];
+        let mut row = vec![clamp(sys.input_limits, ru)];
         row.extend(rdx);
         direct.push(row);
     }

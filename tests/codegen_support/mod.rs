@@ -37,6 +37,8 @@ pub struct System {
     pub method: String,
     /// The system file named in the header comment.
     pub source_file: String,
+    /// `[controller] input_limits`: the clamp applied to the law's `u`.
+    pub input_limits: Option<(f64, f64)>,
 }
 
 impl System {
@@ -91,6 +93,7 @@ impl System {
             symbolic_unavailable: self.symbolic_unavailable.clone(),
             errors: Vec::new(),
             reference_signal: None,
+            input_limits: self.input_limits,
         }
     }
 
@@ -307,6 +310,7 @@ fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
         symbolic_unavailable: spec.symbolic_unavailable.clone(),
         method: spec.method.clone(),
         source_file: spec.source_file.clone(),
+        input_limits: spec.input_limits,
         pool: baclns_codegen::internal::expr::Pool::new(),
     };
     drop(spec);
@@ -468,6 +472,7 @@ pub fn pendulum() -> System {
         symbolic_unavailable: None,
         method: "backstepping".into(),
         source_file: "tests/systems/pendulum.toml".into(),
+        input_limits: None,
     }
 }
 
@@ -533,6 +538,7 @@ pub fn tracking() -> System {
         symbolic_unavailable: None,
         method: "backstepping".into(),
         source_file: "tests/systems/jerk_tracking.toml".into(),
+        input_limits: None,
     }
 }
 
@@ -669,6 +675,7 @@ pub fn coverage() -> System {
         symbolic_unavailable: None,
         method: "backstepping".into(),
         source_file: "tests/systems/coverage.toml".into(),
+        input_limits: None,
     }
 }
 
