@@ -191,7 +191,7 @@ impl Simulation {
             partial: None,
         };
         match result {
-            Ok(traj) => self.files(&traj).map_err(|e| bare(fail(e))),
+            Ok(traj) => self.files(&traj, &plant).map_err(|e| bare(fail(e))),
             Err(stopped) => {
                 let error = fail(stopped.error);
                 match stopped.partial {
@@ -201,7 +201,7 @@ impl Simulation {
                         // A partial run whose plots cannot be drawn still reports why the
                         // run stopped.
                         let partial = self
-                            .files(&traj)
+                            .files(&traj, &plant)
                             .ok()
                             .map(|run| Box::new(PartialRun { run, stopped_at }));
                         Err(SimFailure { error, partial })
@@ -211,9 +211,14 @@ impl Simulation {
         }
     }
 
-    /// The files, metrics table and metrics of a (complete or partial) run.
-    fn files(&self, traj: &sim::Trajectory) -> std::result::Result<SimRun, sim::SimError> {
-        let metrics = Metrics::compute(traj);
+    /// The files, metrics table and metrics of a (complete or partial) run of `plant`.
+    fn files(
+        &self,
+        traj: &sim::Trajectory,
+        plant: &LawLoop,
+    ) -> std::result::Result<SimRun, sim::SimError> {
+        let mut metrics = Metrics::compute(traj);
+        metrics.saturation = plant.saturation(traj);
         let files = sim::run_files(traj, &metrics, &self.info, self.format)?
             .into_iter()
             .map(|(path, contents)| GeneratedFile {

@@ -69,6 +69,17 @@ impl Lang for RustLang<'_> {
         }
     }
 
+    /// `f64::clamp` (in `core`, so also without `std`): the form clippy asks for, and
+    /// `lo < hi` always holds, so it cannot panic.
+    fn clamp(&self, expr: String, lo: f64, hi: f64) -> String {
+        format!(
+            "{}::clamp({expr}, {}, {})",
+            self.ty(),
+            self.literal(lo),
+            self.literal(hi)
+        )
+    }
+
     fn op(&self, op: BinOp) -> &'static str {
         match op {
             BinOp::Add => " + ",
@@ -185,7 +196,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     }
     let module = ident::sanitize(&i.name);
     let ctx = Context {
-        preamble: m.preamble(),
+        preamble: m.header(),
         doc,
         n: m.n(),
         states: m.state_list(),

@@ -56,6 +56,9 @@ pub struct RawController {
     /// `assume`: bounds `"NAME OP NUMBER"` on states and parameters, default `[]`. Kept as
     /// a TOML value so that validation names a wrong type at `controller.assume`.
     pub assume: Option<toml::Value>,
+    /// `input_limits`: the actuator range `[lo, hi]`, none by default (checked by
+    /// validation: two finite numbers, `lo < hi`).
+    pub input_limits: Option<Vec<Number>>,
 }
 
 impl Default for RawController {
@@ -65,6 +68,7 @@ impl Default for RawController {
             gains: None,
             reference: default_reference(),
             assume: None,
+            input_limits: None,
         }
     }
 }

@@ -281,6 +281,9 @@ pub struct System {
     pub reference: Reference,
     /// `[controller] assume`, in file order.
     pub assumptions: Vec<Assumption>,
+    /// The actuator range `(lo, hi)` of `[controller] input_limits`: finite, `lo < hi`.
+    /// Every target and the simulation clamp `u` to it after evaluating the law.
+    pub input_limits: Option<(f64, f64)>,
     /// The simulation settings.
     pub simulation: Simulation,
 }

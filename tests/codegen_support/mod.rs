@@ -41,6 +41,8 @@ pub struct System {
     pub source_sha256: String,
     /// The SPDX license of the generated files.
     pub license: Option<String>,
+    /// `[controller] input_limits`: the clamp applied to the law's `u`.
+    pub input_limits: Option<(f64, f64)>,
 }
 
 impl System {
@@ -97,6 +99,7 @@ impl System {
             symbolic_unavailable: self.symbolic_unavailable.clone(),
             errors: Vec::new(),
             reference_signal: None,
+            input_limits: self.input_limits,
         }
     }
 
@@ -315,6 +318,7 @@ fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
         source_file: spec.source_file.clone(),
         source_sha256: spec.source_sha256.clone(),
         license: spec.license.clone(),
+        input_limits: spec.input_limits,
         pool: baclns_codegen::internal::expr::Pool::new(),
     };
     drop(spec);
@@ -478,6 +482,7 @@ pub fn pendulum() -> System {
         source_file: "tests/systems/pendulum.toml".into(),
         source_sha256: "0".repeat(64),
         license: None,
+        input_limits: None,
     }
 }
 
@@ -545,6 +550,7 @@ pub fn tracking() -> System {
         source_file: "tests/systems/jerk_tracking.toml".into(),
         source_sha256: "0".repeat(64),
         license: None,
+        input_limits: None,
     }
 }
 
@@ -683,6 +689,7 @@ pub fn coverage() -> System {
         source_file: "tests/systems/coverage.toml".into(),
         source_sha256: "0".repeat(64),
         license: None,
+        input_limits: None,
     }
 }
 
