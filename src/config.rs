@@ -8,6 +8,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::codegen::{self, Float, GeneratedFile, Options, Target};
+use crate::design::sampled::{self, Analysis};
 use crate::design::{self, report, Law};
 use crate::program::{self, Construction, LawSpec, Lowered};
 use crate::system::{text, Method, Reference, System};
@@ -466,6 +467,35 @@ impl Derived {
     }
 }
 
+/// What the header of generated code states about deploying the law: the `[controller]
+/// assume` bounds it relies on, and with a `sample_period` the sampled-data analysis.
+fn deployment_notes(sys: &System, law: &Law) -> Vec<String> {
+    let mut notes = Vec::new();
+    if !sys.assumptions.is_empty() {
+        let list: Vec<String> = sys.assumptions.iter().map(|a| a.to_string()).collect();
+        notes.push(format!(
+            "Assumptions ([controller] assume): {}; the warnings about input coefficients that can vanish were decided under them, so the law is valid only where they hold",
+            list.join(", ")
+        ));
+    }
+    if let Some(ts) = sys.sample_period {
+        notes.push(match sampled::analyse(sys, law, Some(ts)) {
+            Analysis::Done(s) => format!(
+                "Sampled-data loop: to be evaluated every {} s and held in between (zero-order hold); linearized at the equilibrium, the sampled loop has spectral radius {} ({}); largest stable period {}",
+                sampled::significant(ts),
+                sampled::significant(s.at.map_or(f64::NAN, |a| a.1)),
+                if s.is_stable() { "stable" } else { "UNSTABLE" },
+                s.max_period_text()
+            ),
+            Analysis::Skipped(why) => format!(
+                "Sampled-data loop: to be evaluated every {} s and held in between (zero-order hold); no sampled-data analysis: {why}",
+                sampled::significant(ts)
+            ),
+        });
+    }
+    notes
+}
+
 /// Everything the program layer needs from a system and its law (internal).
 ///
 /// The law is offered in its factored (DAG), expanded and Taylor-mode forms, and every
@@ -492,6 +522,7 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
         )),
         source_sha256: sys.source_sha256.clone(),
         license: sys.license.clone(),
+        deployment_notes: deployment_notes(sys, law),
         method: law.method.name().to_string(),
         law_text: report::control_text(sys, law),
         law_nodes: sys.pool.dag_size(&[law.control]),
@@ -525,6 +556,8 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
             Reference::External { .. } => None,
         },
         input_limits: sys.input_limits,
+        reference_filter: sys.reference_filter,
+        setpoint: sys.simulation.setpoint,
     }
 }
 
@@ -597,12 +630,54 @@ pub fn law(path: impl AsRef<Path>, method: Option<Method>, format: LawFormat) ->
 /// # Errors
 /// As for [`law`].
 pub fn check(path: impl AsRef<Path>) -> Result<Report> {
+    check_sampled(path, None)
+}
+
+/// [`check`] with the sampled-data analysis at `sample_period` instead of the file's
+/// `[controller] sample_period` (`check --sample-period TS`).
+///
+/// The summary ends with the analysis of the loop evaluated once per period and held
+/// (zero-order hold), linearized at the closed-loop equilibrium: the largest stable
+/// period `Ts*`, and with a period its spectral radius.
+///
+/// # Errors
+/// As for [`law`]; and [`Error::Invalid`](crate::Error::Invalid) at
+/// `controller.sample_period` when the period gives an unstable sampled loop (the message
+/// gives the spectral radius and `Ts*`).
+pub fn check_sampled(path: impl AsRef<Path>, sample_period: Option<f64>) -> Result<Report> {
     let d = Derived::load(path.as_ref(), None)?;
     // A law is certified only if its code can be generated: every constant finite.
     d.lower(Construction::default())
         .map_err(|e| e.in_file(path.as_ref()))?;
+    let period = sample_period.or(d.sys.sample_period);
+    let mut text = report::check_summary(&d.sys, &d.law);
+    match sampled::analyse(&d.sys, &d.law, period) {
+        Analysis::Done(sampled) => {
+            if let Some((ts, rho)) = sampled.at.filter(|_| !sampled.is_stable()) {
+                let from = if sample_period.is_some() {
+                    "--sample-period"
+                } else {
+                    "controller.sample_period"
+                };
+                return Err(crate::Error::invalid_hint(
+                    Location::key(path.as_ref(), "controller.sample_period"),
+                    format!(
+                        "the law sampled every {} s ({from}) and held in between is unstable: the sampled loop linearized at the equilibrium has spectral radius {} >= 1; largest stable period {}",
+                        sampled::significant(ts),
+                        sampled::significant(rho),
+                        sampled.max_period_text()
+                    ),
+                    "evaluate the law faster (a period below Ts*), or lower the gains that set the fastest closed-loop poles",
+                ));
+            }
+            text.push_str(&format!("  {}\n", sampled.summary()));
+        }
+        Analysis::Skipped(why) => {
+            text.push_str(&format!("  sampled-data analysis skipped: {why}\n"));
+        }
+    }
     Ok(Report {
-        text: report::check_summary(&d.sys, &d.law),
+        text,
         warnings: d.warnings(),
     })
 }

@@ -117,7 +117,7 @@ mod system;
 mod write;
 
 pub use codegen::{Capability, Float, GeneratedFile, Target, UnknownTarget};
-pub use config::{check, compile, law, Config, LawFormat, Report, Warning};
+pub use config::{check, check_sampled, compile, law, Config, LawFormat, Report, Warning};
 pub use error::{Error, Location, Result};
 pub use program::{Construction, UnknownConstruction};
 #[cfg(feature = "sim")]

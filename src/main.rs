@@ -114,6 +114,10 @@ enum Command {
     Check {
         /// The system file.
         sys: PathBuf,
+        /// Decide the stability of the law evaluated every TS seconds and held in between
+        /// (overrides [controller] sample_period); exit 1 when it is unstable.
+        #[arg(long = "sample-period", value_name = "TS", value_parser = positive_seconds)]
+        sample_period: Option<f64>,
     },
     /// Simulate the law on its plant; write the run (CSV or JSON) and its SVG plots, and
     /// print a table of metrics.
@@ -231,8 +235,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             warn(&report.warnings);
             print(&report.text)?;
         }
-        Command::Check { sys } => {
-            let report = baclns_codegen::check(&sys)?;
+        Command::Check { sys, sample_period } => {
+            let report = baclns_codegen::check_sampled(&sys, sample_period)?;
             warn(&report.warnings);
             print(&report.text)?;
         }
@@ -387,5 +391,15 @@ fn main() -> ExitCode {
             eprintln!("error: {message}");
             ExitCode::from(2)
         }
+    }
+}
+
+/// A sampling period on the command line: a positive finite number of seconds.
+fn positive_seconds(s: &str) -> std::result::Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!(
+            "expected a positive number of seconds, found '{s}'"
+        )),
     }
 }

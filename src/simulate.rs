@@ -147,11 +147,17 @@ impl Simulation {
     }
 
     /// What the run assumes that the system file does not say (an external reference
-    /// simulated as zero).
+    /// simulated as zero, or driven through the reference filter).
     pub fn notes(&self) -> Vec<String> {
         let mut notes = Vec::new();
-        if self.lowered.external_reference {
-            notes.push("the reference is external: simulating with y_r(t) = 0 and all its derivatives 0 (regulation)".to_string());
+        match (&self.lowered.reference_filter, &self.lowered.setpoint) {
+            (Some(f), Some(_)) => notes.push(format!(
+                "the reference is external: simulating with y_r and its derivatives from the reference filter (bandwidth {} rad/s, starting at rest at 0) driven by [simulation] setpoint, sampled every {} s and held",
+                f.bandwidth,
+                self.options.sample_period.unwrap_or(self.options.dt)
+            )),
+            _ if self.lowered.external_reference => notes.push("the reference is external: simulating with y_r(t) = 0 and all its derivatives 0 (regulation); a [controller] reference_filter with a [simulation] setpoint drives it instead".to_string()),
+            _ => {}
         }
         notes
     }
@@ -170,7 +176,9 @@ impl Simulation {
     /// plot cannot be drawn. A run that stopped after it started comes with its files up
     /// to there, in [`SimFailure::partial`].
     pub fn run(&self, progress: Option<&dyn Fn(f64)>) -> std::result::Result<SimRun, SimFailure> {
-        let plant = LawLoop::new(&self.lowered, &self.plant_parameters);
+        let plant = LawLoop::new(&self.lowered, &self.plant_parameters).with_setpoint_hold(
+            self.options.sample_period.unwrap_or(self.options.dt),
+        );
         let fail = |e: sim::SimError| Error::Simulation {
             file: self.file.clone(),
             message: e.to_string(),
@@ -246,7 +254,7 @@ pub fn law_loop(sys: &System, law: &Law, construction: Construction) -> Result<L
 }
 
 /// The run options of the system file's `[simulation]` table (closed loop, every sample
-/// stored, the default divergence limit).
+/// stored, the default divergence limit, the zero-order hold of its sample period).
 pub fn run_options(sys: &System) -> SimOptions {
     let s = &sys.simulation;
     SimOptions {
@@ -256,6 +264,7 @@ pub fn run_options(sys: &System) -> SimOptions {
         rtol: s.rtol,
         atol: s.atol,
         initial_state: s.initial_state.clone(),
+        sample_period: s.sample_period,
         ..SimOptions::default()
     }
 }

@@ -97,6 +97,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
             "matlab/NAME_control.m.tera",
             "matlab/NAME_dynamics.m.tera",
             "matlab/NAME_params.m.tera",
+            "matlab/NAME_reference_filter.m.tera",
         ],
         files: matlab::files,
     },

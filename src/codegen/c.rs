@@ -4,6 +4,7 @@
 use serde::Serialize;
 
 use super::{control_doc, dynamics_doc, float_digits, Field, Float, Function, Job, Lang, Model};
+use super::FilterContext;
 use super::{Names, Options, Slot};
 use crate::program::{Fun, Func, Program};
 
@@ -123,6 +124,8 @@ struct Context {
     one: String,
     control: Function,
     dynamics: Function,
+    /// The reference filter, when the system has one.
+    rf: Option<FilterContext>,
 }
 
 /// Prints both functions in C or C++; `prefix` names them (`pendulum_` in C).
@@ -231,6 +234,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         one: lang.literal(1.0),
         control,
         dynamics,
+        rf: m.filter(&lang, &format!("{upper}_REFERENCE_BANDWIDTH")),
         name: name.clone(),
         upper,
     };

@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use super::{control_doc, dynamics_doc, float_digits, ident, Field, Function, Job, Lang, Model};
-use super::{Float, Names, Options, Slot};
+use super::{FilterContext, Float, Names, Options, Slot};
 use crate::program::{BinOp, Fun};
 
 struct MatLang<'a> {
@@ -90,6 +90,8 @@ struct Context {
     fields: Vec<Field>,
     control: MFunction,
     dynamics: MFunction,
+    /// The reference filter, when the system has one.
+    rf: Option<FilterContext>,
 }
 
 pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
@@ -151,11 +153,13 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         fields: names.fields(i, |v| lang.literal(v)),
         control,
         dynamics,
+        rf: m.filter(&lang, "omega"),
         name: name.clone(),
         upper,
     };
+    let filter = ctx.rf.is_some();
     let context = tera::Context::from_serialize(&ctx).expect("the MATLAB context serialises");
-    vec![
+    let mut jobs = vec![
         Job {
             template: "matlab/NAME_control.m.tera",
             path: format!("{name}_control.m"),
@@ -169,7 +173,15 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         Job {
             template: "matlab/NAME_params.m.tera",
             path: format!("{name}_params.m"),
-            context,
+            context: context.clone(),
         },
-    ]
+    ];
+    if filter {
+        jobs.push(Job {
+            template: "matlab/NAME_reference_filter.m.tera",
+            path: format!("{name}_reference_filter.m"),
+            context,
+        });
+    }
+    jobs
 }

@@ -417,10 +417,18 @@ impl Model<'_> {
     }
 
     /// The header lines of every file: the [preamble](Self::preamble), then the
-    /// [input limits](Self::limits_lines) when there are any.
+    /// [input limits](Self::limits_lines) when there are any, then the deployment notes
+    /// (assumptions, sampled-data analysis).
     fn header(&self) -> Vec<String> {
         let mut lines = self.preamble();
         lines.extend(self.limits_lines().into_iter().map(comment_safe));
+        for note in &self.input.deployment_notes {
+            lines.extend(
+                wrap(note, PREAMBLE_WIDTH, "  ")
+                    .into_iter()
+                    .map(comment_safe),
+            );
+        }
         lines
     }
 
@@ -733,6 +741,50 @@ fn body(
         temps,
         outputs,
         uses,
+    }
+}
+
+/// The reference filter as the templates print it (see
+/// [`ReferenceFilter`](crate::program::ReferenceFilter) for the step they compute).
+#[derive(Serialize, Clone, Debug)]
+struct FilterContext {
+    /// `ω` as a literal of the target.
+    bandwidth: String,
+    /// `c_0..c_{n−1}` as literals (`c_n` is folded into `last_diagonal`).
+    coefficients: Vec<String>,
+    /// `−n ω` as a literal.
+    last_diagonal: String,
+    /// `e^{−ω dt}` in the target's syntax.
+    decay: String,
+    /// The doc comment lines.
+    doc: Vec<String>,
+}
+
+impl Model<'_> {
+    /// The reference filter in `lang`, whose bandwidth constant is called `bandwidth`;
+    /// `None` without one.
+    fn filter(&self, lang: &dyn Lang, bandwidth: &str) -> Option<FilterContext> {
+        let f = self.input.reference_filter?;
+        let c = f.coefficients();
+        Some(FilterContext {
+            bandwidth: lang.literal(f.bandwidth),
+            coefficients: c[..f.n].iter().map(|&v| lang.literal(v)).collect(),
+            last_diagonal: lang.literal(f.last_diagonal()),
+            decay: lang.call(Fun::Func(Func::Exp), &[format!("-{bandwidth} * dt")]),
+            doc: vec![
+                "One exact zero-order-hold step of the reference filter.".to_string(),
+                format!(
+                    "The filter is omega^{m}/(s + omega)^{m} with omega = {} rad/s, the",
+                    float_digits(f.bandwidth, Float::F64),
+                    m = f.n + 1
+                ),
+                format!(
+                    "setpoint r is held over dt; afterwards w = [y_r, y_r', ..., y_r^({})]",
+                    f.n
+                ),
+                "is the yr array the control takes. Start at rest: w = [r0, 0, ..., 0].".to_string(),
+            ],
+        })
     }
 }
 

@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use super::{control_doc, dynamics_doc, float_digits, ident, Function, Job, Lang, Model};
-use super::{Float, Names, Options, Slot};
+use super::{FilterContext, Float, Names, Options, Slot};
 use crate::program::{Fun, Func, Op};
 
 struct PyLang<'a> {
@@ -83,6 +83,10 @@ struct Context {
     dynamics_args: String,
     control: Function,
     dynamics: Function,
+    /// The reference filter, when the system has one.
+    rf: Option<FilterContext>,
+    /// Its docstring.
+    rf_doc: String,
 }
 
 /// A docstring of `lines`, continuation lines indented by `indent` (PEP 257 layout).
@@ -172,6 +176,15 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         doc.push(String::new());
         doc.extend(super::wrap(&d, 72, ""));
     }
+    let rf = m.filter(&lang, "REFERENCE_BANDWIDTH");
+    let rf_doc = match &rf {
+        Some(f) => {
+            let mut lines = vec!["Return one exact step of the reference filter.".to_string(), String::new()];
+            lines.extend(f.doc[1..].iter().cloned());
+            docstring(&lines, "    ")
+        }
+        None => String::new(),
+    };
     let ctx = Context {
         preamble: m.header(),
         doc: docstring(&doc, ""),
@@ -179,7 +192,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         dynamics_doc: docstring(&ddoc, "    "),
         n: m.n(),
         params,
-        uses_math: uses_math(&m.control) || uses_math(&m.dynamics),
+        uses_math: uses_math(&m.control) || uses_math(&m.dynamics) || rf.is_some(),
         sign: m.control.calls(Fun::Func(Func::Sign)) || m.dynamics.calls(Fun::Func(Func::Sign)),
         control_args,
         dynamics_args,
@@ -195,6 +208,8 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
             unused: Vec::new(),
             body: db,
         },
+        rf,
+        rf_doc,
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Python context serialises");
     let module = ident::python_module(&i.name);

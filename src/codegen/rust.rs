@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use super::{control_doc, dynamics_doc, float_digits, ident, Field, Float, Function, Job, Lang};
-use super::{Model, Names, Options, Slot};
+use super::{FilterContext, Model, Names, Options, Slot};
 use crate::program::{BinOp, Fun, Func};
 
 struct RustLang<'a> {
@@ -120,6 +120,8 @@ struct Context {
     sign: bool,
     control: Function,
     dynamics: Function,
+    /// The reference filter, when the system has one.
+    rf: Option<FilterContext>,
 }
 
 /// rustfmt puts a struct literal on one line when its fields take at most this many
@@ -206,6 +208,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         sign: m.control.calls(Fun::Func(Func::Sign)) || m.dynamics.calls(Fun::Func(Func::Sign)),
         control,
         dynamics,
+        rf: m.filter(&lang, "REFERENCE_BANDWIDTH"),
         module: module.clone(),
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Rust context serialises");

@@ -11,6 +11,7 @@ pub mod certificate;
 pub mod interval;
 pub mod linearization;
 pub mod report;
+pub mod sampled;
 pub mod structure;
 pub mod taylor;
 

@@ -1,6 +1,7 @@
 //! A law and its plant lowered together: the one owned value that code generation prints
 //! and the simulation runs, with the one definition of what each input slot holds.
 
+use super::filter::ReferenceFilter;
 use super::{
     lower, lower_control, Construction, ControlForms, Op, Output, Program, ProgramError, Selection,
 };
@@ -48,6 +49,9 @@ pub struct LawSpec<'a> {
     pub source_sha256: String,
     /// The SPDX license expression of the generated files, if any.
     pub license: Option<String>,
+    /// Paragraphs the header of generated code states about deploying the law (its
+    /// assumptions, the sampled-data analysis), in that order; plain text, unwrapped.
+    pub deployment_notes: Vec<String>,
     /// The design method's name (`backstepping`, `baclns`).
     pub method: String,
     /// The law `u` in the system-file grammar, without `u =` (`None` when it is too large
@@ -92,6 +96,10 @@ pub struct LawSpec<'a> {
     pub reference_signal: Option<ExprId>,
     /// The actuator range `(lo, hi)`, `lo < hi`, when `u` is clamped to it after the law.
     pub input_limits: Option<(f64, f64)>,
+    /// The bandwidth `ω` of the reference filter, with an external reference.
+    pub reference_filter: Option<f64>,
+    /// The raw setpoint `r(t)` fed through the reference filter in the simulation.
+    pub setpoint: Option<ExprId>,
 }
 
 /// A law and its plant as straight-line programs, owning everything later stages read:
@@ -111,6 +119,9 @@ pub struct Lowered {
     pub source_sha256: String,
     /// The SPDX license expression of the generated files, if any.
     pub license: Option<String>,
+    /// Paragraphs the header of generated code states about deploying the law (its
+    /// assumptions, the sampled-data analysis), in that order; plain text, unwrapped.
+    pub deployment_notes: Vec<String>,
     /// The design method's name.
     pub method: String,
     /// The law `u` in the system-file grammar, without `u =` (`None` when it is too large
@@ -152,6 +163,12 @@ pub struct Lowered {
     /// `min(max(u, lo), hi)` of the `control` program's `u`. The clamp is not part of
     /// `control` (nor of its op count).
     pub input_limits: Option<(f64, f64)>,
+    /// The reference filter whose state is the `yr` array of `control` (external
+    /// reference only).
+    pub reference_filter: Option<ReferenceFilter>,
+    /// The raw setpoint `r(t)` the simulation feeds through the filter: one output, with
+    /// the slots of `reference` (`t, parameters`).
+    pub setpoint: Option<Program>,
 }
 
 impl Lowered {
@@ -261,6 +278,16 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
             .map_err(|e| e.in_function("reference"))?,
         None => Program::constant(0.0),
     };
+    let setpoint = match spec.setpoint {
+        Some(r) => Some(
+            lower(spec.pool, &syms(&reference_slots), &[Output::from(r)])
+                .map_err(|e| e.in_function("setpoint"))?,
+        ),
+        None => None,
+    };
+    if let Some(setpoint) = &setpoint {
+        finite_constants(setpoint, "setpoint", &["simulation.setpoint".to_string()])?;
+    }
     let state_keys: Vec<String> = spec
         .states
         .iter()
@@ -288,6 +315,7 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
         source_file: spec.source_file.clone(),
         source_sha256: spec.source_sha256.clone(),
         license: spec.license.clone(),
+        deployment_notes: spec.deployment_notes.clone(),
         method: spec.method.clone(),
         law_text: spec.law_text.clone(),
         law_nodes: spec.law_nodes,
@@ -307,6 +335,11 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
         reference_slots,
         selection,
         input_limits: spec.input_limits,
+        reference_filter: spec.reference_filter.map(|bandwidth| ReferenceFilter {
+            bandwidth,
+            n: spec.states.len(),
+        }),
+        setpoint,
     })
 }
 

@@ -11,11 +11,13 @@
 //!   every back end follows;
 //! - [`Construction`] and [`lower_control`] choose between the symbolic and the
 //!   Taylor-mode construction of the law;
+//! - [`ReferenceFilter`] is the exact zero-order-hold step of the reference filter;
 //! - [`lower_law`] lowers a whole [`LawSpec`] into the owned [`Lowered`] value that code
 //!   generation prints and the simulation runs, with the one definition of the input-slot
 //!   order ([`Slot`]).
 
 mod construction;
+mod filter;
 mod fun;
 mod ir;
 mod law;
@@ -26,6 +28,7 @@ mod tape;
 /// The grammar's functions, which [`Fun::Func`] wraps.
 pub use crate::expr::Func;
 pub use construction::{lower_control, Construction, ControlForms, Selection, UnknownConstruction};
+pub use filter::ReferenceFilter;
 pub use fun::Fun;
 pub use ir::{BinOp, Choice, Form, Op, OpCount, Output, Program};
 pub use law::{clamp, lower_law, Constant, LawSpec, Lowered, Slot};

@@ -54,6 +54,28 @@ fn rhs<C: ClosedLoop + ?Sized>(
     u
 }
 
+/// `dx = f(t, x, u)` for the input `held` by the zero-order hold, else as [`rhs`];
+/// returns the `u` used.
+#[inline(always)]
+fn stage<C: ClosedLoop + ?Sized>(
+    sys: &C,
+    open_loop: bool,
+    held: Option<f64>,
+    t: f64,
+    x: &[f64],
+    dx: &mut [f64],
+    ev: &mut Evals,
+) -> f64 {
+    match held {
+        Some(u) => {
+            ev.dynamics += 1;
+            sys.dynamics(t, x, u, dx);
+            u
+        }
+        None => rhs(sys, open_loop, t, x, dx, ev),
+    }
+}
+
 /// The control alone (for samples that need no derivative).
 #[inline(always)]
 fn control<C: ClosedLoop + ?Sized>(
@@ -115,10 +137,15 @@ fn fixed_step_counted<C: ClosedLoop + ?Sized>(
     };
     let ev = &mut counts.ev;
     let open = g.open_loop;
+    // The input the zero-order hold keeps between ticks (None: evaluated at every stage).
+    let mut held: Option<f64> = None;
     for k in 0..g.steps {
         let t = g.time(k);
         let h = if k + 1 == g.steps { g.last_dt } else { g.dt };
-        let u = rhs(sys, open, t, &x, &mut k1, ev);
+        if g.hold > 0 && g.tick(k) {
+            held = Some(control(sys, open, t, &x, ev));
+        }
+        let u = stage(sys, open, held, t, &x, &mut k1, ev);
         if g.stored(k) {
             rec.push(sys, t, &x, u)?;
         } else {
@@ -135,13 +162,13 @@ fn fixed_step_counted<C: ClosedLoop + ?Sized>(
         if rk4 {
             let th = t + 0.5 * h;
             axpy(&mut tmp, &x, 0.5 * h, &k1);
-            let u2 = rhs(sys, open, th, &tmp, &mut k2, ev);
+            let u2 = stage(sys, open, held, th, &tmp, &mut k2, ev);
             blame(th, u2, &tmp);
             axpy(&mut tmp, &x, 0.5 * h, &k2);
-            let u3 = rhs(sys, open, th, &tmp, &mut k3, ev);
+            let u3 = stage(sys, open, held, th, &tmp, &mut k3, ev);
             blame(th, u3, &tmp);
             axpy(&mut tmp, &x, h, &k3);
-            let u4 = rhs(sys, open, t + h, &tmp, &mut k4, ev);
+            let u4 = stage(sys, open, held, t + h, &tmp, &mut k4, ev);
             blame(t + h, u4, &tmp);
             let h6 = h / 6.0;
             for i in 0..n {
@@ -165,7 +192,10 @@ fn fixed_step_counted<C: ClosedLoop + ?Sized>(
         }
     }
     let t = g.time(g.steps);
-    let u = control(sys, open, t, &x, ev);
+    let u = match held {
+        Some(u) if !g.tick(g.steps) => u,
+        _ => control(sys, open, t, &x, ev),
+    };
     rec.push(sys, t, &x, u)?;
     Ok(())
 }
@@ -269,7 +299,12 @@ fn dopri5_counted<C: ClosedLoop + ?Sized>(
     let mut r5 = vec![0.0; n];
 
     let mut t = 0.0;
-    let u0 = rhs(sys, open, t, &y, &mut k1, ev);
+    // With a zero-order hold the law is evaluated at the ticks only, and the integration
+    // restarts at each (the derivative jumps there): every step ends on or before the
+    // next tick, and the first stage after it is recomputed with the new input.
+    let mut held = (g.hold > 0).then(|| control(sys, open, t, &y, ev));
+    let mut next_tick = g.hold;
+    let u0 = stage(sys, open, held, t, &y, &mut k1, ev);
     rec.push(sys, t, &y, u0)?;
     // The next grid point to store.
     let next_stored = |k: usize| {
@@ -295,38 +330,43 @@ fn dopri5_counted<C: ClosedLoop + ?Sized>(
                 ops_per_step: g.dopri_step_ops,
             });
         }
-        // Land exactly on t_final; avoid a sliver of a last step.
-        let last = t + 1.01 * h >= g.t_final;
+        // Land exactly on t_final (or the next tick); avoid a sliver of a last step.
+        let stop = if g.hold > 0 {
+            g.time(next_tick)
+        } else {
+            g.t_final
+        };
+        let last = t + 1.01 * h >= stop;
         if last {
-            h = g.t_final - t;
+            h = stop - t;
         }
         for i in 0..n {
             tmp[i] = y[i] + h * A21 * k1[i];
         }
-        rhs(sys, open, t + C2 * h, &tmp, &mut k2, ev);
+        stage(sys, open, held, t + C2 * h, &tmp, &mut k2, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
         }
-        rhs(sys, open, t + C3 * h, &tmp, &mut k3, ev);
+        stage(sys, open, held, t + C3 * h, &tmp, &mut k3, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
         }
-        rhs(sys, open, t + C4 * h, &tmp, &mut k4, ev);
+        stage(sys, open, held, t + C4 * h, &tmp, &mut k4, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
         }
-        rhs(sys, open, t + C5 * h, &tmp, &mut k5, ev);
+        stage(sys, open, held, t + C5 * h, &tmp, &mut k5, ev);
         for i in 0..n {
             tmp[i] =
                 y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
-        let t_new = if last { g.t_final } else { t + h };
-        rhs(sys, open, t_new, &tmp, &mut k6, ev);
+        let t_new = if last { stop } else { t + h };
+        stage(sys, open, held, t_new, &tmp, &mut k6, ev);
         for i in 0..n {
             y1[i] =
                 y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
-        rhs(sys, open, t_new, &y1, &mut k7, ev);
+        stage(sys, open, held, t_new, &y1, &mut k7, ev);
         let err = weighted_rms(
             (0..n).map(|i| {
                 let e = h
@@ -353,6 +393,14 @@ fn dopri5_counted<C: ClosedLoop + ?Sized>(
             last_rejected = false;
             h_new = hn;
 
+            // At a tick the law is evaluated again, on the accepted state.
+            let at_tick = g.hold > 0 && last && next_tick <= g.steps && t_new == g.time(next_tick);
+            let new_held = if at_tick {
+                Some(control(sys, open, t_new, &y1, ev))
+            } else {
+                held
+            };
+
             // Samples inside (t, t_new].
             if next <= g.steps && g.time(next) <= t_new {
                 for i in 0..n {
@@ -378,7 +426,11 @@ fn dopri5_counted<C: ClosedLoop + ?Sized>(
                             tmp[i] = y[i] + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5[i])));
                         }
                     }
-                    let u = control(sys, open, tk, &tmp, ev);
+                    let u = match (held, new_held) {
+                        (Some(_), Some(u)) if tk == t_new => u,
+                        (Some(u), _) => u,
+                        (None, _) => control(sys, open, tk, &tmp, ev),
+                    };
                     rec.push(sys, tk, &tmp, u)?;
                     next = if next == g.steps {
                         g.steps + 1
@@ -389,7 +441,13 @@ fn dopri5_counted<C: ClosedLoop + ?Sized>(
             }
             t = t_new;
             std::mem::swap(&mut y, &mut y1);
-            std::mem::swap(&mut k1, &mut k7);
+            if at_tick {
+                held = new_held;
+                next_tick += g.hold;
+                stage(sys, open, held, t, &y, &mut k1, ev);
+            } else {
+                std::mem::swap(&mut k1, &mut k7);
+            }
         } else {
             counts.rejected += 1;
             last_rejected = true;

@@ -20,12 +20,15 @@
 //!
 //! With an external reference there is no reference signal to simulate with: the run
 //! uses `y_r ≡ 0` (every `yr_k = 0`), which makes it a regulation run, and
-//! [`LawLoop::external_reference`] says so.
+//! [`LawLoop::external_reference`] says so. With a reference filter and a `[simulation]
+//! setpoint`, [`LawLoop::with_setpoint_hold`] drives the filter instead: the setpoint is
+//! sampled every hold period and held, the filter state (which starts at rest at 0) is
+//! advanced by its exact step, and `yr` at any `t` is the filter state there.
 
 use std::cell::RefCell;
 
 use super::{ClosedLoop, SaturationMetrics, Trajectory};
-use crate::program::{clamp, Lowered, Program, Selection, Slot, Tape};
+use crate::program::{clamp, Lowered, Program, ReferenceFilter, Selection, Slot, Tape};
 
 /// One lowered program evaluated at `(t, x[, u])`, with every other input slot bound once.
 ///
@@ -40,6 +43,8 @@ pub struct Evaluator {
     states: Vec<Option<usize>>,
     /// Where the input `u` goes (plant programs only).
     input: Option<usize>,
+    /// Where each reference component `yr_j` goes.
+    references: Vec<usize>,
     scratch: RefCell<Scratch>,
 }
 
@@ -58,13 +63,20 @@ impl Evaluator {
         let mut time = None;
         let mut states = vec![None; n_states];
         let mut input = None;
+        let mut references = Vec::new();
         let mut inputs = vec![0.0; slots.len()];
         for (k, slot) in slots.iter().enumerate() {
             match *slot {
                 Slot::Time => time = Some(k),
                 Slot::State(i) => states[i] = Some(k),
                 Slot::Input => input = Some(k),
-                Slot::Reference(_) => inputs[k] = 0.0,
+                Slot::Reference(j) => {
+                    inputs[k] = 0.0;
+                    if references.len() <= j {
+                        references.resize(j + 1, usize::MAX);
+                    }
+                    references[j] = k;
+                }
                 Slot::Param(i) => inputs[k] = parameters[i],
                 Slot::Gain(i) => inputs[k] = gains[i],
             }
@@ -76,7 +88,19 @@ impl Evaluator {
             time,
             states,
             input,
+            references,
             scratch: RefCell::new(Scratch { inputs, regs }),
+        }
+    }
+
+    /// Binds the reference components `yr_0, yr_1, …` for the next calls (components
+    /// the program does not read are skipped).
+    pub fn set_reference(&self, yr: &[f64]) {
+        let mut scratch = self.scratch.borrow_mut();
+        for (&k, &v) in self.references.iter().zip(yr) {
+            if k != usize::MAX {
+                scratch.inputs[k] = v;
+            }
         }
     }
 
@@ -136,6 +160,21 @@ pub struct LawLoop {
     external_reference: bool,
     selection: Selection,
     input_limits: Option<(f64, f64)>,
+    /// The reference filter and the setpoint program, when the law has both.
+    filter: Option<(ReferenceFilter, Evaluator)>,
+    /// The filter driven by the setpoint, once [`LawLoop::with_setpoint_hold`] set it up.
+    drive: Option<FilterDrive>,
+}
+
+/// The reference filter driven by a setpoint sampled every `hold` seconds: its state at
+/// the hold points, computed as far as the run has asked for.
+#[derive(Debug)]
+struct FilterDrive {
+    hold: f64,
+    /// `w(k · hold)` for `k = 0..`, `n + 1` values each.
+    states: RefCell<Vec<f64>>,
+    /// The filter state at the last time asked for.
+    current: RefCell<Vec<f64>>,
 }
 
 impl LawLoop {
@@ -161,7 +200,66 @@ impl LawLoop {
             external_reference: law.external_reference,
             selection: law.selection.clone(),
             input_limits: law.input_limits,
+            filter: law.reference_filter.zip(law.setpoint.as_ref()).map(|(f, r)| {
+                (f, Evaluator::new(r, &law.reference_slots, &nominal, &[]))
+            }),
+            drive: None,
         }
+    }
+
+    /// Drives the reference filter with the setpoint sampled every `hold` seconds and
+    /// held in between (the simulation's `dt`, or the sample period of a zero-order hold),
+    /// so that the law sees the filter state as its `yr`. Without a filter and a setpoint
+    /// the loop is unchanged (`y_r ≡ 0`).
+    pub fn with_setpoint_hold(mut self, hold: f64) -> LawLoop {
+        if let Some((f, _)) = &self.filter {
+            let rest = vec![0.0; f.n + 1];
+            self.drive = Some(FilterDrive {
+                hold,
+                states: RefCell::new(rest.clone()),
+                current: RefCell::new(rest),
+            });
+            self.bind_reference(0.0);
+        }
+        self
+    }
+
+    /// Whether the reference filter is driven by the setpoint.
+    pub fn drives_setpoint(&self) -> bool {
+        self.drive.is_some()
+    }
+
+    fn setpoint(&self, t: f64) -> f64 {
+        let (_, r) = self.filter.as_ref().expect("a driven filter has a setpoint");
+        let mut out = [0.0];
+        r.eval(t, &[], 0.0, &mut out);
+        out[0]
+    }
+
+    /// Advances the driven filter to `t` and binds its state as the `yr` of the control
+    /// and the errors.
+    fn bind_reference(&self, t: f64) {
+        let (Some(d), Some((f, _))) = (&self.drive, &self.filter) else {
+            return;
+        };
+        let m = f.n + 1;
+        // The hold interval of t; a t that is a hold point up to rounding is that point.
+        let k = ((t / d.hold) * (1.0 + 1e-12)).floor().max(0.0) as usize;
+        let mut states = d.states.borrow_mut();
+        while states.len() / m <= k {
+            let j = states.len() / m - 1;
+            let mut w = states[j * m..].to_vec();
+            f.step(&mut w, self.setpoint(j as f64 * d.hold), d.hold);
+            states.extend_from_slice(&w);
+        }
+        let mut current = d.current.borrow_mut();
+        current.copy_from_slice(&states[k * m..(k + 1) * m]);
+        let tau = t - k as f64 * d.hold;
+        if tau > 0.0 {
+            f.step(&mut current, self.setpoint(k as f64 * d.hold), tau);
+        }
+        self.control.set_reference(&current);
+        self.errors.set_reference(&current);
     }
 
     /// The actuator range `(lo, hi)` that [`ClosedLoop::control`] clamps the law to.
@@ -173,6 +271,7 @@ impl LawLoop {
     /// [`ClosedLoop::control`] returns when there are none).
     #[inline]
     pub fn unclamped_control(&self, t: f64, x: &[f64]) -> f64 {
+        self.bind_reference(t);
         let mut u = [0.0];
         self.control.eval(t, x, 0.0, &mut u);
         u[0]
@@ -226,12 +325,17 @@ impl ClosedLoop for LawLoop {
     }
 
     fn reference(&self, t: f64) -> f64 {
+        if let Some(d) = &self.drive {
+            self.bind_reference(t);
+            return d.current.borrow()[0];
+        }
         let mut r = [0.0];
         self.reference.eval(t, &[], 0.0, &mut r);
         r[0]
     }
 
     fn errors(&self, t: f64, x: &[f64], z: &mut [f64]) {
+        self.bind_reference(t);
         self.errors.eval(t, x, 0.0, z);
     }
 

@@ -9,12 +9,13 @@ use super::Trajectory;
 
 /// `V` counts as non-increasing when no sample exceeds the one before it by more than
 /// `V_TOLERANCE_REL` times the scale of the run so far: the largest of `V(0)`, the `V` of
-/// the samples before, and `½ |x|²` of the states before (see [`LyapunovMetrics`]).
+/// the samples before, and `½ (|x|² + y_r²)` of the samples up to the rise's end (see
+/// [`LyapunovMetrics`]).
 /// Smaller rises are round-off and integration error, not a rise of `V`.
 pub const V_TOLERANCE_REL: f64 = 1e-9;
 
 /// How the tolerance of [`V_TOLERANCE_REL`] reads in the metrics table.
-pub const V_TOLERANCE_TEXT: &str = "rises below 1e-9*max(V, |x|^2/2) so far ignored";
+pub const V_TOLERANCE_TEXT: &str = "rises below 1e-9*max(V, (|x|^2 + y_r^2)/2) so far ignored";
 
 /// Figures of one signal `e(t)`: a state `x_i` itself, or the tracking error `z_1`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -166,7 +167,10 @@ impl Metrics {
 /// `½ |x(t_k)|²` for every sample `k`.
 fn half_squares(traj: &Trajectory) -> Vec<f64> {
     (0..traj.len())
-        .map(|k| 0.5 * traj.state(k).iter().map(|x| x * x).sum::<f64>())
+        .map(|k| {
+            let r = traj.reference.get(k).copied().unwrap_or(0.0);
+            0.5 * (traj.state(k).iter().map(|x| x * x).sum::<f64>() + r * r)
+        })
         .collect()
 }
 
@@ -277,6 +281,8 @@ impl LyapunovMetrics {
         for k in 1..v.len() {
             let d = v[k] - v[k - 1];
             max_increase = max_increase.max(d);
+            // The magnitudes at the end of the rise are a scale of its round-off too.
+            scale = scale.max(floor_at(k));
             if d > V_TOLERANCE_REL * scale && first_increase.is_none() {
                 first_increase = Some(t[k]);
             }

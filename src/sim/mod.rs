@@ -179,6 +179,12 @@ pub struct SimOptions {
     /// A state whose magnitude exceeds this (or that becomes NaN or infinite) stops the
     /// run with [`SimError::Diverged`].
     pub divergence_limit: f64,
+    /// The zero-order hold of deployed firmware: the law is evaluated once every
+    /// `sample_period` (at `t = 0, Ts, 2 Ts, …`) and held in between while the plant is
+    /// integrated with `dt`. A whole multiple of `dt`; `None` evaluates the law in every
+    /// integrator stage (continuous control). Dopri5 restarts at every tick.
+    #[serde(default)]
+    pub sample_period: Option<f64>,
 }
 
 impl Default for SimOptions {
@@ -193,6 +199,7 @@ impl Default for SimOptions {
             initial_state: Vec::new(),
             output_every: 1,
             divergence_limit: DIVERGENCE_LIMIT,
+            sample_period: None,
         }
     }
 }
@@ -495,6 +502,8 @@ pub(crate) struct Grid {
     /// The most steps (accepted and rejected) Dopri5 may take: [`MAX_STEPS`], or fewer
     /// when [`MAX_WORK`] says so.
     pub max_steps: usize,
+    /// `dt` steps per period of the zero-order hold; 0 without one.
+    pub hold: usize,
 }
 
 impl Grid {
@@ -597,6 +606,22 @@ impl Grid {
                 });
             }
         }
+        let hold = match o.sample_period {
+            None => 0,
+            Some(ts) => {
+                let ticks = ts / o.dt;
+                if !(ts.is_finite()
+                    && ticks.round() >= 1.0
+                    && (ticks - ticks.round()).abs() <= 1e-9 * ticks)
+                {
+                    return Err(SimError::InvalidOption {
+                        key: "simulation.sample_period",
+                        message: format!("{ts} is not a positive whole multiple of dt = {}", o.dt),
+                    });
+                }
+                ticks.round() as usize
+            }
+        };
         let dopri_step_ops = 7.0 * stage_ops;
         let budget = ((MAX_WORK - sample_work).max(0.0) / dopri_step_ops).floor();
         let max_steps = if budget < MAX_STEPS as f64 {
@@ -621,6 +646,7 @@ impl Grid {
             limit: o.divergence_limit,
             dopri_step_ops: dopri_step_ops as usize,
             max_steps,
+            hold,
         })
     }
 
@@ -631,6 +657,12 @@ impl Grid {
         } else {
             k as f64 * self.dt
         }
+    }
+
+    /// Whether the law is evaluated (a tick of the zero-order hold) at grid point `k`:
+    /// always without a hold.
+    pub fn tick(&self, k: usize) -> bool {
+        self.hold == 0 || k % self.hold == 0
     }
 
     /// Whether grid point `k` is stored.

@@ -98,10 +98,13 @@ pub fn metrics_table(
         "{}: {} law, {}, {}, dt = {}, t_final = {}, {} steps\n",
         info.system,
         info.method,
-        if o.open_loop {
-            "open loop (u = 0)"
-        } else {
-            "closed loop"
+        match (o.open_loop, o.sample_period) {
+            (true, _) => "open loop (u = 0)".to_string(),
+            (false, None) => "closed loop".to_string(),
+            (false, Some(ts)) => format!(
+                "closed loop with the law sampled every {} s and held (zero-order hold)",
+                Short(ts, 6)
+            ),
         },
         o.integrator,
         o.dt,

@@ -205,7 +205,20 @@ impl<'a> Plotter<'a> {
     fn control(&self) -> Result<String, SimError> {
         let tr = self.traj;
         let input = &self.info.input;
-        let s = [self.series(format!("{input}(t)"), color(0), |k| tr.u[k])];
+        let mut s = [self.series(format!("{input}(t)"), color(0), |k| tr.u[k])];
+        if tr.options.sample_period.is_some() {
+            // The zero-order hold: a staircase, vertical at each change of the held input.
+            let mut points = Vec::with_capacity(2 * s[0].points.len());
+            for &(t, u) in &s[0].points {
+                if let Some(&(_, prev)) = points.last() {
+                    if prev != u {
+                        points.push((t, prev));
+                    }
+                }
+                points.push((t, u));
+            }
+            s[0].points = points;
+        }
         self.time_plot(
             "control",
             &self.title(&format!("control input {input}")),

@@ -59,6 +59,20 @@ pub struct RawController {
     /// `input_limits`: the actuator range `[lo, hi]`, none by default (checked by
     /// validation: two finite numbers, `lo < hi`).
     pub input_limits: Option<Vec<Number>>,
+    /// `sample_period`: the period of the deployed zero-order-hold loop, none by default
+    /// (continuous).
+    pub sample_period: Option<Number>,
+    /// `reference_filter`: the filter that turns a raw setpoint into `y_r` and its
+    /// derivatives (`reference = "external"` only).
+    pub reference_filter: Option<RawReferenceFilter>,
+}
+
+/// The `[controller] reference_filter` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawReferenceFilter {
+    /// `bandwidth`: `ω > 0` in rad/s of `ω^{n+1}/(s + ω)^{n+1}`.
+    pub bandwidth: Number,
 }
 
 impl Default for RawController {
@@ -69,6 +83,8 @@ impl Default for RawController {
             reference: default_reference(),
             assume: None,
             input_limits: None,
+            sample_period: None,
+            reference_filter: None,
         }
     }
 }
@@ -100,6 +116,10 @@ pub struct RawSimulation {
     pub atol: f64,
     /// `[simulation.parameters]`: plant-only overrides of `[parameters]`, in file order.
     pub parameters: Option<IndexMap<String, Number>>,
+    /// `sample_period`: a whole multiple of `dt`, default `[controller] sample_period`.
+    pub sample_period: Option<Number>,
+    /// `setpoint`: the raw setpoint `r(t)` fed through the reference filter.
+    pub setpoint: Option<String>,
 }
 
 impl Default for RawSimulation {
@@ -112,6 +132,8 @@ impl Default for RawSimulation {
             rtol: default_rtol(),
             atol: default_atol(),
             parameters: None,
+            sample_period: None,
+            setpoint: None,
         }
     }
 }

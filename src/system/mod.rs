@@ -234,6 +234,13 @@ pub struct Simulation {
     /// Plant-only overrides of parameters, in file order; each names a declared parameter
     /// and has a finite value.
     pub plant_parameters: Vec<(String, f64)>,
+    /// The period of the simulated zero-order hold (`[simulation] sample_period`, else
+    /// `[controller] sample_period`): a whole multiple of `dt`. `None`: the law is
+    /// evaluated continuously (in every integrator stage).
+    pub sample_period: Option<f64>,
+    /// The raw setpoint `r(t)` fed through the reference filter (`[simulation]
+    /// setpoint`): an expression in `t` and parameters.
+    pub setpoint: Option<ExprId>,
 }
 
 /// A validated system: everything the design and code generation stages need.
@@ -284,6 +291,12 @@ pub struct System {
     /// The actuator range `(lo, hi)` of `[controller] input_limits`: finite, `lo < hi`.
     /// Every target and the simulation clamp `u` to it after evaluating the law.
     pub input_limits: Option<(f64, f64)>,
+    /// `[controller] sample_period`: the period (s, positive and finite) of the deployed
+    /// zero-order-hold loop, for the sampled-data analysis.
+    pub sample_period: Option<f64>,
+    /// `[controller] reference_filter` bandwidth `ω` (rad/s, positive and finite); only
+    /// with an external reference.
+    pub reference_filter: Option<f64>,
     /// The simulation settings.
     pub simulation: Simulation,
 }

@@ -468,9 +468,24 @@ impl Validator<'_> {
             &raw.input,
         )?;
         let input_limits = self.input_limits(raw.controller.input_limits.as_deref())?;
+        let sample_period = match raw.controller.sample_period {
+            Some(ts) => {
+                let key = "controller.sample_period";
+                self.check_positive(key, "sample_period", ts.to_f64())?;
+                Some(ts.to_f64())
+            }
+            None => None,
+        };
+        let reference_filter = self.reference_filter(raw.controller.reference_filter.as_ref())?;
 
         // simulation
-        let simulation = self.simulation(raw.simulation, &state_names, &param_names)?;
+        let simulation = self.simulation(
+            raw.simulation,
+            &state_names,
+            &param_names,
+            sample_period,
+            reference_filter.is_some(),
+        )?;
 
         Ok(System {
             file: self.file.to_path_buf(),
@@ -490,8 +505,31 @@ impl Validator<'_> {
             reference,
             assumptions,
             input_limits,
+            sample_period,
+            reference_filter,
             simulation,
         })
+    }
+
+    /// `[controller] reference_filter = { bandwidth = ω }`: `ω` positive and finite, and
+    /// only with `reference = "external"` (the filter produces the external reference).
+    fn reference_filter(
+        &self,
+        raw: Option<&super::file::RawReferenceFilter>,
+    ) -> Result<Option<f64>> {
+        let Some(raw) = raw else {
+            return Ok(None);
+        };
+        if !self.external {
+            return Err(Error::invalid_hint(
+                self.at("controller.reference_filter"),
+                "a reference filter needs reference = \"external\"",
+                "the filter turns a setpoint given at run time into y_r and its derivatives; with a reference expression the law computes those itself",
+            ));
+        }
+        let w = raw.bandwidth.to_f64();
+        self.check_positive("controller.reference_filter.bandwidth", "bandwidth", w)?;
+        Ok(Some(w))
     }
 
     /// The license is an SPDX license expression: license identifiers (letters, digits,
@@ -1251,10 +1289,12 @@ impl Validator<'_> {
 
     /// The `[simulation]` table, with the defaults that depend on `n` filled in.
     fn simulation(
-        &self,
+        &mut self,
         raw: super::file::RawSimulation,
         states: &[&str],
         params: &[&str],
+        controller_period: Option<f64>,
+        filter: bool,
     ) -> Result<Simulation> {
         let n = states.len();
         self.check_positive("simulation.t_final", "t_final", raw.t_final)?;
@@ -1303,6 +1343,23 @@ impl Validator<'_> {
             self.check_finite(&key, &format!("override of '{name}'"), value.to_f64())?;
             plant_parameters.push((name, value.to_f64()));
         }
+        let sample_period = match (raw.sample_period, controller_period) {
+            (Some(ts), _) => {
+                let key = "simulation.sample_period";
+                self.check_positive(key, "sample_period", ts.to_f64())?;
+                self.check_multiple_of_dt(key, ts.to_f64(), raw.dt)?;
+                Some(ts.to_f64())
+            }
+            (None, Some(ts)) => {
+                self.check_multiple_of_dt("controller.sample_period", ts, raw.dt)?;
+                Some(ts)
+            }
+            (None, None) => None,
+        };
+        let setpoint = match raw.setpoint {
+            None => None,
+            Some(src) => Some(self.setpoint(&src, params, filter)?),
+        };
         Ok(Simulation {
             t_final: raw.t_final,
             dt: raw.dt,
@@ -1311,7 +1368,63 @@ impl Validator<'_> {
             rtol: raw.rtol,
             atol: raw.atol,
             plant_parameters,
+            sample_period,
+            setpoint,
         })
+    }
+
+    /// A sampling period must hold the input over a whole number of integration steps.
+    fn check_multiple_of_dt(&self, key: &str, ts: f64, dt: f64) -> Result<()> {
+        let ticks = ts / dt;
+        if ticks.round() >= 1.0 && (ticks - ticks.round()).abs() <= 1e-9 * ticks {
+            return Ok(());
+        }
+        Err(Error::invalid_hint(
+            self.at(key),
+            format!(
+                "sample_period = {} is not a whole multiple of [simulation] dt = {}",
+                toml_number(ts),
+                toml_number(dt)
+            ),
+            "the simulation holds u over whole integration steps: choose dt so that sample_period / dt is an integer (or set [simulation] sample_period)",
+        ))
+    }
+
+    /// `[simulation] setpoint`: an expression in `t` and parameters, only with a reference
+    /// filter (which turns it into the external reference).
+    fn setpoint(&mut self, src: &str, params: &[&str], filter: bool) -> Result<ExprId> {
+        let key = "simulation.setpoint";
+        if !filter {
+            return Err(Error::invalid_hint(
+                self.at(key),
+                "a setpoint needs a [controller] reference_filter",
+                "the setpoint is fed through the reference filter to produce the external reference; add reference_filter = { bandwidth = ... } (with reference = \"external\")",
+            ));
+        }
+        let parsed = self.parse(
+            key,
+            src,
+            "the setpoint is empty",
+            "write the setpoint as an expression in t, e.g. \"1\" for a unit step",
+        )?;
+        let scope = Scope {
+            states: &[],
+            input: None,
+            parameters: params,
+        };
+        if let Some(bad) = parsed.idents.iter().find(|i| !scope.allows(&i.name)) {
+            return Err(Error::invalid_hint(
+                self.at(key).at_column(bad.column),
+                format!(
+                    "the setpoint uses '{}', but it may depend only on t and parameters",
+                    bad.name
+                ),
+                format!("the parameters are: {}", list(params)),
+            ));
+        }
+        self.check_denominators(key, "the setpoint", parsed.id)?;
+        self.check_constants(key, "the setpoint", &parsed)?;
+        Ok(parsed.id)
     }
 }
 

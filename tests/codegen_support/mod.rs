@@ -43,6 +43,10 @@ pub struct System {
     pub license: Option<String>,
     /// `[controller] input_limits`: the clamp applied to the law's `u`.
     pub input_limits: Option<(f64, f64)>,
+    /// The header's deployment notes (assumptions, sampled-data analysis).
+    pub deployment_notes: Vec<String>,
+    /// `[controller] reference_filter` bandwidth.
+    pub reference_filter: Option<f64>,
 }
 
 impl System {
@@ -65,6 +69,9 @@ impl System {
             source_file: self.source_file.clone(),
             source_sha256: self.source_sha256.clone(),
             license: self.license.clone(),
+            deployment_notes: self.deployment_notes.clone(),
+            reference_filter: self.reference_filter,
+            setpoint: None,
             method: self.method.clone(),
             law_text: Some(self.law_text.clone()),
             law_nodes: self.pool.dag_size(&[self.control]),
@@ -319,6 +326,8 @@ fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
         source_sha256: spec.source_sha256.clone(),
         license: spec.license.clone(),
         input_limits: spec.input_limits,
+        deployment_notes: spec.deployment_notes.clone(),
+        reference_filter: spec.reference_filter,
         pool: baclns_codegen::internal::expr::Pool::new(),
     };
     drop(spec);
@@ -483,6 +492,8 @@ pub fn pendulum() -> System {
         source_sha256: "0".repeat(64),
         license: None,
         input_limits: None,
+        deployment_notes: Vec::new(),
+        reference_filter: None,
     }
 }
 
@@ -551,6 +562,8 @@ pub fn tracking() -> System {
         source_sha256: "0".repeat(64),
         license: None,
         input_limits: None,
+        deployment_notes: Vec::new(),
+        reference_filter: None,
     }
 }
 
@@ -690,6 +703,8 @@ pub fn coverage() -> System {
         source_sha256: "0".repeat(64),
         license: None,
         input_limits: None,
+        deployment_notes: Vec::new(),
+        reference_filter: None,
     }
 }
 
