@@ -176,9 +176,8 @@ impl Simulation {
     /// plot cannot be drawn. A run that stopped after it started comes with its files up
     /// to there, in [`SimFailure::partial`].
     pub fn run(&self, progress: Option<&dyn Fn(f64)>) -> std::result::Result<SimRun, SimFailure> {
-        let plant = LawLoop::new(&self.lowered, &self.plant_parameters).with_setpoint_hold(
-            self.options.sample_period.unwrap_or(self.options.dt),
-        );
+        let plant = LawLoop::new(&self.lowered, &self.plant_parameters)
+            .with_setpoint_hold(self.options.sample_period.unwrap_or(self.options.dt));
         let fail = |e: sim::SimError| Error::Simulation {
             file: self.file.clone(),
             message: e.to_string(),

@@ -323,3 +323,54 @@ fn a_failed_write_to_standard_output_exits_1() {
         );
     }
 }
+
+#[test]
+fn check_rejects_an_unstable_sample_period_and_accepts_one_below_ts_star() {
+    // examples/flexible_joint.toml: Ts* = 0.307 ms; its own period, 0.2 ms, is stable.
+    let ok = run(&["check", "examples/flexible_joint.toml"]);
+    assert_eq!(ok.status.code(), Some(0));
+    let stdout = String::from_utf8(ok.stdout).unwrap();
+    assert!(
+        stdout.contains("at Ts = 0.0002 s: spectral radius 0.99")
+            && stdout.contains("(stable); largest stable period Ts* = 0.0003066"),
+        "{stdout}"
+    );
+    let below = run(&[
+        "check",
+        "examples/flexible_joint.toml",
+        "--sample-period",
+        "0.0003",
+    ]);
+    assert_eq!(
+        below.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&below.stderr)
+    );
+
+    // At 1 kHz the sampled loop is unstable: exit 1, both numbers in the one message.
+    let bad = run(&[
+        "check",
+        "examples/flexible_joint.toml",
+        "--sample-period",
+        "0.001",
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(bad.stdout.is_empty());
+    let stderr = String::from_utf8(bad.stderr).unwrap();
+    assert!(
+        stderr.starts_with("error: examples/flexible_joint.toml: controller.sample_period: ")
+            && stderr.contains("spectral radius 1.009")
+            && stderr.contains("Ts* = 0.0003066"),
+        "{stderr}"
+    );
+
+    // A period that is not a positive number is a usage error.
+    let usage = run(&[
+        "check",
+        "examples/flexible_joint.toml",
+        "--sample-period",
+        "-1",
+    ]);
+    assert_eq!(usage.status.code(), Some(2));
+}

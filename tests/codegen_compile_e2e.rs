@@ -972,8 +972,12 @@ fn node_driver(sys: &System) -> String {
         .unwrap();
     }
     s.push_str("  auto & control = *r.publishers.at(\"control\");\n  auto & state = *r.subscriptions.at(\"state\");\n");
+    // Inside the `assume` ranges, where the law is defined.
     let xs: Vec<String> = (0..n)
-        .map(|i| format!("{:?}", 0.3 - 0.25 * i as f64))
+        .map(|i| match sys.state_ranges.get(i) {
+            Some(&(lo, hi)) if (lo, hi) != (-1.0, 1.0) => format!("{:?}", 0.5 * (lo + hi)),
+            _ => format!("{:?}", 0.3 - 0.25 * i as f64),
+        })
         .collect();
     writeln!(s, "  std_msgs::msg::Float64MultiArray msg;\n  msg.data = {{{}}};\n  const double x[ns::N] = {{{}}};", xs.join(", "), xs.join(", ")).unwrap();
     s.push_str("  r.clock_seconds = 2.5;\n  ns::Params p = ns::PARAMS_DEFAULT;\n");

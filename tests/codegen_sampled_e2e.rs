@@ -222,9 +222,8 @@ fn check_example(example: &str) {
         let k = j * SUBSTEPS;
         let scale = 1.0 + u.abs();
         worst = worst.max((traj.u[k] - u).abs() / scale);
-        for i in 0..n {
-            let s = traj.x[k * n + i];
-            worst = worst.max((s - x[i]).abs() / (1.0 + x[i].abs()));
+        for (s, c) in traj.x[k * n..(k + 1) * n].iter().zip(x) {
+            worst = worst.max((s - c).abs() / (1.0 + c.abs()));
         }
     }
     assert!(

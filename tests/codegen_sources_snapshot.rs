@@ -162,8 +162,11 @@ macro_rules! examples {
 examples!(
     baclns_readme,
     double_integrator,
+    flexible_joint,
     jerk_external,
+    jerk_setpoint,
     jerk_tracking,
+    magnetic_levitation,
     paper_jerk,
     paper_linear_2d,
     paper_linear_3d,
@@ -171,6 +174,7 @@ examples!(
     paper_pendulum,
     paper_vanderpol,
     pendulum,
+    ship_autopilot,
     varying_gain,
 );
 

@@ -56,7 +56,9 @@ fn check_examples(part: usize) {
     for rel in examples().iter().skip(part).step_by(2) {
         let mut sys = load(rel);
         let method = sys.method;
-        let tracking = matches!(sys.reference, Reference::Expr(r) if !sys.pool.is_zero(r));
+        // A filtered setpoint is tracked like a reference expression.
+        let tracking = matches!(sys.reference, Reference::Expr(r) if !sys.pool.is_zero(r))
+            || sys.simulation.setpoint.is_some();
         let traj = run(&mut sys, method, false).unwrap_or_else(|e| panic!("{rel}: {e}"));
         assert!((traj.t.last().unwrap() - sys.simulation.t_final).abs() < 1e-12);
         let m = Metrics::compute(&traj);
@@ -68,9 +70,19 @@ fn check_examples(part: usize) {
             );
         } else {
             let fin = max_abs(traj.final_state());
-            assert!(fin < 1e-6, "{rel}: final |x| = {fin}");
+            // A zero-order hold slows the decay (flexible_joint at 5 kHz: spectral radius
+            // 0.99972 per tick, about e^{-1.4 t} against the continuous e^{-4 t}).
+            let limit = if sys.simulation.sample_period.is_some() {
+                1e-3
+            } else {
+                1e-6
+            };
+            assert!(fin < limit, "{rel}: final |x| = {fin}");
         }
-        if method == Method::Backstepping {
+        // The certificate is for the continuous, unsaturated law: a zero-order hold or a
+        // clamp that acts may let V rise.
+        let certified_loop = sys.simulation.sample_period.is_none() && sys.input_limits.is_none();
+        if method == Method::Backstepping && certified_loop {
             assert!(
                 m.lyapunov.non_increasing,
                 "{rel}: V rises at {:?}",

@@ -550,3 +550,52 @@ fn dopri5_step_budget_follows_the_work_bound() {
         other => panic!("expected too many steps, got {:?}", other.map(|r| r.len())),
     }
 }
+
+/// The zero-order hold against the exact sampled map `x⁺ = (Φ + Γ K) x` of the double
+/// integrator, for every integrator, with `u` constant between ticks.
+#[test]
+fn a_sampled_run_holds_u_and_follows_the_exact_zero_order_hold_map() {
+    use baclns_codegen::internal::design::sampled::LinearLoop;
+    use nalgebra::{DMatrix, DVector};
+    let (k1, k2) = (2.0, 3.0);
+    let linear = LinearLoop {
+        a: DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]),
+        b: DVector::from_row_slice(&[0.0, 1.0]),
+        k: DVector::from_row_slice(&[-(1.0 + k1 * k2), -(k1 + k2)]),
+    };
+    let (ts, dt) = (0.1, 0.01);
+    let map = linear.sampled(ts);
+    let x0 = [1.0, -0.5];
+    for (integrator, tol) in [
+        (Integrator::Rk4, 1e-12),
+        (Integrator::Dopri5, 1e-8),
+        (Integrator::Euler, 5e-2),
+    ] {
+        let mut o = options(integrator, 2.0, dt, &x0);
+        o.sample_period = Some(ts);
+        let run = simulate(&double_integrator(), &o).unwrap();
+        let mut x = DVector::from_column_slice(&x0);
+        for tick in 0..20 {
+            let k = tick * 10;
+            let u = run.u[k];
+            // Held over the period: every sample of the period has the tick's u.
+            for j in k..k + 10 {
+                assert_eq!(
+                    run.u[j], u,
+                    "{integrator:?}: u changes inside period {tick}"
+                );
+            }
+            assert!((u - linear.k.dot(&x)).abs() <= tol * 10.0, "{integrator:?}");
+            for i in 0..2 {
+                assert!(
+                    (run.state(k)[i] - x[i]).abs() <= tol,
+                    "{integrator:?}: tick {tick}, x{}: {} vs {}",
+                    i + 1,
+                    run.state(k)[i],
+                    x[i]
+                );
+            }
+            x = &map * x;
+        }
+    }
+}

@@ -113,7 +113,7 @@ fn unknown_controller_key() {
     assert_eq!(
         err(&with("[controller]\ngain = [1, 2]\n")),
         "sys.toml: controller.gain: unknown key 'gain' in [controller]\n  \
-         hint: did you mean 'gains'? [controller] accepts method, gains, reference, assume, input_limits"
+         hint: did you mean 'gains'? [controller] accepts method, gains, reference, assume, input_limits, sample_period, reference_filter"
     );
 }
 
@@ -122,7 +122,7 @@ fn unknown_simulation_key() {
     assert_eq!(
         err(&with("[simulation]\nsolver = \"rk4\"\n")),
         "sys.toml: simulation.solver: unknown key 'solver' in [simulation]\n  \
-         hint: [simulation] accepts t_final, dt, initial_state, integrator, rtol, atol, parameters"
+         hint: [simulation] accepts t_final, dt, initial_state, integrator, rtol, atol, parameters, sample_period, setpoint"
     );
 }
 
@@ -131,7 +131,7 @@ fn unknown_subtable() {
     assert_eq!(
         err(&with("[controller.extra]\nx = 1\n")),
         "sys.toml: controller.extra: unknown key 'extra' in [controller]\n  \
-         hint: [controller] accepts method, gains, reference, assume, input_limits"
+         hint: [controller] accepts method, gains, reference, assume, input_limits, sample_period, reference_filter"
     );
 }
 
@@ -506,7 +506,7 @@ fn time_and_constants_in_equation() {
 fn equation_divides_by_zero() {
     assert_eq!(
         err(&edit("a*x1 + u", "a*x1/0 + u")),
-        "sys.toml: dynamics.x2: the equation of x2 divides by zero"
+        "sys.toml: dynamics.x2, column 6: the equation of x2 divides by zero"
     );
     assert_eq!(
         err(&edit("a*x1 + u", "u + 0^-1.5")),
@@ -515,7 +515,7 @@ fn equation_divides_by_zero() {
     // A denominator that vanishes only after expansion.
     assert_eq!(
         err(&edit("x1 = \"x2\"", "x1 = \"x2/((x1 + 1)^2 - x1^2 - 2*x1 - 1)\"")),
-        "sys.toml: dynamics.x1: the equation of x1 divides by (x1 + 1)^2 - 2*x1 - x1^2 - 1, which is identically zero"
+        "sys.toml: dynamics.x1, column 4: the equation of x1 divides by (x1 + 1)^2 - 2*x1 - x1^2 - 1, which is identically zero"
     );
     // A denominator that can vanish is the design's business, not an error.
     load(&edit("a*x1 + u", "a/x1 + u"));

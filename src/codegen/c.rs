@@ -3,8 +3,8 @@
 
 use serde::Serialize;
 
-use super::{control_doc, dynamics_doc, float_digits, Field, Float, Function, Job, Lang, Model};
 use super::FilterContext;
+use super::{control_doc, dynamics_doc, float_digits, Field, Float, Function, Job, Lang, Model};
 use super::{Names, Options, Slot};
 use crate::program::{Fun, Func, Program};
 

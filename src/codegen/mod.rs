@@ -782,7 +782,8 @@ impl Model<'_> {
                     "setpoint r is held over dt; afterwards w = [y_r, y_r', ..., y_r^({})]",
                     f.n
                 ),
-                "is the yr array the control takes. Start at rest: w = [r0, 0, ..., 0].".to_string(),
+                "is the yr array the control takes. Start at rest: w = [r0, 0, ..., 0]."
+                    .to_string(),
             ],
         })
     }

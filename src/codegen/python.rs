@@ -179,7 +179,10 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     let rf = m.filter(&lang, "REFERENCE_BANDWIDTH");
     let rf_doc = match &rf {
         Some(f) => {
-            let mut lines = vec!["Return one exact step of the reference filter.".to_string(), String::new()];
+            let mut lines = vec![
+                "Return one exact step of the reference filter.".to_string(),
+                String::new(),
+            ];
             lines.extend(f.doc[1..].iter().cloned());
             docstring(&lines, "    ")
         }

@@ -31,6 +31,20 @@ pub(crate) fn state_names<'a>(sys: &'a System, order: &[usize]) -> Vec<&'a str> 
     order.iter().map(|&j| sys.states[j].name.as_str()).collect()
 }
 
+/// `dynamics.<state j>` at the column where `name` first occurs in the equation as
+/// written: structure errors point at the symbol that breaks the rule.
+fn at_symbol(sys: &System, j: usize, name: &str) -> Location {
+    let loc = Location::key(&sys.file, format!("dynamics.{}", sys.states[j].name));
+    let mut scratch = crate::expr::Pool::new();
+    let column = crate::expr::parse::parse_spanned(&mut scratch, &sys.dynamics_source[j])
+        .ok()
+        .and_then(|p| p.idents.iter().find(|i| i.name == name).map(|i| i.column));
+    match column {
+        Some(c) => loc.at_column(c),
+        None => loc,
+    }
+}
+
 /// Names a list of chain states the way the spec's messages do (`x1..x3`, `x1 and x2`, `x1`).
 fn name_range(names: &[&str]) -> String {
     match names {
@@ -282,7 +296,7 @@ impl Chain {
             [j] => *j,
             [a, b, ..] => {
                 return Err(Error::invalid_hint(
-                    Location::key(&file, key(sys, *b)),
+                    at_symbol(sys, *b, &sys.input.name),
                     format!(
                         "the input {u} appears in dynamics.{} and dynamics.{}, but only the last equation of a strict-feedback chain may depend on it",
                         sys.states[*a].name,
@@ -322,7 +336,7 @@ impl Chain {
                 )
             };
             return Err(Error::invalid_hint(
-                Location::key(&file, key(sys, j)),
+                at_symbol(sys, j, sys.pool.name(bad)),
                 msg,
                 format!(
                     "backstepping needs a strict-feedback chain; the chain tried was {}",
@@ -346,7 +360,7 @@ impl Chain {
             };
             let gi = sys.pool.diff(e, next).map_err(|ns| {
                 Error::invalid(
-                    Location::key(&file, key(sys, j)),
+                    at_symbol(sys, j, &next_name),
                     format!(
                         "the {what} enters nonlinearly in dynamics.{} (through {})",
                         sys.states[j].name,
@@ -357,7 +371,7 @@ impl Chain {
             if sys.pool.depends_on(gi, next) {
                 let w = nonaffine_witness(&sys.pool, e, next).unwrap_or(e);
                 return Err(Error::invalid_hint(
-                    Location::key(&file, key(sys, j)),
+                    at_symbol(sys, j, &next_name),
                     format!(
                         "the {what} enters nonlinearly in dynamics.{} (through {})",
                         sys.states[j].name,

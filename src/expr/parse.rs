@@ -80,6 +80,9 @@ pub struct Parsed {
     /// calls whose operands are all symbol-free), with the 1-based character column where
     /// it starts, inner ones before the outer ones that contain them.
     pub constants: Vec<Spanned>,
+    /// Every denominator written with `/`, with the column where it starts, in the order
+    /// the parser finishes them (inner before outer).
+    pub denominators: Vec<Spanned>,
 }
 
 /// A subexpression with the 1-based character column where it starts in the source.
@@ -138,6 +141,7 @@ pub fn parse_spanned(pool: &mut Pool, src: &str) -> Result<Parsed, ParseError> {
         depth: 0,
         idents: Vec::new(),
         constants: Vec::new(),
+        denominators: Vec::new(),
     }
     .run()
 }
@@ -507,6 +511,7 @@ struct Parser<'p, 'a> {
     depth: usize,
     idents: Vec<Ident>,
     constants: Vec<Spanned>,
+    denominators: Vec<Spanned>,
 }
 
 /// Where an operand starts and whether it is symbol-free.
@@ -594,6 +599,7 @@ impl Parser<'_, '_> {
                         id,
                         idents: self.idents,
                         constants: self.constants,
+                        denominators: self.denominators,
                     });
                 }
                 Tok::Num | Tok::Ident | Tok::LParen => {
@@ -778,6 +784,10 @@ impl Parser<'_, '_> {
                     }
                     Op::Mul | Op::Div => {
                         let f = if matches!(op, Op::Div) {
+                            self.denominators.push(Spanned {
+                                id: rhs,
+                                column: rhs_meta.column,
+                            });
                             self.pool.recip(rhs)
                         } else {
                             rhs

@@ -15,8 +15,9 @@
 //! Every target's `reference_filter` computes exactly this sum, term by term, in the
 //! order of [`ReferenceFilter::step`]. The terms grow like `(ω dt)^k / k!` before the
 //! factor `e^{−ω dt}` shrinks them, so the relative error grows like `e^{ω dt}` times
-//! the rounding: the step is accurate to 1e-12 for `ω dt` up to about 10, far beyond the
-//! `ω dt ≪ 1` a filter runs at.
+//! the rounding: the step agrees with a matrix exponential to 1e-12 for `ω dt` up to 2
+//! and to 1e-10 at 5 (tests/codegen_reference_filter_e2e.rs), far beyond the `ω dt ≪ 1`
+//! a filter runs at.
 
 /// A reference filter of order `n + 1` with bandwidth `ω`.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -200,9 +200,10 @@ impl LawLoop {
             external_reference: law.external_reference,
             selection: law.selection.clone(),
             input_limits: law.input_limits,
-            filter: law.reference_filter.zip(law.setpoint.as_ref()).map(|(f, r)| {
-                (f, Evaluator::new(r, &law.reference_slots, &nominal, &[]))
-            }),
+            filter: law
+                .reference_filter
+                .zip(law.setpoint.as_ref())
+                .map(|(f, r)| (f, Evaluator::new(r, &law.reference_slots, &nominal, &[]))),
             drive: None,
         }
     }
@@ -230,7 +231,10 @@ impl LawLoop {
     }
 
     fn setpoint(&self, t: f64) -> f64 {
-        let (_, r) = self.filter.as_ref().expect("a driven filter has a setpoint");
+        let (_, r) = self
+            .filter
+            .as_ref()
+            .expect("a driven filter has a setpoint");
         let mut out = [0.0];
         r.eval(t, &[], 0.0, &mut out);
         out[0]

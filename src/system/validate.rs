@@ -787,10 +787,27 @@ impl Validator<'_> {
     /// denominator that is identically zero (`1/(x - x)` cancels in parsing, `1/((x + 1)^2 -
     /// x^2 - 2*x - 1)` only after expansion). Such an expression is undefined everywhere, and
     /// the design's rational arithmetic cannot represent it.
-    fn check_denominators(&mut self, key: &str, what: &str, e: ExprId) -> Result<()> {
+    fn check_denominators(&mut self, key: &str, what: &str, parsed: &Parsed) -> Result<()> {
+        // The denominators as written first, at their columns; then those of the canonical
+        // form (a negative power, or one that folding made), at the key.
+        for d in &parsed.denominators {
+            let zero = self.pool.is_zero(d.id)
+                || self.pool.is_identically_zero(d.id, DENOMINATOR_TEST_TERMS) == Some(true);
+            if zero {
+                let message = if self.pool.is_zero(d.id) {
+                    format!("{what} divides by zero")
+                } else {
+                    format!(
+                        "{what} divides by {}, which is identically zero",
+                        self.pool.display(d.id)
+                    )
+                };
+                return Err(Error::invalid(self.at(key).at_column(d.column), message));
+            }
+        }
         // Children come first, so an inner zero denominator is found before the outer ones
         // whose test would have to divide by it.
-        for id in self.pool.reachable(&[e]) {
+        for id in self.pool.reachable(&[parsed.id]) {
             let &Node::Pow(base, exponent) = &self.pool[id] else {
                 continue;
             };
@@ -956,7 +973,7 @@ impl Validator<'_> {
                     hint,
                 ));
             }
-            self.check_denominators(&key, &format!("the equation of {s}"), parsed.id)?;
+            self.check_denominators(&key, &format!("the equation of {s}"), &parsed)?;
             self.check_constants(&key, &format!("the equation of {s}"), &parsed)?;
             exprs.push(parsed.id);
             sources.push(src.clone());
@@ -1062,7 +1079,7 @@ impl Validator<'_> {
                 hint,
             ));
         }
-        self.check_denominators(key, "the reference", parsed.id)?;
+        self.check_denominators(key, "the reference", &parsed)?;
         self.check_constants(key, "the reference", &parsed)?;
         Ok(Reference::Expr(parsed.id))
     }
@@ -1419,10 +1436,14 @@ impl Validator<'_> {
                     "the setpoint uses '{}', but it may depend only on t and parameters",
                     bad.name
                 ),
-                format!("the parameters are: {}", list(params)),
+                if params.is_empty() {
+                    "the system has no parameters: write the setpoint in t alone, e.g. \"1\" for a unit step".to_string()
+                } else {
+                    format!("the parameters are: {}", list(params))
+                },
             ));
         }
-        self.check_denominators(key, "the setpoint", parsed.id)?;
+        self.check_denominators(key, "the setpoint", &parsed)?;
         self.check_constants(key, "the setpoint", &parsed)?;
         Ok(parsed.id)
     }

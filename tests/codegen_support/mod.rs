@@ -47,6 +47,10 @@ pub struct System {
     pub deployment_notes: Vec<String>,
     /// `[controller] reference_filter` bandwidth.
     pub reference_filter: Option<f64>,
+    /// The range random test states are drawn from, per state: `[-1, 1]`, or a range of
+    /// width 2 on the allowed side of an `[controller] assume` bound (a law with
+    /// `sqrt(w)` is tested where `w > 0`).
+    pub state_ranges: Vec<(f64, f64)>,
 }
 
 impl System {
@@ -142,7 +146,12 @@ impl System {
         (0..count)
             .map(|_| Case {
                 t: rng.range(0.0, 10.0),
-                x: (0..n).map(|_| rng.range(-1.0, 1.0)).collect(),
+                x: (0..n)
+                    .map(|i| {
+                        let (lo, hi) = self.state_ranges.get(i).copied().unwrap_or((-1.0, 1.0));
+                        rng.range(lo, hi)
+                    })
+                    .collect(),
                 yr: (0..=n).map(|_| rng.range(-1.0, 1.0)).collect(),
                 u: rng.range(-1.0, 1.0),
                 params: self
@@ -328,6 +337,23 @@ fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
         input_limits: spec.input_limits,
         deployment_notes: spec.deployment_notes.clone(),
         reference_filter: spec.reference_filter,
+        state_ranges: sys
+            .states
+            .iter()
+            .map(|st| {
+                let mut range = (-1.0, 1.0);
+                for a in sys.assumptions.iter().filter(|a| a.sym == st.sym) {
+                    use baclns_codegen::internal::system::Comparison;
+                    range = match a.op {
+                        Comparison::Greater | Comparison::GreaterEq => {
+                            (a.bound + 0.1, a.bound + 2.1)
+                        }
+                        Comparison::Less | Comparison::LessEq => (a.bound - 2.1, a.bound - 0.1),
+                    };
+                }
+                range
+            })
+            .collect(),
         pool: baclns_codegen::internal::expr::Pool::new(),
     };
     drop(spec);
@@ -494,6 +520,7 @@ pub fn pendulum() -> System {
         input_limits: None,
         deployment_notes: Vec::new(),
         reference_filter: None,
+        state_ranges: Vec::new(),
     }
 }
 
@@ -564,6 +591,7 @@ pub fn tracking() -> System {
         input_limits: None,
         deployment_notes: Vec::new(),
         reference_filter: None,
+        state_ranges: Vec::new(),
     }
 }
 
@@ -705,6 +733,7 @@ pub fn coverage() -> System {
         input_limits: None,
         deployment_notes: Vec::new(),
         reference_filter: None,
+        state_ranges: Vec::new(),
     }
 }
 
