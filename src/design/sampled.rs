@@ -7,8 +7,9 @@
 //! `Γ = ∫₀^Ts e^{A s} ds · B`, both read off one matrix exponential of the augmented
 //! matrix `[[A, B], [0, 0]] Ts`. The sampled loop is (locally) stable when the spectral
 //! radius of `Φ + Γ K` is below 1. `Ts*`, the largest period below which every period is
-//! stable, is found by scanning the periods on a geometric grid from far below the fastest
-//! closed-loop time constant up to the first unstable one, then bisecting that step. A
+//! stable, is found by scanning the periods on a geometric grid from far inside the range
+//! where the first-order expansion `|1 + Ts λ_i| < 1` holds up to the first unstable
+//! period, then bisecting that step. A
 //! continuous loop that is not exponentially stable has no stable period at all.
 
 use nalgebra::{DMatrix, DVector};
@@ -21,8 +22,10 @@ use crate::system::{Reference, System};
 /// narrower than this step (2 %) below the first crossing could be missed.
 pub const SCAN_RATIO: f64 = 1.02;
 
-/// The scan for `Ts*` starts at this fraction of `1/|λ|max` of the continuous loop.
-const SCAN_START: f64 = 1e-3;
+/// The scan for `Ts*` starts at this fraction of `min_i 2|Re λ_i|/|λ_i|²`, the period below
+/// which `|1 + Ts λ_i| < 1` for every eigenvalue of the continuous loop (the first-order
+/// expansion of the sampled loop's eigenvalues `e^{λ_i Ts}`): far inside the stable range.
+const SCAN_START: f64 = 0.1;
 
 /// The scan ends at this multiple of the slowest time constant `1/|Re λ|min` (at least
 /// `1e4/|λ|max`): periods beyond it are reported as "no instability found up to".
@@ -112,7 +115,11 @@ impl LinearLoop {
         {
             return MaxPeriod::None;
         }
-        let start = SCAN_START / fastest;
+        let first_order = eig
+            .iter()
+            .map(|(re, im)| 2.0 * re.abs() / (re * re + im * im))
+            .fold(f64::INFINITY, f64::min);
+        let start = SCAN_START * first_order;
         let end = (SCAN_END / slowest).max(1e4 / fastest);
         let stable = |ts: f64| self.spectral_radius(ts) < 1.0;
         if !stable(start) {
