@@ -203,7 +203,7 @@ impl Sampled {
                 "Ts* > {} s (every period scanned up to there is stable)",
                 significant(ts)
             ),
-            MaxPeriod::None => "no stable period (the continuous loop is not exponentially stable at the equilibrium)".to_string(),
+            MaxPeriod::None => "none (the continuous loop is not exponentially stable at the equilibrium, so no period is stable)".to_string(),
         }
     }
 
