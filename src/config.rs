@@ -285,6 +285,13 @@ impl Config {
             let path = path.as_ref();
             let derived = Derived::load(path, self.method)?;
             warnings.extend(derived.warnings());
+            if derived.law.adaptation.is_some() {
+                return Err(Error::invalid_hint(
+                    Location::key(path, "controller.method"),
+                    "code generation for method = \"adaptive\" is not available yet (the law is derived and certified: see `baclns-codegen law`)",
+                    "generate the non-adaptive law with the nominal values with --method backstepping",
+                ));
+            }
             let lowered = derived
                 .lower(self.options.construction)
                 .map_err(|e| e.in_file(path))?;
@@ -525,6 +532,20 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
             Reference::External { .. } => None,
         },
         input_limits: sys.input_limits,
+        adaptation: law.adaptation.as_ref().map(|a| program::AdaptationSpec {
+            estimates: sys
+                .unknowns
+                .iter()
+                .map(|u| (u.estimate.name.clone(), u.estimate.sym))
+                .collect(),
+            gains: sys
+                .unknowns
+                .iter()
+                .map(|u| (u.gain.name.clone(), u.gain.sym, u.gain.value))
+                .collect(),
+            update_law: a.update_law.clone(),
+            update_law_expanded: a.update_law_expanded.clone(),
+        }),
     }
 }
 

@@ -9,7 +9,7 @@ use crate::design::Law;
 use crate::program::{self, Construction, Lowered};
 use crate::sim::{self, ClosedLoop, ExportFormat, LawLoop, Metrics, RunInfo, SimOptions};
 use crate::system::{Method, System};
-use crate::{Error, GeneratedFile, Result};
+use crate::{Error, GeneratedFile, Location, Result};
 
 /// What to simulate and how to write it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -111,6 +111,13 @@ impl Simulation {
     pub fn load(path: impl AsRef<Path>, request: &SimRequest) -> Result<Simulation> {
         let path = path.as_ref();
         let derived = Derived::load(path, request.method)?;
+        if derived.law.adaptation.is_some() {
+            return Err(Error::invalid_hint(
+                Location::key(path, "controller.method"),
+                "simulating method = \"adaptive\" (plant and estimator) is not available yet",
+                "simulate the non-adaptive law with the nominal values with --method backstepping",
+            ));
+        }
         let lowered = derived
             .lower(request.construction)
             .map_err(|e| e.in_file(path))?;

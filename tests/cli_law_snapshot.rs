@@ -28,9 +28,13 @@ fn law_outputs() {
     settings.set_snapshot_path("../snapshots");
     settings.set_prepend_module_to_snapshot(false);
     settings.bind(|| {
-        insta::glob!("../examples", "*.toml", |path| {
+        // The adaptive examples are in a folder of their own (no target generates their
+        // code yet, and the code generation tests take every `examples/*.toml`).
+        insta::glob!("../examples", "{*.toml,adaptive/*.toml}", |path| {
             let name = path.file_stem().unwrap().to_string_lossy().to_string();
-            let rel = format!("examples/{name}.toml");
+            let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+            let inside = path.strip_prefix(&examples).expect("under examples/");
+            let rel = format!("examples/{}", inside.display());
             for format in ["text", "latex", "json"] {
                 insta::assert_snapshot!(format!("law__{name}.{format}"), run_law(&rel, format));
             }

@@ -113,7 +113,7 @@ fn unknown_controller_key() {
     assert_eq!(
         err(&with("[controller]\ngain = [1, 2]\n")),
         "sys.toml: controller.gain: unknown key 'gain' in [controller]\n  \
-         hint: did you mean 'gains'? [controller] accepts method, gains, reference, assume, input_limits"
+         hint: did you mean 'gains'? [controller] accepts method, gains, reference, assume, input_limits, unknown, adaptation_gains"
     );
 }
 
@@ -122,7 +122,7 @@ fn unknown_simulation_key() {
     assert_eq!(
         err(&with("[simulation]\nsolver = \"rk4\"\n")),
         "sys.toml: simulation.solver: unknown key 'solver' in [simulation]\n  \
-         hint: [simulation] accepts t_final, dt, initial_state, integrator, rtol, atol, parameters"
+         hint: [simulation] accepts t_final, dt, initial_state, integrator, rtol, atol, parameters, initial_estimate"
     );
 }
 
@@ -131,7 +131,7 @@ fn unknown_subtable() {
     assert_eq!(
         err(&with("[controller.extra]\nx = 1\n")),
         "sys.toml: controller.extra: unknown key 'extra' in [controller]\n  \
-         hint: [controller] accepts method, gains, reference, assume, input_limits"
+         hint: [controller] accepts method, gains, reference, assume, input_limits, unknown, adaptation_gains"
     );
 }
 
@@ -578,7 +578,7 @@ fn gains_are_positive_and_finite() {
 fn unknown_method() {
     assert_eq!(
         err(&with("[controller]\nmethod = \"lqr\"\n")),
-        "sys.toml: controller.method: unknown value \"lqr\", expected \"backstepping\" or \"baclns\""
+        "sys.toml: controller.method: unknown value \"lqr\", expected one of \"backstepping\", \"baclns\", \"adaptive\""
     );
 }
 

@@ -17,6 +17,9 @@ impl Lang for MatLang<'_> {
             Slot::State(i) => self.names.states[i].clone(),
             Slot::Reference(j) => format!("yr({})", j + 1),
             Slot::Input => "u".into(),
+            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
+                unreachable!("generate refuses adaptive laws before printing them")
+            }
             Slot::Param(_) | Slot::Gain(_) => format!("p.{}", self.names.field(slot)),
         }
     }

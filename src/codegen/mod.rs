@@ -140,6 +140,8 @@ pub enum Capability {
     SinglePrecision,
     /// One self-contained file instead of the target's file set ([`Options::single_file`]).
     SingleFile,
+    /// An adaptive law (its estimates and update law), which no target prints yet.
+    AdaptiveLaw,
 }
 
 impl fmt::Display for Capability {
@@ -147,6 +149,7 @@ impl fmt::Display for Capability {
         f.write_str(match self {
             Capability::SinglePrecision => "single precision",
             Capability::SingleFile => "a single self-contained file",
+            Capability::AdaptiveLaw => "an adaptive law (method = \"adaptive\")",
         })
     }
 }
@@ -201,6 +204,9 @@ fn slot_width(law: &Lowered, slot: Slot) -> usize {
         // `p["name"]`
         Slot::Param(i) => widest(&law.parameters[i].name) + 5,
         Slot::Gain(i) => widest(&law.gains[i].name) + 5,
+        // `theta_hat[j]`, `p["gamma_theta"]`: [`generate`] refuses adaptive laws, so these
+        // only bound the width.
+        Slot::Estimate(_) | Slot::AdaptationGain(_) => 24,
     }
 }
 
@@ -222,6 +228,13 @@ pub fn generate(
     opts: &Options,
 ) -> Result<Vec<GeneratedFile>, CodegenError> {
     let backend = target.backend();
+    if law.adaptation.is_some() {
+        return Err(CodegenError::Unsupported {
+            target,
+            capability: Capability::AdaptiveLaw,
+            hint: Some("generate the non-adaptive law with --method backstepping".into()),
+        });
+    }
     if opts.float == Float::F32 && !backend.f32 {
         let able: Vec<&str> = BACKENDS.iter().filter(|b| b.f32).map(|b| b.name).collect();
         return Err(CodegenError::Unsupported {
@@ -682,6 +695,9 @@ fn body(
             Slot::Reference(_) => uses.yr = true,
             Slot::Input => uses.u = true,
             Slot::Param(_) | Slot::Gain(_) => uses.p = true,
+            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
+                unreachable!("generate refuses adaptive laws before printing them")
+            }
         }
     }
     let temps = p

@@ -19,6 +19,9 @@ impl Lang for PyLang<'_> {
             Slot::State(i) => self.names.states[i].clone(),
             Slot::Reference(j) => format!("yr[{j}]"),
             Slot::Input => "u".into(),
+            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
+                unreachable!("generate refuses adaptive laws before printing them")
+            }
             Slot::Param(i) => format!("p[\"{}\"]", self.keys[i]),
             Slot::Gain(i) => format!("p[\"{}\"]", self.keys[self.n_params + i]),
         }

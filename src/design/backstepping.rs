@@ -155,5 +155,6 @@ pub(crate) fn assemble(
         control_taylor: None,
         symbolic_skipped: None,
         dynamics_expanded: Vec::new(),
+        adaptation: None,
     }
 }

@@ -115,5 +115,6 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         control_taylor: None,
         symbolic_skipped: None,
         dynamics_expanded: Vec::new(),
+        adaptation: None,
     })
 }

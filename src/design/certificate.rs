@@ -3,6 +3,9 @@
 //! * backstepping: with `V = ½ Σ z_i²`, `V̇ + Σ k_i z_i² ≡ 0` along the closed loop, where
 //!   `V̇ = Σ z_i ż_i` and every `ż_i` is recomputed here from `z_i(x, t)` by differentiating
 //!   along the closed-loop vector field (so a slip in the recursion shows up);
+//! * adaptive: with `V = ½ Σ z_i² + ½ Σ_j (θ_j − θ̂_j)²/γ_j`, the same identity along the
+//!   closed loop of plant and estimator (`θ̂̇ = Γ τ_n`), with the unknowns `θ` left as
+//!   symbols, so it holds for every true value;
 //! * baclns: the paper's recursion only imposes `ż_{n−1} + k_n z_{n−1} ≡ 0`; that is checked,
 //!   and the actual `V̇` of `V = ½(x_1² + Σ z_i²)` is reported without a sign claim.
 //!
@@ -132,6 +135,13 @@ pub(crate) fn random_env(sys: &System, rng: &mut SplitMix64) -> Vec<f64> {
             env[s.index()] = rng.uniform(-1.0, 1.0);
         }
     }
+    // Estimates anywhere within ±50 % of nominal (and ±0.5 about a nominal 0), adaptation
+    // gains within ±20 % like the other gains.
+    for u in &sys.unknowns {
+        let nominal = sys.parameters[u.param].value;
+        env[u.estimate.sym.index()] = nominal * rng.uniform(0.5, 1.5) + rng.uniform(-0.5, 0.5);
+        env[u.gain.sym.index()] = u.gain.value * rng.uniform(0.8, 1.2);
+    }
     env
 }
 
@@ -217,6 +227,17 @@ pub fn check(sys: &mut System, law: &mut Law) -> Result<Certificate> {
 /// # Errors
 /// As [`check`].
 pub fn check_with(sys: &mut System, law: &mut Law, exact_max_nodes: usize) -> Result<Certificate> {
+    if law.method == Method::Adaptive {
+        let (vdot, rhs, scale) = super::adaptive::closed_loop_identity(sys, law)?;
+        return Ok(check_identity(
+            sys,
+            vdot,
+            rhs,
+            &scale,
+            "dV/dt + sum(k_i*z_i^2) = 0 along the closed loop of plant and estimator, for every value of the unknowns".into(),
+            exact_max_nodes,
+        ));
+    }
     let n = sys.n();
     let u = sys.input.sym;
     let time = Some(sys.time);
@@ -270,6 +291,7 @@ pub fn check_with(sys: &mut System, law: &mut Law, exact_max_nodes: usize) -> Re
                 exact_max_nodes,
             ))
         }
+        Method::Adaptive => unreachable!("adaptive laws are checked above"),
         Method::Baclns => {
             law.lyapunov_derivative = p
                 .expand_bounded(vdot, super::NORMAL_FORM_MAX_TERMS)

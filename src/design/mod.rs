@@ -5,6 +5,7 @@
 //! ([`certificate::Certificate`]). A backstepping law whose certificate fails is a bug and
 //! is returned as [`Error::Internal`], never silently.
 
+pub mod adaptive;
 pub mod backstepping;
 pub mod baclns;
 pub mod certificate;
@@ -70,6 +71,9 @@ pub struct Law {
     /// from the equation ([`DYNAMICS_EXPANSION_MAX_TERMS`]), offered to the lowering with
     /// the equation itself: one entry per state.
     pub dynamics_expanded: Vec<Option<ExprId>>,
+    /// The estimates, tuning functions and update law of an adaptive law (`None` for the
+    /// other methods).
+    pub adaptation: Option<adaptive::Adaptation>,
 }
 
 /// Bound on the expanded form of a plant equation offered to the lowering.
@@ -258,6 +262,9 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
             }
         }
         Method::Baclns => baclns::derive(sys, chain.clone())?,
+        // The Taylor-mode construction does not cover the tuning functions: adaptive laws
+        // are symbolic only (their size is measured in docs/benchmarks.md).
+        Method::Adaptive => adaptive::derive(sys, chain.clone())?,
     };
     // The bound skips expansions that cannot fit without trying them (they cost most of the
     // derivation time of long chains); 4x leaves room for cancellation.
@@ -278,7 +285,7 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
         if lin.unstable_count() > 0 {
             let hint = match method {
                 Method::Baclns => " (the BaCLNS recursion does not guarantee stability; method = \"backstepping\" does)",
-                Method::Backstepping => "",
+                Method::Backstepping | Method::Adaptive => "",
             };
             law.warnings.push(format!(
                 "the closed loop is unstable at the origin: its linearization has eigenvalues {}{hint}",
@@ -289,10 +296,11 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     // Built last, so the nodes it adds cannot change anything above.
     if law.control_taylor.is_none() {
         let t = match method {
-            Method::Backstepping => taylor::backstepping_control(sys, &chain),
-            Method::Baclns => taylor::baclns_control(sys, &chain),
+            Method::Backstepping => taylor::backstepping_control(sys, &chain).ok(),
+            Method::Baclns => taylor::baclns_control(sys, &chain).ok(),
+            Method::Adaptive => None,
         };
-        law.control_taylor = t.ok();
+        law.control_taylor = t;
     }
     // After everything above, so the nodes it adds cannot change the law.
     law.dynamics_expanded = sys
@@ -306,9 +314,10 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
                 .filter(|&e| e != d)
         })
         .collect();
-    if method == Method::Backstepping && !law.certificate.holds() {
+    if matches!(method, Method::Backstepping | Method::Adaptive) && !law.certificate.holds() {
         return Err(Error::Internal(format!(
-            "the backstepping law of {} failed its Lyapunov certificate: {}",
+            "the {} law of {} failed its Lyapunov certificate: {}",
+            method.name(),
             sys.name,
             law.certificate.summary()
         )));

@@ -50,8 +50,8 @@ fn virtual_name(method: Method, latex: bool) -> &'static str {
     match (method, latex) {
         (Method::Baclns, false) => "phi",
         (Method::Baclns, true) => "\\varphi",
-        (Method::Backstepping, false) => "alpha",
-        (Method::Backstepping, true) => "\\alpha",
+        (Method::Backstepping | Method::Adaptive, false) => "alpha",
+        (Method::Backstepping | Method::Adaptive, true) => "\\alpha",
     }
 }
 
@@ -83,7 +83,7 @@ fn error_texts(sys: &System, law: &Law) -> Vec<Option<String>> {
     let names = state_names(sys, &law.chain.order);
     (0..n)
         .map(|i| match (law.method, i) {
-            (Method::Backstepping, 0) => {
+            (Method::Backstepping | Method::Adaptive, 0) => {
                 let r = law.reference_derivatives[0];
                 if sys.pool.is_zero(r) {
                     Some(names[0].to_string())
@@ -98,6 +98,12 @@ fn error_texts(sys: &System, law: &Law) -> Vec<Option<String>> {
             }
         })
         .collect()
+}
+
+/// The update law of the `m`-th estimate, in its normal form when that was computed.
+fn update_law_text(sys: &System, law: &Law, m: usize) -> Option<String> {
+    let a = law.adaptation.as_ref()?;
+    expr_text(sys, a.update_law_expanded[m].unwrap_or(a.update_law[m]))
 }
 
 fn num(v: f64) -> Value {
@@ -162,6 +168,23 @@ pub fn law_json(sys: &System, law: &Law) -> Value {
             obj.insert("law".into(), Value::Null)
         }
     };
+    if let Some(a) = &law.adaptation {
+        let names = |syms: &[crate::expr::SymId]| -> Vec<String> {
+            syms.iter().map(|&s| sys.pool.name(s).to_string()).collect()
+        };
+        obj.insert("unknown".into(), json!(names(&a.theta)));
+        obj.insert("estimates".into(), json!(names(&a.estimates)));
+        let mut gains = Map::new();
+        for u in &sys.unknowns {
+            gains.insert(u.gain.name.clone(), num(u.gain.value));
+        }
+        obj.insert("adaptation_gains".into(), Value::Object(gains));
+        let mut update = Map::new();
+        for (m, name) in names(&a.estimates).into_iter().enumerate() {
+            update.insert(name, opt(update_law_text(sys, law, m)));
+        }
+        obj.insert("update_law".into(), Value::Object(update));
+    }
     obj.insert("lyapunov".into(), opt(expr_text(sys, law.lyapunov)));
     obj.insert(
         "lyapunov_derivative".into(),
@@ -234,6 +257,15 @@ pub fn law_text(sys: &System, law: &Law) -> String {
     match control_text(sys, law) {
         Some(t) => out.push_str(&format!("{} = {t}\n", sys.input.name)),
         None => out.push_str(&format!("# {}\n", omitted(sys, law))),
+    }
+    if let Some(a) = &law.adaptation {
+        for (m, &hat) in a.estimates.iter().enumerate() {
+            out.push_str(&format!(
+                "d({})/dt = {}\n",
+                sys.pool.name(hat),
+                or_omitted(update_law_text(sys, law, m))
+            ));
+        }
     }
     out.push_str(&format!(
         "V = {}\n",
@@ -386,6 +418,19 @@ pub fn law_latex(sys: &System, law: &Law) -> String {
         "{ulatex} &= {}",
         or_too_large(expr_latex(sys, law.control_expanded.unwrap_or(law.control)))
     ));
+    if let Some(a) = &law.adaptation {
+        for (m, &hat) in a.estimates.iter().enumerate() {
+            let lhs = sys.pool.lookup_sym_expr(hat).map_or_else(
+                || sys.pool.name(hat).to_string(),
+                |id| to_latex(&sys.pool, id),
+            );
+            let rhs = a.update_law_expanded[m].unwrap_or(a.update_law[m]);
+            rows.push(format!(
+                "\\dot{{{lhs}}} &= {}",
+                or_too_large(expr_latex(sys, rhs))
+            ));
+        }
+    }
     rows.push(format!(
         "V &= {}",
         or_too_large(expr_latex(sys, law.lyapunov))
@@ -404,8 +449,8 @@ pub fn law_latex(sys: &System, law: &Law) -> String {
 pub fn check_summary(sys: &System, law: &Law) -> String {
     let chain = state_names(sys, &law.chain.order);
     let verdict = match (law.method, law.certificate.holds()) {
-        (Method::Backstepping, true) => "certified".to_string(),
-        (Method::Backstepping, false) => "NOT certified".to_string(),
+        (Method::Backstepping | Method::Adaptive, true) => "certified".to_string(),
+        (Method::Backstepping | Method::Adaptive, false) => "NOT certified".to_string(),
         (Method::Baclns, true) => "derived; the BaCLNS recursion gives no Lyapunov guarantee, only its last error identity".to_string(),
         (Method::Baclns, false) => "derived, but its last error identity does not hold".to_string(),
     };

@@ -11,6 +11,10 @@
 //! probability at most `d/p` (Schwartz–Zippel); [`MODULAR_TRIALS`] independent points make a
 //! false "zero" astronomically unlikely even for degrees in the billions.
 //!
+//! `exp` is the one function the pool applies an identity to (`exp(a)*exp(b) = exp(a + b)`),
+//! so it is read as a free variable per monomial of its argument instead: `exp(2*x - y/2)`
+//! is `y_x^2 · w_(y, -1/2)`, consistent with every merge the pool makes.
+//!
 //! Reading atoms as free variables is sound for proving zero (an identity that holds for all
 //! values of the atoms holds for their true values) but not for refuting it (`sin(x)^2 +
 //! cos(x)^2 - 1` is not zero in free atoms). So a "non-zero" from the modular test is
@@ -19,7 +23,7 @@
 use num_bigint::BigInt;
 use num_traits::{Signed, ToPrimitive, Zero};
 
-use super::{ExprId, Node, Pool};
+use super::{ExprId, Func, Node, Pool};
 
 /// The field modulus, the Mersenne prime 2^61 − 1.
 pub const P: u64 = (1 << 61) - 1;
@@ -165,6 +169,44 @@ impl Pool {
                         None => oracle(seed, 4, &[vb, get(&vals, *x)]),
                     }
                 }
+                // The pool merges `exp(a)*exp(b)` into `exp(a + b)` (and `exp(a)^k` into
+                // `exp(k*a)`) where it meets them, but not elsewhere, so `exp` of a sum must
+                // be the product of the `exp`s of its terms, or equal values built the two
+                // ways would differ: `exp(c*m)` is `y_m^c` for an integer `c`, with `y_m` the
+                // atom of the monomial `m`'s value (and an atom of `(m, c)` for a fraction).
+                Node::Call(Func::Exp, args) => {
+                    let terms: &[ExprId] = match &self[args[0]] {
+                        Node::Add(ts) => ts,
+                        _ => std::slice::from_ref(&args[0]),
+                    };
+                    let mut v = 1;
+                    for &t in terms {
+                        let (c, m) = match &self[t] {
+                            Node::Num(r) => (r.clone(), 1),
+                            Node::Mul(fs) => match self.as_num(fs[0]) {
+                                Some(r) => (
+                                    r.clone(),
+                                    fs[1..].iter().fold(1, |acc, f| mul(acc, get(&vals, *f))),
+                                ),
+                                None => (super::Rational::from_integer(1.into()), get(&vals, t)),
+                            },
+                            _ => (super::Rational::from_integer(1.into()), get(&vals, t)),
+                        };
+                        let factor = if c.is_integer() {
+                            let y = oracle(seed, 15, &[m]);
+                            let k = reduce_exponent(c.numer());
+                            if c.is_negative() {
+                                inv(pow(y, k))?
+                            } else {
+                                pow(y, k)
+                            }
+                        } else {
+                            oracle(seed, 14, &[m, reduce(c.numer()), reduce(c.denom())])
+                        };
+                        v = mul(v, factor);
+                    }
+                    v
+                }
                 Node::Call(f, args) => {
                     let a: Vec<u64> = args.iter().map(|x| get(&vals, *x)).collect();
                     oracle(seed, 16 + *f as u64, &a)
@@ -255,6 +297,32 @@ fn reduce_mod(n: &BigInt, m: u64) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::SplitMix64;
+    use crate::expr::{Func, Pool};
+
+    #[test]
+    fn exp_of_a_sum_is_the_product_of_the_exps_in_the_modular_test() {
+        // exp(x)*(exp(y/2 - 2*x) + 1) - exp(y/2 - x) - exp(x): the first product is not
+        // merged (it is inside a sum), the second exp is; the difference is zero.
+        let mut p = Pool::new();
+        let (x, y) = (p.var("x"), p.var("y"));
+        let half = p.frac(1, 2);
+        let half_y = p.mul2(half, y);
+        let two = p.int(2);
+        let two_x = p.mul2(two, x);
+        let a = p.sub(half_y, two_x);
+        let ea = p.call(Func::Exp, &[a]);
+        let one = p.one();
+        let s = p.add2(ea, one);
+        let ex = p.call(Func::Exp, &[x]);
+        let prod = p.mul2(ex, s);
+        let b = p.sub(half_y, x);
+        let eb = p.call(Func::Exp, &[b]);
+        let (neb, nex) = (p.neg(eb), p.neg(ex));
+        let zero = p.add(&[prod, neb, nex]);
+        assert_eq!(p.is_zero_modular(zero), Some(true));
+        let nonzero = p.sub(prod, eb);
+        assert_eq!(p.is_zero_modular(nonzero), Some(false));
+    }
 
     #[test]
     fn splitmix64_is_the_reference_generator() {

@@ -21,6 +21,37 @@ pub enum Slot {
     Param(usize),
     /// Gain `k_{i+1}`.
     Gain(usize),
+    /// The estimate `θ̂_j` of the `j`-th unknown (adaptive laws only).
+    Estimate(usize),
+    /// The adaptation gain `γ_j` of the `j`-th unknown (adaptive laws only).
+    AdaptationGain(usize),
+}
+
+/// What an adaptive law adds to a [`LawSpec`]: the estimates, the adaptation gains and
+/// the update law. Lists over unknowns follow `[controller] unknown`.
+#[derive(Clone, Debug)]
+pub struct AdaptationSpec {
+    /// The estimates `NAME_hat` with their symbols: inputs of the law and the update law.
+    pub estimates: Vec<(String, SymId)>,
+    /// The adaptation gains `gamma_NAME`: name, symbol, value.
+    pub gains: Vec<(String, SymId, f64)>,
+    /// The update law `θ̂̇_j`, one expression per estimate.
+    pub update_law: Vec<ExprId>,
+    /// Equal alternative forms of the `update_law` entries (one `Option` per estimate).
+    pub update_law_expanded: Vec<Option<ExprId>>,
+}
+
+/// The lowered update law of an adaptive law, with its names.
+#[derive(Clone, Debug)]
+pub struct LoweredAdaptation {
+    /// The estimates' names (`theta_hat`), in the order of `[controller] unknown`.
+    pub estimates: Vec<String>,
+    /// The adaptation gains `gamma_NAME` with their values.
+    pub gains: Vec<Constant>,
+    /// The update law: one output `θ̂̇_j` per estimate.
+    pub adapt: Program,
+    /// What each input slot of `adapt` holds: the same order as the control law's.
+    pub adapt_slots: Vec<Slot>,
 }
 
 /// A named constant of the law: a parameter or a gain, with its nominal value.
@@ -92,6 +123,8 @@ pub struct LawSpec<'a> {
     pub reference_signal: Option<ExprId>,
     /// The actuator range `(lo, hi)`, `lo < hi`, when `u` is clamped to it after the law.
     pub input_limits: Option<(f64, f64)>,
+    /// The estimator of an adaptive law (`None` for the other methods).
+    pub adaptation: Option<AdaptationSpec>,
 }
 
 /// A law and its plant as straight-line programs, owning everything later stages read:
@@ -132,7 +165,8 @@ pub struct Lowered {
     pub external_reference: bool,
     /// The control law (one output).
     pub control: Program,
-    /// What each input slot of `control` holds: `[t], x, [yr], parameters, gains`.
+    /// What each input slot of `control` holds: `[t], x, [yr], [estimates], parameters,
+    /// gains, [adaptation gains]`.
     pub control_slots: Vec<Slot>,
     /// The plant model (one output per state).
     pub dynamics: Program,
@@ -152,6 +186,8 @@ pub struct Lowered {
     /// `min(max(u, lo), hi)` of the `control` program's `u`. The clamp is not part of
     /// `control` (nor of its op count).
     pub input_limits: Option<(f64, f64)>,
+    /// The estimates and update law of an adaptive law (`None` for the other methods).
+    pub adaptation: Option<LoweredAdaptation>,
 }
 
 impl Lowered {
@@ -177,7 +213,8 @@ pub fn clamp(limits: Option<(f64, f64)>, u: f64) -> f64 {
 }
 
 /// The input slots of a function, in the one order every target's signature follows:
-/// `[t], x, [yr], [u], parameters, [gains]`.
+/// `[t], x, [yr], [estimates], [u], parameters, [gains, adaptation gains]`. The estimates
+/// come with the reference: every function that reads the reference reads them too.
 fn slots(spec: &LawSpec, time: bool, reference: bool, input: bool, gains: bool) -> Vec<Slot> {
     let n = spec.states.len();
     let mut slots = Vec::new();
@@ -189,6 +226,9 @@ fn slots(spec: &LawSpec, time: bool, reference: bool, input: bool, gains: bool) 
         if let Some(r) = &spec.reference {
             slots.extend((0..r.len()).map(Slot::Reference));
         }
+        if let Some(a) = &spec.adaptation {
+            slots.extend((0..a.estimates.len()).map(Slot::Estimate));
+        }
     }
     if input {
         slots.push(Slot::Input);
@@ -196,6 +236,9 @@ fn slots(spec: &LawSpec, time: bool, reference: bool, input: bool, gains: bool) 
     slots.extend((0..spec.parameters.len()).map(Slot::Param));
     if gains {
         slots.extend((0..n).map(Slot::Gain));
+        if let Some(a) = &spec.adaptation {
+            slots.extend((0..a.gains.len()).map(Slot::AdaptationGain));
+        }
     }
     slots
 }
@@ -211,7 +254,15 @@ fn slot_symbol(spec: &LawSpec, slot: Slot) -> SymId {
         Slot::Input => spec.input.1,
         Slot::Param(i) => spec.parameters[i].1,
         Slot::Gain(i) => spec.gains[i].1,
+        Slot::Estimate(j) => adaptation(spec).estimates[j].1,
+        Slot::AdaptationGain(j) => adaptation(spec).gains[j].1,
     }
+}
+
+fn adaptation<'s>(spec: &'s LawSpec) -> &'s AdaptationSpec {
+    spec.adaptation
+        .as_ref()
+        .expect("estimate slots only with an adaptation")
 }
 
 /// Lowers the law (in the requested construction), the plant, the errors and the
@@ -274,6 +325,36 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
         "reference",
         &["controller.reference".to_string()],
     )?;
+    let adaptation = match &spec.adaptation {
+        None => None,
+        Some(a) => {
+            let outputs: Vec<Output> = a
+                .update_law
+                .iter()
+                .enumerate()
+                .map(|(j, &f)| Output {
+                    factored: f,
+                    expanded: a.update_law_expanded.get(j).copied().flatten(),
+                })
+                .collect();
+            let adapt = lower(spec.pool, &syms(&control_slots), &outputs)
+                .map_err(|e| e.in_function("update law"))?;
+            finite_constants(&adapt, "update law", &[])?;
+            Some(LoweredAdaptation {
+                estimates: a.estimates.iter().map(|e| e.0.clone()).collect(),
+                gains: a
+                    .gains
+                    .iter()
+                    .map(|(name, _, value)| Constant {
+                        name: name.clone(),
+                        value: *value,
+                    })
+                    .collect(),
+                adapt,
+                adapt_slots: control_slots.clone(),
+            })
+        }
+    };
     let constants = |list: &[(String, SymId, f64)]| -> Vec<Constant> {
         list.iter()
             .map(|(name, _, value)| Constant {
@@ -307,6 +388,7 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
         reference_slots,
         selection,
         input_limits: spec.input_limits,
+        adaptation,
     })
 }
 
@@ -359,6 +441,16 @@ fn check(spec: &LawSpec) -> Result<(), ProgramError> {
     fits("gains", spec.gains.len(), n)?;
     if let Some(r) = &spec.reference {
         fits("reference symbols", r.len(), n + 1)?;
+    }
+    if let Some(a) = &spec.adaptation {
+        let p = a.estimates.len();
+        if a.gains.len() != p || a.update_law.len() != p || a.update_law_expanded.len() != p {
+            return Err(ProgramError::Input(format!(
+                "{p} estimates with {} adaptation gains and {} update laws",
+                a.gains.len(),
+                a.update_law.len()
+            )));
+        }
     }
     Ok(())
 }

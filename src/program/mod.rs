@@ -28,7 +28,9 @@ pub use crate::expr::Func;
 pub use construction::{lower_control, Construction, ControlForms, Selection, UnknownConstruction};
 pub use fun::Fun;
 pub use ir::{BinOp, Choice, Form, Op, OpCount, Output, Program};
-pub use law::{clamp, lower_law, Constant, LawSpec, Lowered, Slot};
+pub use law::{
+    clamp, lower_law, AdaptationSpec, Constant, LawSpec, Lowered, LoweredAdaptation, Slot,
+};
 pub use layout::{needs_parens, precedence};
 pub use lower::{lower, MAX_POWER};
 pub use tape::Tape;

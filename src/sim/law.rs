@@ -67,6 +67,9 @@ impl Evaluator {
                 Slot::Reference(_) => inputs[k] = 0.0,
                 Slot::Param(i) => inputs[k] = parameters[i],
                 Slot::Gain(i) => inputs[k] = gains[i],
+                Slot::Estimate(_) | Slot::AdaptationGain(_) => {
+                    unreachable!("the simulation refuses adaptive laws before binding them")
+                }
             }
         }
         let tape = program.tape();

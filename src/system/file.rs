@@ -59,6 +59,10 @@ pub struct RawController {
     /// `input_limits`: the actuator range `[lo, hi]`, none by default (checked by
     /// validation: two finite numbers, `lo < hi`).
     pub input_limits: Option<Vec<Number>>,
+    /// `unknown`: the parameters estimated online (`adaptive` only), default `[]`.
+    pub unknown: Option<Vec<String>>,
+    /// `adaptation_gains`: one `γ_j > 0` per unknown (`adaptive` only), default all `1.0`.
+    pub adaptation_gains: Option<Vec<Number>>,
 }
 
 impl Default for RawController {
@@ -69,6 +73,8 @@ impl Default for RawController {
             reference: default_reference(),
             assume: None,
             input_limits: None,
+            unknown: None,
+            adaptation_gains: None,
         }
     }
 }
@@ -100,6 +106,9 @@ pub struct RawSimulation {
     pub atol: f64,
     /// `[simulation.parameters]`: plant-only overrides of `[parameters]`, in file order.
     pub parameters: Option<IndexMap<String, Number>>,
+    /// `initial_estimate`: `θ̂(0)`, one number per unknown (`adaptive` only); default the
+    /// nominal values.
+    pub initial_estimate: Option<Vec<Number>>,
 }
 
 impl Default for RawSimulation {
@@ -112,6 +121,7 @@ impl Default for RawSimulation {
             rtol: default_rtol(),
             atol: default_atol(),
             parameters: None,
+            initial_estimate: None,
         }
     }
 }

@@ -26,7 +26,7 @@
 mod file;
 pub mod text;
 mod validate;
-pub(crate) use validate::short_text;
+pub(crate) use validate::{ident_columns, short_text};
 
 use std::path::{Path, PathBuf};
 
@@ -78,19 +78,38 @@ pub enum Method {
     Backstepping,
     /// The recursion of the BaCLNS paper and package.
     Baclns,
+    /// Adaptive backstepping with tuning functions (Krstić, Kanellakopoulos, Kokotović
+    /// 1995, ch. 4): the unknown parameters are estimated online.
+    Adaptive,
 }
 
 impl Method {
     /// Every method, in the order of the spec.
-    pub const ALL: [Method; 2] = [Method::Backstepping, Method::Baclns];
+    pub const ALL: [Method; 3] = [Method::Backstepping, Method::Baclns, Method::Adaptive];
 
-    /// The name used in the system file (`"backstepping"`, `"baclns"`).
+    /// The name used in the system file (`"backstepping"`, `"baclns"`, `"adaptive"`).
     pub fn name(self) -> &'static str {
         match self {
             Method::Backstepping => "backstepping",
             Method::Baclns => "baclns",
+            Method::Adaptive => "adaptive",
         }
     }
+}
+
+/// A parameter of `[controller] unknown`: its true value is unknown and is estimated
+/// online by the adaptive law.
+///
+/// Its `[parameters]` value is the nominal value, which the plant model uses as the true
+/// value and which is the default initial estimate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unknown {
+    /// The position of the parameter in [`System::parameters`].
+    pub param: usize,
+    /// The estimate `NAME_hat`: an input of the law, not a constant.
+    pub estimate: Symbol,
+    /// The adaptation gain `gamma_NAME` with its value from `adaptation_gains`.
+    pub gain: Parameter,
 }
 
 /// What the first state tracks (`[controller] reference`).
@@ -234,6 +253,9 @@ pub struct Simulation {
     /// Plant-only overrides of parameters, in file order; each names a declared parameter
     /// and has a finite value.
     pub plant_parameters: Vec<(String, f64)>,
+    /// `θ̂(0)`, one value per unknown (the nominal values by default); empty unless the
+    /// method is adaptive.
+    pub initial_estimate: Vec<f64>,
 }
 
 /// A validated system: everything the design and code generation stages need.
@@ -277,6 +299,9 @@ pub struct System {
     pub dynamics_source: Vec<String>,
     /// The design method.
     pub method: Method,
+    /// The unknowns of `[controller] unknown`, in that order: non-empty exactly when the
+    /// method is adaptive. Their estimate and gain names are distinct from every other name.
+    pub unknowns: Vec<Unknown>,
     /// What the first state tracks.
     pub reference: Reference,
     /// `[controller] assume`, in file order.
@@ -373,14 +398,25 @@ impl System {
             .collect()
     }
 
-    /// Every `(symbol, nominal value)` of the constants, parameters then gains, in file
-    /// order (handy for [`expr::eval`](crate::expr::eval)).
+    /// Every `(symbol, nominal value)` of the constants, parameters, gains then adaptation
+    /// gains, in file order (handy for [`expr::eval`](crate::expr::eval)).
     pub fn constant_values(&self) -> Vec<(SymId, f64)> {
         self.parameters
             .iter()
             .chain(&self.gains)
+            .chain(self.unknowns.iter().map(|u| &u.gain))
             .map(|p| (p.sym, p.value))
             .collect()
+    }
+
+    /// The parameter of the unknown `u`.
+    pub fn unknown_parameter(&self, u: &Unknown) -> &Parameter {
+        &self.parameters[u.param]
+    }
+
+    /// Whether the method is adaptive (there are unknowns to estimate).
+    pub fn is_adaptive(&self) -> bool {
+        !self.unknowns.is_empty()
     }
 
     /// Whether the reference is `"external"`.

@@ -18,6 +18,9 @@ use crate::error::{Error, Location, Result};
 use crate::expr::parse::{decimal_value, parse_spanned, Parsed};
 use crate::expr::{ExprId, Func, Node, Pool, Rational};
 
+mod adaptive;
+pub(crate) use adaptive::ident_columns;
+
 /// The expansion bound of the zero-denominator test (beyond it the test is skipped).
 const DENOMINATOR_TEST_TERMS: usize = 5_000;
 
@@ -468,9 +471,22 @@ impl Validator<'_> {
             &raw.input,
         )?;
         let input_limits = self.input_limits(raw.controller.input_limits.as_deref())?;
+        let (unknowns, initial_estimate) = self.unknowns(
+            &adaptive::RawAdaptive {
+                method: raw.controller.method,
+                unknown: raw.controller.unknown.as_deref(),
+                gains: raw.controller.adaptation_gains.as_deref(),
+                initial_estimate: raw.simulation.initial_estimate.as_deref(),
+                reference_src: &raw.controller.reference,
+            },
+            &parameters,
+            &declared,
+            &reference,
+        )?;
 
         // simulation
-        let simulation = self.simulation(raw.simulation, &state_names, &param_names)?;
+        let mut simulation = self.simulation(raw.simulation, &state_names, &param_names)?;
+        simulation.initial_estimate = initial_estimate;
 
         Ok(System {
             file: self.file.to_path_buf(),
@@ -487,6 +503,7 @@ impl Validator<'_> {
             dynamics,
             dynamics_source,
             method: raw.controller.method,
+            unknowns,
             reference,
             assumptions,
             input_limits,
@@ -1311,6 +1328,7 @@ impl Validator<'_> {
             rtol: raw.rtol,
             atol: raw.atol,
             plant_parameters,
+            initial_estimate: Vec::new(),
         })
     }
 }

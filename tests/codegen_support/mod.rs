@@ -100,6 +100,7 @@ impl System {
             errors: Vec::new(),
             reference_signal: None,
             input_limits: self.input_limits,
+            adaptation: None,
         }
     }
 
@@ -122,6 +123,9 @@ impl System {
             Slot::Input => case.u,
             Slot::Param(i) => case.params[i],
             Slot::Gain(i) => case.params[self.parameters.len() + i],
+            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
+                panic!("the test systems here are not adaptive")
+            }
         }
     }
 

@@ -57,6 +57,9 @@ fn random_inputs(input: &LawSpec, progs: &Lowered, rng: &mut Rng) -> Vec<f64> {
             Slot::State(_) | Slot::Reference(_) | Slot::Input => rng.uniform(-1.0, 1.0),
             Slot::Param(i) => input.parameters[i].2 * rng.uniform(0.8, 1.2),
             Slot::Gain(i) => input.gains[i].2 * rng.uniform(0.8, 1.2),
+            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
+                unreachable!("adaptive laws have no Taylor-mode construction")
+            }
         })
         .collect()
 }

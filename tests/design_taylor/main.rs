@@ -71,6 +71,7 @@ pub fn derived(family: Family, n: usize, method: Method) -> (System, Law) {
     let m = match method {
         Method::Backstepping => 0,
         Method::Baclns => 1,
+        Method::Adaptive => unreachable!("adaptive laws have no Taylor-mode construction"),
     };
     let (sys, law) = LAWS[family as usize][n][m].get_or_init(|| {
         let what = format!("{} chain n = {n} ({})", family.name(), method.name());

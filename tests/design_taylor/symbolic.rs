@@ -147,6 +147,7 @@ fn taylor_law(
     match method {
         Method::Backstepping => taylor::backstepping_errors_and_virtuals(sys, chain),
         Method::Baclns => taylor::baclns_errors_and_virtuals(sys, chain),
+        Method::Adaptive => unreachable!("adaptive laws have no Taylor-mode construction"),
     }
 }
 
@@ -167,6 +168,7 @@ fn compare_src_with(src: &str, method: Method, exact: Exact, what: &str) -> f64 
     let law = match method {
         Method::Backstepping => backstepping::derive(&mut sys, chain.clone()),
         Method::Baclns => baclns::derive(&mut sys, chain.clone()),
+        Method::Adaptive => unreachable!("adaptive laws have no Taylor-mode construction"),
     }
     .unwrap_or_else(|e| panic!("{what}: {e}"));
     let t = taylor_law(&mut sys, &chain, method).unwrap_or_else(|e| panic!("{what}: {e}"));
@@ -194,7 +196,8 @@ fn example_files() -> Vec<PathBuf> {
 #[test]
 fn examples_agree_with_the_symbolic_laws_for_both_methods() {
     for path in example_files() {
-        for method in Method::ALL {
+        // The methods with a Taylor-mode construction (adaptive laws are symbolic only).
+        for method in [Method::Backstepping, Method::Baclns] {
             let what = format!("{} ({})", path.display(), method.name());
             let mut sys = System::from_file(&path).unwrap_or_else(|e| panic!("{what}: {e}"));
             let derived = design::derive_with(&mut sys, method);
@@ -372,12 +375,14 @@ fn non_smooth_functions_are_rejected_like_the_symbolic_design() {
         ["x2", "min(x2, 0)*x1 + x3", "u"],
     ] {
         let src = three_state(eqs, "p = 1", "0");
-        for method in Method::ALL {
+        // The methods with a Taylor-mode construction (adaptive laws are symbolic only).
+        for method in [Method::Backstepping, Method::Baclns] {
             let mut sys = system(&src);
             let chain = Chain::detect(&mut sys).expect("a chain");
             let symbolic = match method {
                 Method::Backstepping => backstepping::derive(&mut sys, chain.clone()).map(|_| ()),
                 Method::Baclns => baclns::derive(&mut sys, chain.clone()).map(|_| ()),
+                Method::Adaptive => unreachable!("not among the methods of this test"),
             };
             let t = taylor_law(&mut sys, &chain, method).map(|_| ());
             match (symbolic, t) {
@@ -440,6 +445,7 @@ fn taylor_as_law(sys: &mut System, method: Method) -> Law {
         control_taylor: None,
         symbolic_skipped: None,
         dynamics_expanded: Vec::new(),
+        adaptation: None,
     }
 }
 
