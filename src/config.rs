@@ -285,13 +285,6 @@ impl Config {
             let path = path.as_ref();
             let derived = Derived::load(path, self.method)?;
             warnings.extend(derived.warnings());
-            if derived.law.adaptation.is_some() {
-                return Err(Error::invalid_hint(
-                    Location::key(path, "controller.method"),
-                    "code generation for method = \"adaptive\" is not available yet (the law is derived and certified: see `baclns-codegen law`)",
-                    "generate the non-adaptive law with the nominal values with --method backstepping",
-                ));
-            }
             let lowered = derived
                 .lower(self.options.construction)
                 .map_err(|e| e.in_file(path))?;

@@ -33,10 +33,8 @@ impl Lang for CLang<'_> {
             Slot::State(i) => self.names.states[i].clone(),
             Slot::Reference(j) => format!("yr[{j}]"),
             Slot::Input => "u".into(),
-            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
-                unreachable!("generate refuses adaptive laws before printing them")
-            }
-            Slot::Param(_) | Slot::Gain(_) => {
+            Slot::Estimate(j) => format!("theta_hat[{j}]"),
+            Slot::Param(_) | Slot::Gain(_) | Slot::AdaptationGain(_) => {
                 format!(
                     "p{}{}",
                     if self.cpp { "." } else { "->" },
@@ -126,16 +124,23 @@ struct Context {
     one: String,
     control: Function,
     dynamics: Function,
+    /// The update law of an adaptive law.
+    adapt: Option<Function>,
+    /// The number of unknowns (0 unless adaptive).
+    p: usize,
+    /// The estimates' names, for the comment of `NAME_P`.
+    estimates: String,
 }
 
-/// Prints both functions in C or C++; `prefix` names them (`pendulum_` in C).
+/// Prints both functions in C or C++, and the update law of an adaptive law; `prefix` names
+/// them (`pendulum_` in C), and the estimate count is the macro `n_macro` with `P` for `N`.
 pub(super) fn functions(
     m: &Model,
     lang: &CLang,
     n_macro: &str,
     params_ty: &str,
     prefix: &str,
-) -> (Function, Function) {
+) -> (Function, Function, Option<Function>) {
     let ty = lang.ty();
     let (cb, db) = m.bodies(lang, &lang.names.states);
     let pref = if lang.cpp {
@@ -152,6 +157,11 @@ pub(super) fn functions(
     if m.has_reference() {
         args.push(format!("const {ty} yr[{n_macro} + 1]"));
     }
+    let p_macro = n_macro.strip_suffix('N').map(|s| format!("{s}P"));
+    if let (true, Some(p_macro)) = (m.is_adaptive(), &p_macro) {
+        args.push(format!("const {ty} theta_hat[{p_macro}]"));
+    }
+    let adapt_args = args.clone();
     args.push(pref.clone());
     let control = Function {
         doc: control_doc(m, "x", m.has_reference().then_some("yr")),
@@ -166,7 +176,7 @@ pub(super) fn functions(
     }
     args.push(format!("const {ty} x[{n_macro}]"));
     args.push(format!("{ty} u"));
-    args.push(pref);
+    args.push(pref.clone());
     args.push(format!("{ty} dx[{n_macro}]"));
     let mut doc = dynamics_doc(m, "x");
     doc.push("dx: receives the state derivative".into());
@@ -176,7 +186,23 @@ pub(super) fn functions(
         unused: unused(m, lang.cpp, &db, false),
         body: db,
     };
-    (control, dynamics)
+    let adapt = match (m.adapt_body(lang, &lang.names.states), p_macro) {
+        (Some(ab), Some(p_macro)) => {
+            let mut args = adapt_args;
+            args.push(pref);
+            args.push(format!("{ty} dtheta_hat[{p_macro}]"));
+            let mut doc = super::adapt_doc(m, "x", m.has_reference().then_some("yr"));
+            doc.push("dtheta_hat: receives the time derivative of the estimates".into());
+            Some(Function {
+                doc,
+                signature: format!("void {prefix}adapt({})", args.join(", ")),
+                unused: unused(m, lang.cpp, &ab, true),
+                body: ab,
+            })
+        }
+        _ => None,
+    };
+    (control, dynamics, adapt)
 }
 
 /// `(void)arg;` for every argument of the signature the body does not read.
@@ -196,6 +222,7 @@ fn unused(m: &Model, cpp: bool, b: &super::Body, control: bool) -> Vec<String> {
     mark(u.x, "x");
     if control {
         mark(u.yr || !m.has_reference(), "yr");
+        mark(u.theta_hat || !m.is_adaptive(), "theta_hat");
     } else {
         mark(u.u, "u");
     }
@@ -219,8 +246,11 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     };
     let n_macro = format!("{upper}_N");
     let params_ty = format!("{name}_params_t");
-    let (control, dynamics) = functions(m, &lang, &n_macro, &params_ty, &format!("{name}_"));
-    let sign = (uses_sign(&m.control) || uses_sign(&m.dynamics)).then(|| lang.sign.clone());
+    let (control, dynamics, adapt) = functions(m, &lang, &n_macro, &params_ty, &format!("{name}_"));
+    let sign = (uses_sign(&m.control)
+        || uses_sign(&m.dynamics)
+        || m.adapt.as_ref().is_some_and(uses_sign))
+    .then(|| lang.sign.clone());
     let ctx = Context {
         preamble: m.header(),
         header: format!("{name}.h"),
@@ -234,6 +264,14 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         one: lang.literal(1.0),
         control,
         dynamics,
+        adapt,
+        p: m.p_count(),
+        estimates: m
+            .input
+            .adaptation
+            .as_ref()
+            .map(|a| a.estimates.join(", "))
+            .unwrap_or_default(),
         name: name.clone(),
         upper,
     };

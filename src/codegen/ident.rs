@@ -28,7 +28,21 @@ pub(super) struct Rules {
 
 /// Names every target's generated code uses for itself: arguments, locals, helpers.
 const GENERATED: &[&str] = &[
-    "x", "p", "u", "t", "yr", "dx", "N", "Params", "PARAMS", "control", "dynamics", "sign",
+    "x",
+    "p",
+    "u",
+    "t",
+    "yr",
+    "dx",
+    "N",
+    "Params",
+    "PARAMS",
+    "control",
+    "dynamics",
+    "sign",
+    "theta_hat",
+    "dtheta_hat",
+    "adapt",
 ];
 
 pub(super) const C_KEYWORDS: &[&str] = &[

@@ -140,7 +140,7 @@ pub enum Capability {
     SinglePrecision,
     /// One self-contained file instead of the target's file set ([`Options::single_file`]).
     SingleFile,
-    /// An adaptive law (its estimates and update law), which no target prints yet.
+    /// An adaptive law: the control law with the estimates and the update law.
     AdaptiveLaw,
 }
 
@@ -204,9 +204,12 @@ fn slot_width(law: &Lowered, slot: Slot) -> usize {
         // `p["name"]`
         Slot::Param(i) => widest(&law.parameters[i].name) + 5,
         Slot::Gain(i) => widest(&law.gains[i].name) + 5,
-        // `theta_hat[j]`, `p["gamma_theta"]`: [`generate`] refuses adaptive laws, so these
-        // only bound the width.
-        Slot::Estimate(_) | Slot::AdaptationGain(_) => 24,
+        // `theta_hat[j]`, MATLAB's `theta_hat(j)`
+        Slot::Estimate(j) => 11 + j.to_string().len(),
+        Slot::AdaptationGain(j) => {
+            let a = law.adaptation.as_ref().expect("an adaptation gain slot");
+            widest(&a.gains[j].name) + 5
+        }
     }
 }
 
@@ -228,11 +231,19 @@ pub fn generate(
     opts: &Options,
 ) -> Result<Vec<GeneratedFile>, CodegenError> {
     let backend = target.backend();
-    if law.adaptation.is_some() {
+    if law.adaptation.is_some() && !backend.adaptive {
+        let able: Vec<&str> = BACKENDS
+            .iter()
+            .filter(|b| b.adaptive)
+            .map(|b| b.name)
+            .collect();
         return Err(CodegenError::Unsupported {
             target,
             capability: Capability::AdaptiveLaw,
-            hint: Some("generate the non-adaptive law with --method backstepping".into()),
+            hint: Some(format!(
+                "adaptive laws are generated for the {} targets so far; --method backstepping generates the non-adaptive law with the nominal values",
+                able.join(" and ")
+            )),
         });
     }
     if opts.float == Float::F32 && !backend.f32 {
@@ -259,6 +270,10 @@ pub fn generate(
         input: law,
         control: printable(law, &law.control, &law.control_slots),
         dynamics: printable(law, &law.dynamics, &law.dynamics_slots),
+        adapt: law
+            .adaptation
+            .as_ref()
+            .map(|a| printable(law, &a.adapt, &a.adapt_slots)),
     };
     let tera = templates::engine(backend, opts.templates_dir.as_deref())?;
     let jobs = (backend.files)(&model, opts);
@@ -301,6 +316,8 @@ struct Model<'a> {
     control: Program,
     /// The plant program, split to the statement width.
     dynamics: Program,
+    /// The update law of an adaptive law, split to the statement width.
+    adapt: Option<Program>,
 }
 
 impl Model<'_> {
@@ -320,7 +337,7 @@ impl Model<'_> {
             &self.control,
             &self.input.control_slots,
             lang,
-            true,
+            Out::Control,
             states,
             &cn,
             self.input.input_limits,
@@ -329,12 +346,41 @@ impl Model<'_> {
             &self.dynamics,
             &self.input.dynamics_slots,
             lang,
-            false,
+            Out::Dynamics,
             states,
             &dn,
             None,
         );
         (control, dynamics)
+    }
+
+    /// The printed body of the update law `adapt` in `lang`, for an adaptive law.
+    fn adapt_body(&self, lang: &dyn Lang, states: &[String]) -> Option<Body> {
+        let (p, a) = (self.adapt.as_ref()?, self.input.adaptation.as_ref()?);
+        let names: Vec<String> = a.estimates.iter().map(|e| format!("d{e}/dt")).collect();
+        Some(body(
+            p,
+            &a.adapt_slots,
+            lang,
+            Out::Adapt,
+            states,
+            &names,
+            None,
+        ))
+    }
+
+    /// Whether the law is adaptive (the control law reads `theta_hat`, and `adapt` is
+    /// generated).
+    fn is_adaptive(&self) -> bool {
+        self.adapt.is_some()
+    }
+
+    /// The number of unknowns `P` (0 for a law that is not adaptive).
+    fn p_count(&self) -> usize {
+        self.input
+            .adaptation
+            .as_ref()
+            .map_or(0, |a| a.estimates.len())
     }
 
     /// Every user name that the generated code spells differently, as `name -> spelling`,
@@ -343,12 +389,23 @@ impl Model<'_> {
     fn renames(&self) -> Vec<String> {
         let names = self.names();
         let i = self.input;
+        let adapt_gains: Vec<&String> = i
+            .adaptation
+            .iter()
+            .flat_map(|a| a.gains.iter().map(|g| &g.name))
+            .collect();
         let originals = i
             .states
             .iter()
             .chain(i.parameters.iter().map(|p| &p.name))
-            .chain(i.gains.iter().map(|g| &g.name));
-        let spelled = names.states.iter().chain(&names.params).chain(&names.gains);
+            .chain(i.gains.iter().map(|g| &g.name))
+            .chain(adapt_gains);
+        let spelled = names
+            .states
+            .iter()
+            .chain(&names.params)
+            .chain(&names.gains)
+            .chain(&names.adapt_gains);
         originals
             .zip(spelled)
             .filter(|(a, b)| a != b)
@@ -405,6 +462,16 @@ impl Model<'_> {
             None => lines.push(format!("System: {}", i.name)),
         }
         lines.push(format!("Method: {}", i.method));
+        if let Some(a) = &i.adaptation {
+            lines.extend(wrap(
+                &format!(
+                    "Adaptive: the estimates theta_hat = [{}] of the unknowns are inputs of the control law; adapt gives their time derivative (the update law), to integrate at the control rate",
+                    a.estimates.join(", ")
+                ),
+                PREAMBLE_WIDTH,
+                "  ",
+            ));
+        }
         lines.extend(wrap(
             &format!("Law: {}", one_line(&self.law_line())),
             PREAMBLE_WIDTH,
@@ -426,6 +493,9 @@ impl Model<'_> {
         lines.push("Operation counts (add/sub, mul, div, function calls):".to_string());
         lines.push(format!("  control   {}", self.control.op_count()));
         lines.push(format!("  dynamics  {}", self.dynamics.op_count()));
+        if let Some(a) = &self.adapt {
+            lines.push(format!("  adapt     {}", a.op_count()));
+        }
         lines.into_iter().map(comment_safe).collect()
     }
 
@@ -601,6 +671,10 @@ trait Lang {
     /// The statement storing output `i` (`dx[i] = …`) or, for the control law, returning
     /// its only output.
     fn store(&self, i: usize, control: bool, expr: &str) -> String;
+    /// The statement storing output `j` of the update law.
+    fn store_adapt(&self, j: usize, expr: &str) -> String {
+        format!("dtheta_hat[{j}] = {expr};")
+    }
     /// `expr` clamped to the actuator range `[lo, hi]`: `min(max(expr, lo), hi)`.
     fn clamp(&self, expr: String, lo: f64, hi: f64) -> String {
         let max = self.call(Fun::Func(Func::Max), &[expr, self.literal(lo)]);
@@ -668,6 +742,18 @@ struct Uses {
     t: bool,
     yr: bool,
     u: bool,
+    theta_hat: bool,
+}
+
+/// Which function a [`body`] is: where its outputs go.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Out {
+    /// The control law: its one output is returned.
+    Control,
+    /// The plant model: output `i` is stored in `dx[i]`.
+    Dynamics,
+    /// The update law: output `j` is stored in `dtheta_hat[j]`.
+    Adapt,
 }
 
 /// Prints a program's statements in `lang`.
@@ -675,7 +761,7 @@ fn body(
     p: &Program,
     slots: &[Slot],
     lang: &dyn Lang,
-    control: bool,
+    out: Out,
     state_names: &[String],
     output_names: &[String],
     clamp: Option<(f64, f64)>,
@@ -694,10 +780,8 @@ fn body(
             Slot::Time => uses.t = true,
             Slot::Reference(_) => uses.yr = true,
             Slot::Input => uses.u = true,
-            Slot::Param(_) | Slot::Gain(_) => uses.p = true,
-            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
-                unreachable!("generate refuses adaptive laws before printing them")
-            }
+            Slot::Param(_) | Slot::Gain(_) | Slot::AdaptationGain(_) => uses.p = true,
+            Slot::Estimate(_) => uses.theta_hat = true,
         }
     }
     let temps = p
@@ -720,7 +804,11 @@ fn body(
                 Some((lo, hi)) => lang.clamp(e, lo, hi),
                 None => e,
             };
-            lang.store(i, control, &e)
+            match out {
+                Out::Control => lang.store(i, true, &e),
+                Out::Dynamics => lang.store(i, false, &e),
+                Out::Adapt => lang.store_adapt(i, &e),
+            }
         })
         .collect();
     let forms = p
@@ -781,6 +869,8 @@ struct Names {
     states: Vec<String>,
     params: Vec<String>,
     gains: Vec<String>,
+    /// The adaptation gains `gamma_NAME` of an adaptive law (empty otherwise).
+    adapt_gains: Vec<String>,
 }
 
 impl Names {
@@ -793,10 +883,17 @@ impl Names {
             .map(|p| namer.name(&p.name))
             .collect();
         let gains = input.gains.iter().map(|g| namer.name(&g.name)).collect();
+        let adapt_gains = input
+            .adaptation
+            .iter()
+            .flat_map(|a| &a.gains)
+            .map(|g| namer.name(&g.name))
+            .collect();
         Names {
             states,
             params,
             gains,
+            adapt_gains,
         }
     }
 
@@ -822,7 +919,22 @@ impl Names {
                 g.name, g.value
             ),
         });
-        params.chain(gains).collect()
+        let adapt_gains = input
+            .adaptation
+            .iter()
+            .flat_map(|a| &a.gains)
+            .zip(&self.adapt_gains)
+            .map(|(g, id)| Field {
+                name: g.name.clone(),
+                ident: id.clone(),
+                value: literal(g.value),
+                kind: "adaptation gain",
+                description: format!(
+                    "adaptation gain {} of the update law, positive (nominal {:?})",
+                    g.name, g.value
+                ),
+            });
+        params.chain(gains).chain(adapt_gains).collect()
     }
 
     /// The struct field (or dict key) of a parameter or gain slot.
@@ -830,6 +942,7 @@ impl Names {
         match slot {
             Slot::Param(i) => &self.params[i],
             Slot::Gain(i) => &self.gains[i],
+            Slot::AdaptationGain(j) => &self.adapt_gains[j],
             _ => unreachable!("only parameters and gains are fields"),
         }
     }
@@ -900,6 +1013,37 @@ fn control_doc(m: &Model, x: &str, yr: Option<&str>) -> Vec<String> {
         doc.push(format!(
             "{yr}: the reference and its first {} time derivatives",
             m.n()
+        ));
+    }
+    if let Some(a) = &i.adaptation {
+        doc.push(format!(
+            "theta_hat = [{}]: the estimates of the unknowns",
+            a.estimates.join(", ")
+        ));
+    }
+    doc
+}
+
+/// The doc lines of the update-law function, shared by the targets.
+fn adapt_doc(m: &Model, x: &str, yr: Option<&str>) -> Vec<String> {
+    let mut doc = vec![format!(
+        "The update law: the time derivative of the estimates at state {x}."
+    )];
+    doc.push(String::new());
+    doc.push(format!("{x} = [{}]", m.state_list()));
+    if m.has_time() {
+        doc.push("t: time".into());
+    }
+    if let Some(yr) = yr {
+        doc.push(format!(
+            "{yr}: the reference and its first {} time derivatives",
+            m.n()
+        ));
+    }
+    if let Some(a) = &m.input.adaptation {
+        doc.push(format!(
+            "theta_hat = [{}]: the estimates of the unknowns",
+            a.estimates.join(", ")
         ));
     }
     doc

@@ -10,6 +10,7 @@ struct PyLang<'a> {
     names: &'a Names,
     keys: Vec<String>,
     n_params: usize,
+    n_gains: usize,
 }
 
 impl Lang for PyLang<'_> {
@@ -19,11 +20,12 @@ impl Lang for PyLang<'_> {
             Slot::State(i) => self.names.states[i].clone(),
             Slot::Reference(j) => format!("yr[{j}]"),
             Slot::Input => "u".into(),
-            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
-                unreachable!("generate refuses adaptive laws before printing them")
-            }
+            Slot::Estimate(j) => format!("theta_hat[{j}]"),
             Slot::Param(i) => format!("p[\"{}\"]", self.keys[i]),
             Slot::Gain(i) => format!("p[\"{}\"]", self.keys[self.n_params + i]),
+            Slot::AdaptationGain(j) => {
+                format!("p[\"{}\"]", self.keys[self.n_params + self.n_gains + j])
+            }
         }
     }
 
@@ -63,6 +65,10 @@ impl Lang for PyLang<'_> {
             format!("dx[{i}] = {expr}")
         }
     }
+
+    fn store_adapt(&self, j: usize, expr: &str) -> String {
+        format!("dtheta_hat[{j}] = {expr}")
+    }
 }
 
 #[derive(Serialize)]
@@ -86,6 +92,17 @@ struct Context {
     dynamics_args: String,
     control: Function,
     dynamics: Function,
+    /// The number of unknowns (0 unless adaptive).
+    p: usize,
+    /// The update law of an adaptive law.
+    adapt: Option<AdaptFunction>,
+}
+
+/// The update law with its docstring.
+#[derive(Serialize)]
+struct AdaptFunction {
+    doc: String,
+    f: Function,
 }
 
 /// A docstring of `lines`, continuation lines indented by `indent` (PEP 257 layout).
@@ -131,17 +148,24 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         .iter()
         .map(|p| p.name.clone())
         .chain(i.gains.iter().map(|g| g.name.clone()))
+        .chain(
+            i.adaptation
+                .iter()
+                .flat_map(|a| a.gains.iter().map(|g| g.name.clone())),
+        )
         .collect();
     let lang = PyLang {
         names: &names,
         keys,
         n_params: i.parameters.len(),
+        n_gains: i.gains.len(),
     };
     let (cb, db) = m.bodies(&lang, &names.states);
 
     let t = if m.has_time() { "t, " } else { "" };
     let yr = if m.has_reference() { "yr, " } else { "" };
-    let control_args = format!("{t}x, {yr}p=PARAMS");
+    let hat = if m.is_adaptive() { "theta_hat, " } else { "" };
+    let control_args = format!("{t}x, {yr}{hat}p=PARAMS");
     let dynamics_args = format!("{t}x, u, p=PARAMS");
     let mut cdoc = control_doc(m, "x", m.has_reference().then_some("yr"));
     cdoc[0] = format!(
@@ -153,6 +177,20 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     ddoc[0] = "Return the plant model: the state derivative at state x, input u.".into();
     ddoc.push("p: parameters by name (default PARAMS)".into());
 
+    let adapt = m.adapt_body(&lang, &names.states).map(|body| {
+        let mut doc = super::adapt_doc(m, "x", m.has_reference().then_some("yr"));
+        doc[0] = "Return the update law: the time derivative of the estimates.".into();
+        doc.push("p: parameters and gains by name (default PARAMS)".into());
+        AdaptFunction {
+            doc: docstring(&doc, "    "),
+            f: Function {
+                doc: Vec::new(),
+                signature: String::new(),
+                unused: Vec::new(),
+                body,
+            },
+        }
+    });
     let params = i
         .parameters
         .iter()
@@ -165,6 +203,11 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
             key: g.name.clone(),
             value: lang.literal(g.value),
             kind: "gain",
+        }))
+        .chain(i.adaptation.iter().flat_map(|a| &a.gains).map(|g| Item {
+            key: g.name.clone(),
+            value: lang.literal(g.value),
+            kind: "adaptation gain",
         }))
         .collect();
     let mut doc = vec![format!(
@@ -182,8 +225,15 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         dynamics_doc: docstring(&ddoc, "    "),
         n: m.n(),
         params,
-        uses_math: uses_math(&m.control) || uses_math(&m.dynamics),
-        sign: m.control.calls(Fun::Func(Func::Sign)) || m.dynamics.calls(Fun::Func(Func::Sign)),
+        uses_math: uses_math(&m.control)
+            || uses_math(&m.dynamics)
+            || m.adapt.as_ref().is_some_and(uses_math),
+        sign: m.control.calls(Fun::Func(Func::Sign))
+            || m.dynamics.calls(Fun::Func(Func::Sign))
+            || m.adapt
+                .as_ref()
+                .is_some_and(|a| a.calls(Fun::Func(Func::Sign))),
+        p: m.p_count(),
         control_args,
         dynamics_args,
         control: Function {
@@ -198,6 +248,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
             unused: Vec::new(),
             body: db,
         },
+        adapt,
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Python context serialises");
     let module = ident::python_module(&i.name);

@@ -98,7 +98,8 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     // ROS package names are lowercase.
     let base = i.name.to_lowercase();
     let package = format!("{base}_controller");
-    let (control, dynamics) = functions(m, &lang, "N", "Params", "");
+    // ROS 2 does not offer adaptive laws (the backend table says so), so there is no update law.
+    let (control, dynamics, _) = functions(m, &lang, "N", "Params", "");
     let mut call_args = Vec::new();
     if m.has_time() {
         call_args.push("t");

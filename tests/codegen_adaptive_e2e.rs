@@ -1,0 +1,404 @@
+//! Generated code of adaptive laws, compiled and run: for every adaptive example, the C
+//! (f64 file set, f64 single header, f32) and the Python `control` and `adapt` functions are
+//! called at 128 random `(t, x, yr, θ̂, p)` and must agree with the lowered programs' tape
+//! and with direct evaluation of the derived expressions (relative 1e-12 in f64, 1e-5 in
+//! f32). The targets that do not generate adaptive laws yet must refuse them.
+//!
+//! A missing tool skips its part with a printed reason (a failure with
+//! `BACLNS_REQUIRE_ALL_TOOLS=1`); `BACLNS_TEST_NO_COMPILE` skips the file.
+
+mod codegen_support;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use baclns_codegen::internal::codegen::{generate, Float, Options, Target};
+use baclns_codegen::internal::program::{Construction, Lowered, Slot};
+use baclns_codegen::internal::Derived;
+use codegen_support::harness::no_compile;
+use codegen_support::have_tool;
+
+const CASES: usize = 128;
+
+fn examples() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/adaptive");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("examples/adaptive exists")
+        .map(|e| e.expect("a directory entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// SplitMix64, for reproducible cases.
+struct Rng(u64);
+
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// Random values of the control law's input slots, in slot order (which is the order of
+/// the generated signatures: `t`, `x`, `yr`, `theta_hat`, then the params struct).
+fn cases(law: &Lowered) -> Vec<Vec<f64>> {
+    let a = law.adaptation.as_ref().expect("an adaptive law");
+    let mut rng = Rng(0x0ada_9715_eed5);
+    (0..CASES)
+        .map(|_| {
+            law.control_slots
+                .iter()
+                .map(|slot| match *slot {
+                    Slot::Time => rng.uniform(0.0, 10.0),
+                    Slot::State(_) | Slot::Reference(_) | Slot::Input => rng.uniform(-1.0, 1.0),
+                    Slot::Estimate(j) => {
+                        let nominal = law
+                            .parameters
+                            .iter()
+                            .find(|p| format!("{}_hat", p.name) == a.estimates[j]);
+                        nominal.map_or(0.0, |p| p.value) * rng.uniform(0.5, 1.5)
+                            + rng.uniform(-0.1, 0.1)
+                    }
+                    Slot::Param(i) => law.parameters[i].value * rng.uniform(0.8, 1.2),
+                    Slot::Gain(i) => law.gains[i].value * rng.uniform(0.8, 1.2),
+                    Slot::AdaptationGain(j) => a.gains[j].value * rng.uniform(0.8, 1.2),
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// `[u, dθ̂_1, …]` of every case, from the lowered programs' tapes.
+fn expected(law: &Lowered, cases: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let a = law.adaptation.as_ref().expect("an adaptive law");
+    let (ct, at) = (law.control.tape(), a.adapt.tape());
+    cases
+        .iter()
+        .map(|c| {
+            let mut regs = vec![0.0; ct.n_regs()];
+            let mut u = [0.0];
+            ct.eval(c, &mut regs, &mut u);
+            let mut regs = vec![0.0; at.n_regs()];
+            let mut d = vec![0.0; at.n_outputs()];
+            at.eval(c, &mut regs, &mut d);
+            let mut row = vec![u[0]];
+            row.extend(d);
+            row
+        })
+        .collect()
+}
+
+fn write_cases(dir: &Path, cases: &[Vec<f64>]) {
+    let mut s = String::new();
+    for c in cases {
+        let line: Vec<String> = c.iter().map(|v| format!("{v:.17e}")).collect();
+        writeln!(s, "{}", line.join(" ")).expect("writing to a string");
+    }
+    std::fs::write(dir.join("cases.txt"), s).expect("cases written");
+}
+
+fn parse(out: &str) -> Vec<Vec<f64>> {
+    out.lines()
+        .map(|l| {
+            l.split_whitespace()
+                .map(|v| v.parse().expect("a number"))
+                .collect()
+        })
+        .collect()
+}
+
+fn compare(what: &str, got: &[Vec<f64>], want: &[Vec<f64>], tol: f64) {
+    assert_eq!(got.len(), want.len(), "{what}: case count");
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(g.len(), w.len(), "{what}: case {k}: output count");
+        for (j, (a, b)) in g.iter().zip(w).enumerate() {
+            let err = (a - b).abs() / b.abs().max(1.0);
+            assert!(
+                err <= tol,
+                "{what}: case {k}, output {j}: {a} against {b} (relative {err:.1e} > {tol:.0e})"
+            );
+        }
+    }
+}
+
+fn workdir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir()
+        .join(format!("baclns-adaptive-{}", std::process::id()))
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("work folder");
+    dir
+}
+
+fn run(dir: &Path, program: &str, args: &[&str]) -> String {
+    let out = Command::new(program)
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{program}: {e}"));
+    assert!(
+        out.status.success(),
+        "{program} {args:?} in {}:\n{}{}",
+        dir.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("utf-8")
+}
+
+fn write_files(dir: &Path, law: &Lowered, target: Target, opts: &Options) {
+    for f in generate(law, target, opts).expect("generated") {
+        let path = dir.join(&f.path);
+        std::fs::create_dir_all(path.parent().expect("a parent")).expect("folder");
+        std::fs::write(path, f.contents).expect("written");
+    }
+}
+
+/// A C program that reads the cases and prints `control` and `adapt` of each.
+fn c_harness(law: &Lowered, include: &str, ty: &str) -> String {
+    let name = &law.name;
+    let upper = name.to_uppercase();
+    let a = law.adaptation.as_ref().expect("adaptive");
+    let fmt = if ty == "float" { "%f" } else { "%lf" };
+    let mut s = format!(
+        "#include <stdio.h>\n#include \"{include}\"\n\nint main(void) {{\n    FILE *f = fopen(\"cases.txt\", \"r\");\n    if (!f) return 1;\n    for (;;) {{\n"
+    );
+    let mut call = Vec::new();
+    let read = |s: &mut String, lhs: String| {
+        writeln!(s, "        if (fscanf(f, \"{fmt}\", &{lhs}) != 1) break;").expect("string");
+    };
+    if law.time {
+        s.push_str(&format!("        {ty} t;\n"));
+        read(&mut s, "t".into());
+        call.push("t".to_string());
+    }
+    s.push_str(&format!("        {ty} x[{upper}_N];\n"));
+    for i in 0..law.n() {
+        read(&mut s, format!("x[{i}]"));
+    }
+    call.push("x".into());
+    if law.external_reference {
+        s.push_str(&format!("        {ty} yr[{upper}_N + 1];\n"));
+        for j in 0..=law.n() {
+            read(&mut s, format!("yr[{j}]"));
+        }
+        call.push("yr".into());
+    }
+    s.push_str(&format!("        {ty} theta_hat[{upper}_P];\n"));
+    for j in 0..a.estimates.len() {
+        read(&mut s, format!("theta_hat[{j}]"));
+    }
+    call.push("theta_hat".into());
+    s.push_str(&format!("        {name}_params_t p;\n"));
+    let fields = law
+        .parameters
+        .iter()
+        .chain(&law.gains)
+        .chain(&a.gains)
+        .map(|c| c.name.clone());
+    for field in fields {
+        read(&mut s, format!("p.{field}"));
+    }
+    call.push("&p".into());
+    let args = call.join(", ");
+    s.push_str(&format!(
+        "        {ty} dth[{upper}_P];\n        {name}_adapt({args}, dth);\n        printf(\"%.17g\", (double){name}_control({args}));\n"
+    ));
+    s.push_str(&format!(
+        "        for (int j = 0; j < {upper}_P; j++) printf(\" %.17g\", (double)dth[j]);\n        printf(\"\\n\");\n    }}\n    fclose(f);\n    return 0;\n}}\n"
+    ));
+    s
+}
+
+fn lowered(path: &Path) -> (Derived, Lowered) {
+    let d = Derived::load(path, None).unwrap_or_else(|e| panic!("{e}"));
+    let law = d.lower(Construction::Auto).expect("lowered");
+    (d, law)
+}
+
+/// The tape agrees with direct evaluation of the derived expressions (so comparing the
+/// generated code with the tape compares it with the law itself).
+#[test]
+fn the_tape_is_the_derived_law() {
+    for path in examples() {
+        let (d, law) = lowered(&path);
+        let a = d.law.adaptation.as_ref().expect("adaptive");
+        let want = expected(&law, &cases(&law));
+        let slots = &law.control_slots;
+        let syms = law.control.inputs().to_vec();
+        for (k, c) in cases(&law).iter().enumerate() {
+            let mut env = vec![f64::NAN; d.sys.pool.symbol_count()];
+            for (s, v) in syms.iter().zip(c) {
+                env[s.index()] = *v;
+            }
+            assert_eq!(slots.len(), c.len());
+            let mut got = vec![d.sys.pool.eval(d.law.control, &env)];
+            got.extend(a.update_law.iter().map(|&e| d.sys.pool.eval(e, &env)));
+            compare(
+                &format!("{} case {k}", path.display()),
+                &[got],
+                &want[k..=k],
+                1e-12,
+            );
+        }
+    }
+}
+
+#[test]
+fn c_control_and_adapt_agree_with_the_law() {
+    if no_compile("c_control_and_adapt_agree_with_the_law")
+        || !have_tool(
+            "gcc",
+            &["--version"],
+            "c_control_and_adapt_agree_with_the_law",
+        )
+    {
+        return;
+    }
+    for path in examples() {
+        let (_, law) = lowered(&path);
+        let cs = cases(&law);
+        let want = expected(&law, &cs);
+        for (variant, float, single) in [
+            ("f64", Float::F64, false),
+            ("f64_header", Float::F64, true),
+            ("f32", Float::F32, false),
+        ] {
+            let dir = workdir(&format!("{}-c-{variant}", law.name));
+            let opts = Options {
+                float,
+                single_file: single,
+                ..Options::default()
+            };
+            write_files(&dir, &law, Target::C, &opts);
+            write_cases(&dir, &cs);
+            let ty = if float == Float::F32 {
+                "float"
+            } else {
+                "double"
+            };
+            std::fs::write(
+                dir.join("main.c"),
+                c_harness(&law, &format!("{}.h", law.name), ty),
+            )
+            .expect("harness written");
+            let mut args: Vec<String> = [
+                "-std=c99",
+                "-Wall",
+                "-Wextra",
+                "-Wpedantic",
+                "-Wconversion",
+                "-Werror",
+                "-o",
+                "harness",
+                "main.c",
+            ]
+            .map(String::from)
+            .to_vec();
+            if float == Float::F32 {
+                args.push("-Wdouble-promotion".into());
+            }
+            if !single {
+                args.push(format!("{}.c", law.name));
+            }
+            args.push("-lm".into());
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            run(&dir, "gcc", &args);
+            let out = run(&dir, "./harness", &[]);
+            let tol = if float == Float::F32 { 1e-5 } else { 1e-12 };
+            // f32 reads its inputs rounded to single precision, so it is compared with the
+            // law at those rounded inputs.
+            let want = if float == Float::F32 {
+                let rounded: Vec<Vec<f64>> = cs
+                    .iter()
+                    .map(|c| c.iter().map(|&v| f64::from(v as f32)).collect())
+                    .collect();
+                expected(&law, &rounded)
+            } else {
+                want.clone()
+            };
+            compare(
+                &format!("{} C {variant}", law.name),
+                &parse(&out),
+                &want,
+                tol,
+            );
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+}
+
+#[test]
+fn python_control_and_adapt_agree_with_the_law() {
+    let test = "python_control_and_adapt_agree_with_the_law";
+    if no_compile(test) || !have_tool("python3", &["--version"], test) {
+        return;
+    }
+    for path in examples() {
+        let (_, law) = lowered(&path);
+        let cs = cases(&law);
+        let want = expected(&law, &cs);
+        let dir = workdir(&format!("{}-python", law.name));
+        write_files(&dir, &law, Target::Python, &Options::default());
+        write_cases(&dir, &cs);
+        let a = law.adaptation.as_ref().expect("adaptive");
+        let n = law.n();
+        let p = a.estimates.len();
+        let keys: Vec<String> = law
+            .parameters
+            .iter()
+            .chain(&law.gains)
+            .chain(&a.gains)
+            .map(|c| format!("{:?}", c.name))
+            .collect();
+        let mut args = Vec::new();
+        let mut k = 0;
+        let mut take = |count: usize| {
+            let s = format!("v[{k}:{}]", k + count);
+            k += count;
+            s
+        };
+        if law.time {
+            args.push(format!("{}[0]", take(1)));
+        }
+        args.push(take(n));
+        if law.external_reference {
+            args.push(take(n + 1));
+        }
+        args.push(take(p));
+        let rest = take(keys.len());
+        args.push(format!("dict(zip([{}], {rest}))", keys.join(", ")));
+        let script = format!(
+            "import {name}\nfor line in open('cases.txt'):\n    v = [float(s) for s in line.split()]\n    args = ({},)\n    u = {name}.control(*args)\n    d = {name}.adapt(*args)\n    print(' '.join(repr(float(w)) for w in [u] + list(d)))\n",
+            args.join(", "),
+            name = law.name
+        );
+        std::fs::write(dir.join("harness.py"), script).expect("harness written");
+        let out = run(&dir, "python3", &["harness.py"]);
+        compare(&format!("{} Python", law.name), &parse(&out), &want, 1e-12);
+        if have_tool("pycodestyle", &["--version"], test) {
+            run(&dir, "pycodestyle", &[&format!("{}.py", law.name)]);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn the_other_targets_refuse_adaptive_laws() {
+    let (_, law) = lowered(&examples()[0]);
+    for target in [Target::Rust, Target::Matlab, Target::Ros2] {
+        let err = generate(&law, target, &Options::default()).expect_err("refused");
+        assert!(
+            err.to_string()
+                .starts_with("an adaptive law (method = \"adaptive\") is not available"),
+            "{target}: {err}"
+        );
+    }
+}

@@ -1,0 +1,69 @@
+//! Snapshots of the generated sources of the adaptive examples, one `#[test]` per
+//! (example, target, variant), as `snapshots/codegen_snapshots__<example>@<target><variant>.snap`
+//! (the naming of `codegen_sources_snapshot.rs`). Review changes with `cargo insta review`.
+
+use std::path::Path;
+
+use baclns_codegen::internal::codegen::{generate, Float, Options, Target};
+use baclns_codegen::internal::program::Construction;
+use baclns_codegen::internal::Derived;
+
+fn snapshot(stem: &str, target: Target, opts: &Options, variant: &str) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples/adaptive")
+        .join(format!("{stem}.toml"));
+    let d = Derived::load(&path, None).unwrap_or_else(|e| panic!("{e}"));
+    let law = d.lower(Construction::Auto).expect("lowered");
+    let files = generate(&law, target, opts).expect("generated");
+    let mut text = String::new();
+    for f in &files {
+        text.push_str(&format!("// ==== {} ====\n", f.path.display()));
+        text.push_str(&f.contents);
+    }
+    let mut settings = insta::Settings::clone_current();
+    settings.set_snapshot_path("../snapshots");
+    settings.set_prepend_module_to_snapshot(false);
+    settings.set_snapshot_suffix(format!("{target}{variant}"));
+    settings.set_omit_expression(true);
+    settings.bind(|| insta::assert_snapshot!(format!("codegen_snapshots__{stem}"), text));
+}
+
+macro_rules! example {
+    ($module:ident) => {
+        mod $module {
+            use super::*;
+
+            #[test]
+            fn c() {
+                snapshot(stringify!($module), Target::C, &Options::default(), "");
+            }
+
+            #[test]
+            fn c_single() {
+                let opts = Options {
+                    single_file: true,
+                    ..Options::default()
+                };
+                snapshot(stringify!($module), Target::C, &opts, "_single");
+            }
+
+            #[test]
+            fn c_f32() {
+                let opts = Options {
+                    float: Float::F32,
+                    ..Options::default()
+                };
+                snapshot(stringify!($module), Target::C, &opts, "_f32");
+            }
+
+            #[test]
+            fn python() {
+                snapshot(stringify!($module), Target::Python, &Options::default(), "");
+            }
+        }
+    };
+}
+
+example!(kkk_scalar);
+example!(parametric_chain3);
+example!(pendulum_adaptive);
