@@ -1,5 +1,6 @@
 //! Generated code of adaptive laws, compiled and run: for every adaptive example, the C
-//! (f64 file set, f64 single header, f32) and the Python `control` and `adapt` functions are
+//! (f64 file set, f64 single header, f32), Rust (f64, f32, with `std` and `no_std` + `libm`,
+//! also rustfmt- and clippy-clean) and Python `control` and `adapt` functions are
 //! called at 128 random `(t, x, yr, θ̂, p)` and must agree with the lowered programs' tape
 //! and with direct evaluation of the derived expressions (relative 1e-12 in f64, 1e-5 in
 //! f32). The targets that do not generate adaptive laws yet must refuse them.
@@ -390,10 +391,170 @@ fn python_control_and_adapt_agree_with_the_law() {
     }
 }
 
+/// The `libm` rlib this test binary was built with (a dev-dependency), for `no_std`.
+fn libm_rlib() -> Option<PathBuf> {
+    let deps = std::env::current_exe().ok()?.parent()?.to_path_buf();
+    let mut found: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(&deps)
+        .ok()?
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            let n = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            n.starts_with("liblibm-") && n.ends_with(".rlib")
+        })
+        .filter_map(|p| Some((p.metadata().ok()?.modified().ok()?, p)))
+        .collect();
+    found.sort();
+    found.pop().map(|(_, p)| p)
+}
+
+/// A Rust program that reads the cases and prints `control` and `adapt` of each.
+fn rust_harness(law: &Lowered, ty: &str) -> String {
+    let a = law.adaptation.as_ref().expect("adaptive");
+    let (n, p) = (law.n(), a.estimates.len());
+    let mut s = format!(
+        "#[path = \"generated.rs\"]\nmod generated;\nuse generated::{} as m;\n\nfn main() {{\n    for line in std::fs::read_to_string(\"cases.txt\").unwrap().lines() {{\n        let v: Vec<{ty}> = line.split_whitespace().map(|w| w.parse::<f64>().unwrap() as {ty}).collect();\n",
+        law.name
+    );
+    let mut k = 0;
+    let mut args = Vec::new();
+    if law.time {
+        args.push(format!("v[{k}]"));
+        k += 1;
+    }
+    let arr = |k: usize, len: usize| {
+        let items: Vec<String> = (k..k + len).map(|i| format!("v[{i}]")).collect();
+        format!("&[{}]", items.join(", "))
+    };
+    args.push(arr(k, n));
+    k += n;
+    if law.external_reference {
+        args.push(arr(k, n + 1));
+        k += n + 1;
+    }
+    args.push(arr(k, p));
+    k += p;
+    let fields: Vec<String> = law
+        .parameters
+        .iter()
+        .chain(&law.gains)
+        .chain(&a.gains)
+        .enumerate()
+        .map(|(i, c)| format!("{}: v[{}]", c.name, k + i))
+        .collect();
+    s.push_str(&format!(
+        "        let p = m::Params {{ {} }};\n",
+        fields.join(", ")
+    ));
+    args.push("&p".into());
+    let args = args.join(", ");
+    s.push_str(&format!(
+        "        let u = m::control({args});\n        let d = m::adapt({args});\n        let mut out = format!(\"{{:?}}\", u as f64);\n        for w in d {{\n            out.push_str(&format!(\" {{:?}}\", w as f64));\n        }}\n        println!(\"{{out}}\");\n    }}\n}}\n"
+    ));
+    s
+}
+
+#[test]
+fn rust_control_and_adapt_agree_with_the_law() {
+    let test = "rust_control_and_adapt_agree_with_the_law";
+    if no_compile(test) || !have_tool("rustc", &["--version"], test) {
+        return;
+    }
+    let libm = libm_rlib();
+    for path in examples() {
+        let (_, law) = lowered(&path);
+        let cs = cases(&law);
+        for (float, no_std) in [
+            (Float::F64, false),
+            (Float::F32, false),
+            (Float::F64, true),
+            (Float::F32, true),
+        ] {
+            if no_std && libm.is_none() {
+                codegen_support::skip(test, "the libm rlib of the dev-dependency was not found");
+                continue;
+            }
+            let dir = workdir(&format!("{}-rust-{float:?}-{no_std}", law.name));
+            let opts = Options {
+                float,
+                no_std,
+                ..Options::default()
+            };
+            let files = generate(&law, Target::Rust, &opts).expect("generated");
+            std::fs::write(dir.join("generated.rs"), &files[0].contents).expect("written");
+            let ty = if float == Float::F32 { "f32" } else { "f64" };
+            std::fs::write(dir.join("harness.rs"), rust_harness(&law, ty)).expect("written");
+            let mut args = vec!["--edition", "2021", "-O", "-o", "harness", "harness.rs"];
+            let (extern_arg, deps_arg) = match (&libm, no_std) {
+                (Some(libm), true) => (
+                    format!("libm={}", libm.display()),
+                    format!("dependency={}", libm.parent().expect("a folder").display()),
+                ),
+                _ => (String::new(), String::new()),
+            };
+            if no_std {
+                args.extend(["--extern", &extern_arg, "-L", &deps_arg]);
+            }
+            run(&dir, "rustc", &args);
+            write_cases(&dir, &cs);
+            let out = run(&dir, "./harness", &[]);
+            let (want, tol) = if float == Float::F32 {
+                let rounded: Vec<Vec<f64>> = cs
+                    .iter()
+                    .map(|c| c.iter().map(|&v| f64::from(v as f32)).collect())
+                    .collect();
+                (expected(&law, &rounded), 1e-5)
+            } else {
+                (expected(&law, &cs), 1e-12)
+            };
+            compare(
+                &format!("{} Rust {float:?} no_std={no_std}", law.name),
+                &parse(&out),
+                &want,
+                tol,
+            );
+            if have_tool("rustfmt", &["--version"], test) {
+                run(
+                    &dir,
+                    "rustfmt",
+                    &["--edition", "2021", "--check", "generated.rs"],
+                );
+            }
+            if have_tool("clippy-driver", &["--version"], test) {
+                let attr = if no_std { "#![no_std]\n" } else { "" };
+                std::fs::write(
+                    dir.join("lib.rs"),
+                    format!("{attr}//! Generated code under test.\n\n/// The generated file.\npub mod generated;\n"),
+                )
+                .expect("written");
+                let mut args = vec![
+                    "--edition",
+                    "2021",
+                    "--crate-type",
+                    "lib",
+                    "--crate-name",
+                    "generated_test",
+                    "--emit=metadata",
+                    "-D",
+                    "warnings",
+                    "-W",
+                    "missing_docs",
+                    "lib.rs",
+                ];
+                if no_std {
+                    args.extend(["--extern", &extern_arg, "-L", &deps_arg]);
+                }
+                run(&dir, "clippy-driver", &args);
+            }
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+}
+
 #[test]
 fn the_other_targets_refuse_adaptive_laws() {
     let (_, law) = lowered(&examples()[0]);
-    for target in [Target::Rust, Target::Matlab, Target::Ros2] {
+    for target in [Target::Matlab, Target::Ros2] {
         let err = generate(&law, target, &Options::default()).expect_err("refused");
         assert!(
             err.to_string()

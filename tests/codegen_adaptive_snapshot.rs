@@ -57,6 +57,21 @@ macro_rules! example {
             }
 
             #[test]
+            fn rust() {
+                snapshot(stringify!($module), Target::Rust, &Options::default(), "");
+            }
+
+            #[test]
+            fn rust_f32_no_std() {
+                let opts = Options {
+                    float: Float::F32,
+                    no_std: true,
+                    ..Options::default()
+                };
+                snapshot(stringify!($module), Target::Rust, &opts, "_f32_no_std");
+            }
+
+            #[test]
             fn python() {
                 snapshot(stringify!($module), Target::Python, &Options::default(), "");
             }

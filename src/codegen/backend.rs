@@ -66,7 +66,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
         comment: "//",
         f32: true,
         single_file: Ok(()),
-        adaptive: false,
+        adaptive: true,
         ident: ident::Rules {
             keywords: &[ident::RUST_KEYWORDS],
             generated: ident::none_generated,

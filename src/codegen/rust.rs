@@ -28,9 +28,8 @@ impl Lang for RustLang<'_> {
             Slot::State(i) => self.names.states[i].clone(),
             Slot::Reference(j) => format!("yr[{j}]"),
             Slot::Input => "u".into(),
-            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
-                unreachable!("generate refuses adaptive laws before printing them")
-            }
+            Slot::Estimate(j) => format!("theta_hat[{j}]"),
+            Slot::AdaptationGain(_) => format!("p.{}", self.names.field(slot)),
             Slot::Param(_) | Slot::Gain(_) => format!("p.{}", self.names.field(slot)),
         }
     }
@@ -123,6 +122,10 @@ struct Context {
     sign: bool,
     control: Function,
     dynamics: Function,
+    /// The update law of an adaptive law.
+    adapt: Option<Function>,
+    /// The number of unknowns (0 unless adaptive).
+    p: usize,
 }
 
 /// rustfmt puts a struct literal on one line when its fields take at most this many
@@ -154,6 +157,12 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     if m.has_reference() {
         args.push(format!("{}: &[{ty}; N + 1]", arg(cb.uses.yr, "yr")));
     }
+    if m.is_adaptive() {
+        args.push(format!(
+            "{}: &[{ty}; P]",
+            arg(cb.uses.theta_hat, "theta_hat")
+        ));
+    }
     args.push(format!("{}: &Params", arg(cb.uses.p, "p")));
     let control = Function {
         doc: control_doc(m, "`x`", m.has_reference().then_some("`yr`")),
@@ -176,6 +185,27 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         body: db,
     };
 
+    let adapt = m.adapt_body(&lang, &names.states).map(|ab| {
+        let mut args = Vec::new();
+        if m.has_time() {
+            args.push(format!("{}: {ty}", arg(ab.uses.t, "t")));
+        }
+        args.push(format!("{}: &[{ty}; N]", arg(ab.uses.x, "x")));
+        if m.has_reference() {
+            args.push(format!("{}: &[{ty}; N + 1]", arg(ab.uses.yr, "yr")));
+        }
+        args.push(format!(
+            "{}: &[{ty}; P]",
+            arg(ab.uses.theta_hat, "theta_hat")
+        ));
+        args.push(format!("{}: &Params", arg(ab.uses.p, "p")));
+        Function {
+            doc: super::adapt_doc(m, "`x`", m.has_reference().then_some("`yr`")),
+            signature: format!("pub fn adapt({}) -> [{ty}; P]", args.join(", ")),
+            unused: Vec::new(),
+            body: ab,
+        }
+    });
     let fields = names.fields(m.input, |v| lang.literal(v));
     let inline: Vec<String> = fields
         .iter()
@@ -206,9 +236,15 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         float: ty,
         fields,
         nominal_inline,
-        sign: m.control.calls(Fun::Func(Func::Sign)) || m.dynamics.calls(Fun::Func(Func::Sign)),
+        sign: m.control.calls(Fun::Func(Func::Sign))
+            || m.dynamics.calls(Fun::Func(Func::Sign))
+            || m.adapt
+                .as_ref()
+                .is_some_and(|a| a.calls(Fun::Func(Func::Sign))),
         control,
         dynamics,
+        adapt,
+        p: m.p_count(),
         module: module.clone(),
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Rust context serialises");
