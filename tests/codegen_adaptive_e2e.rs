@@ -1,6 +1,7 @@
 //! Generated code of adaptive laws, compiled and run: for every adaptive example, the C
 //! (f64 file set, f64 single header, f32), Rust (f64, f32, with `std` and `no_std` + `libm`,
-//! also rustfmt- and clippy-clean) and Python `control` and `adapt` functions are
+//! also rustfmt- and clippy-clean), Python (PEP 8-clean) and MATLAB (run in Octave) `control`
+//! and `adapt` functions are
 //! called at 128 random `(t, x, yr, θ̂, p)` and must agree with the lowered programs' tape
 //! and with direct evaluation of the derived expressions (relative 1e-12 in f64, 1e-5 in
 //! f32). The targets that do not generate adaptive laws yet must refuse them.
@@ -552,9 +553,64 @@ fn rust_control_and_adapt_agree_with_the_law() {
 }
 
 #[test]
+fn octave_control_and_adapt_agree_with_the_law() {
+    let test = "octave_control_and_adapt_agree_with_the_law";
+    if no_compile(test) || !have_tool("octave-cli", &["--version"], test) {
+        return;
+    }
+    for path in examples() {
+        let (_, law) = lowered(&path);
+        let cs = cases(&law);
+        let want = expected(&law, &cs);
+        let dir = workdir(&format!("{}-octave", law.name));
+        write_files(&dir, &law, Target::Matlab, &Options::default());
+        write_cases(&dir, &cs);
+        let a = law.adaptation.as_ref().expect("adaptive");
+        let (n, p) = (law.n(), a.estimates.len());
+        let mut k = 1;
+        let mut take = |count: usize| {
+            let s = format!("v({k}:{})'", k + count - 1);
+            k += count;
+            s
+        };
+        let mut args = Vec::new();
+        if law.time {
+            args.push(take(1));
+        }
+        args.push(take(n));
+        if law.external_reference {
+            args.push(take(n + 1));
+        }
+        args.push(take(p));
+        let mut script = format!(
+            "c = dlmread('cases.txt');\nfor r = 1:rows(c)\n  v = c(r, :);\n  q = {}_params();\n",
+            law.name
+        );
+        for (i, c) in law
+            .parameters
+            .iter()
+            .chain(&law.gains)
+            .chain(&a.gains)
+            .enumerate()
+        {
+            script.push_str(&format!("  q.{} = v({});\n", c.name, k + i));
+        }
+        let args = args.join(", ");
+        script.push_str(&format!(
+            "  u = {name}_control({args}, q);\n  d = {name}_adapt({args}, q);\n  printf('%.17g', u);\n  printf(' %.17g', d);\n  printf('\\n');\nend\n",
+            name = law.name
+        ));
+        std::fs::write(dir.join("harness.m"), script).expect("harness written");
+        let out = run(&dir, "octave-cli", &["--no-gui", "--quiet", "harness.m"]);
+        compare(&format!("{} Octave", law.name), &parse(&out), &want, 1e-12);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
 fn the_other_targets_refuse_adaptive_laws() {
     let (_, law) = lowered(&examples()[0]);
-    for target in [Target::Matlab, Target::Ros2] {
+    for target in [Target::Ros2] {
         let err = generate(&law, target, &Options::default()).expect_err("refused");
         assert!(
             err.to_string()

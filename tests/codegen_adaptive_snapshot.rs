@@ -72,6 +72,11 @@ macro_rules! example {
             }
 
             #[test]
+            fn matlab() {
+                snapshot(stringify!($module), Target::Matlab, &Options::default(), "");
+            }
+
+            #[test]
             fn python() {
                 snapshot(stringify!($module), Target::Python, &Options::default(), "");
             }

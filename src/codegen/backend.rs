@@ -94,7 +94,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
         comment: "%",
         f32: false,
         single_file: Ok(()),
-        adaptive: false,
+        adaptive: true,
         ident: ident::Rules {
             keywords: &[ident::MATLAB_KEYWORDS],
             generated: ident::matlab_generated,
@@ -104,6 +104,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
             "matlab/NAME_control.m.tera",
             "matlab/NAME_dynamics.m.tera",
             "matlab/NAME_params.m.tera",
+            "matlab/NAME_adapt.m.tera",
         ],
         files: matlab::files,
     },

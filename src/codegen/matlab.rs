@@ -17,10 +17,10 @@ impl Lang for MatLang<'_> {
             Slot::State(i) => self.names.states[i].clone(),
             Slot::Reference(j) => format!("yr({})", j + 1),
             Slot::Input => "u".into(),
-            Slot::Estimate(_) | Slot::AdaptationGain(_) => {
-                unreachable!("generate refuses adaptive laws before printing them")
+            Slot::Estimate(j) => format!("theta_hat({})", j + 1),
+            Slot::Param(_) | Slot::Gain(_) | Slot::AdaptationGain(_) => {
+                format!("p.{}", self.names.field(slot))
             }
-            Slot::Param(_) | Slot::Gain(_) => format!("p.{}", self.names.field(slot)),
         }
     }
 
@@ -70,6 +70,10 @@ impl Lang for MatLang<'_> {
             format!("dx({}) = {expr};", i + 1)
         }
     }
+
+    fn store_adapt(&self, j: usize, expr: &str) -> String {
+        format!("dtheta_hat({}) = {expr};", j + 1)
+    }
 }
 
 #[derive(Serialize)]
@@ -93,6 +97,10 @@ struct Context {
     fields: Vec<Field>,
     control: MFunction,
     dynamics: MFunction,
+    /// The number of unknowns (0 unless adaptive).
+    p: usize,
+    /// The update law of an adaptive law (`NAME_adapt.m`).
+    adapt: Option<MFunction>,
 }
 
 pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
@@ -110,6 +118,9 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     cargs.push("x");
     if m.has_reference() {
         cargs.push("yr");
+    }
+    if m.is_adaptive() {
+        cargs.push("theta_hat");
     }
     cargs.push("p");
     let mut dargs = Vec::new();
@@ -146,6 +157,11 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     ddoc.push(format!("p: parameters (default {name}_params())"));
     let control = mfun("control", "u", &cargs, cdoc, cb);
     let dynamics = mfun("dynamics", "dx", &dargs, ddoc, db);
+    let adapt = m.adapt_body(&lang, &names.states).map(|ab| {
+        let mut doc = super::adapt_doc(m, "x", m.has_reference().then_some("yr"));
+        doc.push(format!("p: parameters and gains (default {name}_params())"));
+        mfun("adapt", "dtheta_hat", &cargs, doc, ab)
+    });
 
     let ctx = Context {
         preamble: m.header(),
@@ -154,11 +170,14 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         fields: names.fields(i, |v| lang.literal(v)),
         control,
         dynamics,
+        p: m.p_count(),
+        adapt,
         name: name.clone(),
         upper,
     };
+    let adaptive = ctx.adapt.is_some();
     let context = tera::Context::from_serialize(&ctx).expect("the MATLAB context serialises");
-    vec![
+    let mut jobs = vec![
         Job {
             template: "matlab/NAME_control.m.tera",
             path: format!("{name}_control.m"),
@@ -172,7 +191,15 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         Job {
             template: "matlab/NAME_params.m.tera",
             path: format!("{name}_params.m"),
-            context,
+            context: context.clone(),
         },
-    ]
+    ];
+    if adaptive {
+        jobs.push(Job {
+            template: "matlab/NAME_adapt.m.tera",
+            path: format!("{name}_adapt.m"),
+            context,
+        });
+    }
+    jobs
 }
