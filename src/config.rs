@@ -538,6 +538,11 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
                 .collect(),
             update_law: a.update_law.clone(),
             update_law_expanded: a.update_law_expanded.clone(),
+            nominal: sys
+                .unknowns
+                .iter()
+                .map(|u| sys.unknown_parameter(u).value)
+                .collect(),
         }),
     }
 }

@@ -4,7 +4,8 @@
 //! and `adapt` functions are
 //! called at 128 random `(t, x, yr, θ̂, p)` and must agree with the lowered programs' tape
 //! and with direct evaluation of the derived expressions (relative 1e-12 in f64, 1e-5 in
-//! f32). The targets that do not generate adaptive laws yet must refuse them.
+//! f32); the ROS 2 node, compiled against the rclcpp stand-in, keeps and integrates the
+//! estimates and publishes them.
 //!
 //! A missing tool skips its part with a printed reason (a failure with
 //! `BACLNS_REQUIRE_ALL_TOOLS=1`); `BACLNS_TEST_NO_COMPILE` skips the file.
@@ -163,10 +164,27 @@ fn write_files(dir: &Path, law: &Lowered, target: Target, opts: &Options) {
     }
 }
 
-/// A C program that reads the cases and prints `control` and `adapt` of each.
+/// A C program that reads the cases and prints `control` and `adapt` of each; with
+/// `cpp_namespace`, a C++ program for the ROS 2 law header of that namespace.
 fn c_harness(law: &Lowered, include: &str, ty: &str) -> String {
-    let name = &law.name;
-    let upper = name.to_uppercase();
+    c_harness_for(law, include, ty, None)
+}
+
+fn c_harness_for(law: &Lowered, include: &str, ty: &str, cpp_namespace: Option<&str>) -> String {
+    let (prefix, upper, params_t, pref) = match cpp_namespace {
+        Some(ns) => (
+            format!("{ns}::"),
+            format!("{ns}::"),
+            format!("{ns}::Params"),
+            "p",
+        ),
+        None => (
+            format!("{}_", law.name),
+            format!("{}_", law.name.to_uppercase()),
+            format!("{}_params_t", law.name),
+            "&p",
+        ),
+    };
     let a = law.adaptation.as_ref().expect("adaptive");
     let fmt = if ty == "float" { "%f" } else { "%lf" };
     let mut s = format!(
@@ -181,24 +199,24 @@ fn c_harness(law: &Lowered, include: &str, ty: &str) -> String {
         read(&mut s, "t".into());
         call.push("t".to_string());
     }
-    s.push_str(&format!("        {ty} x[{upper}_N];\n"));
+    s.push_str(&format!("        {ty} x[{upper}N];\n"));
     for i in 0..law.n() {
         read(&mut s, format!("x[{i}]"));
     }
     call.push("x".into());
     if law.external_reference {
-        s.push_str(&format!("        {ty} yr[{upper}_N + 1];\n"));
+        s.push_str(&format!("        {ty} yr[{upper}N + 1];\n"));
         for j in 0..=law.n() {
             read(&mut s, format!("yr[{j}]"));
         }
         call.push("yr".into());
     }
-    s.push_str(&format!("        {ty} theta_hat[{upper}_P];\n"));
+    s.push_str(&format!("        {ty} theta_hat[{upper}P];\n"));
     for j in 0..a.estimates.len() {
         read(&mut s, format!("theta_hat[{j}]"));
     }
     call.push("theta_hat".into());
-    s.push_str(&format!("        {name}_params_t p;\n"));
+    s.push_str(&format!("        {params_t} p;\n"));
     let fields = law
         .parameters
         .iter()
@@ -208,13 +226,13 @@ fn c_harness(law: &Lowered, include: &str, ty: &str) -> String {
     for field in fields {
         read(&mut s, format!("p.{field}"));
     }
-    call.push("&p".into());
+    call.push(pref.into());
     let args = call.join(", ");
     s.push_str(&format!(
-        "        {ty} dth[{upper}_P];\n        {name}_adapt({args}, dth);\n        printf(\"%.17g\", (double){name}_control({args}));\n"
+        "        {ty} dth[{upper}P];\n        {prefix}adapt({args}, dth);\n        printf(\"%.17g\", (double){prefix}control({args}));\n"
     ));
     s.push_str(&format!(
-        "        for (int j = 0; j < {upper}_P; j++) printf(\" %.17g\", (double)dth[j]);\n        printf(\"\\n\");\n    }}\n    fclose(f);\n    return 0;\n}}\n"
+        "        for (int j = 0; j < (int){upper}P; j++) printf(\" %.17g\", (double)dth[j]);\n        printf(\"\\n\");\n    }}\n    fclose(f);\n    return 0;\n}}\n"
     ));
     s
 }
@@ -607,15 +625,147 @@ fn octave_control_and_adapt_agree_with_the_law() {
     }
 }
 
+/// A driver for the generated ROS 2 node against `tests/ros2_mock`: the estimates start at
+/// the nominal values and are published with every control; the second state, 0.01 s
+/// later, integrates the update law over that interval before the control is computed.
+fn ros2_driver(law: &Lowered) -> String {
+    let base = law.name.to_lowercase();
+    let pkg = format!("{base}_controller");
+    let class: String = base
+        .split('_')
+        .filter(|w| !w.is_empty())
+        .map(|w| w[..1].to_uppercase() + &w[1..])
+        .collect::<String>()
+        + "ControllerNode";
+    let a = law.adaptation.as_ref().expect("adaptive");
+    let n = law.n();
+    let declared = law.parameters.len() + law.gains.len() + a.gains.len();
+    let xs: Vec<String> = (0..n)
+        .map(|i| format!("{:?}", 0.3 - 0.25 * i as f64))
+        .collect();
+    let nominal: Vec<String> = a.nominal.iter().map(|v| format!("{v:?}")).collect();
+    let mut s = format!(
+        "#include <cmath>\n#include <cstdio>\n\n#define main generated_node_main\n#include \"{pkg}_node.cpp\"\n#undef main\n\nnamespace ns = {pkg};\n\n"
+    );
+    s.push_str("static int fail(const char * what, int line)\n{\n  std::fprintf(stderr, \"FAILED line %d: %s\\n\", line, what);\n  return 1;\n}\n\n#define CHECK(c) do {if (!(c)) {return fail(#c, __LINE__);}} while (0)\n\n");
+    s.push_str("static bool same(double a, double b)\n{\n  return std::fabs(a - b) <= 1e-14 * std::fmax(1.0, std::fabs(b));\n}\n\nint main()\n{\n");
+    s.push_str(&format!("  auto node = std::make_shared<ns::{class}>();\n  auto & r = rclcpp::recorder();\n  CHECK(r.declared.size() == {declared});\n"));
+    for g in &a.gains {
+        s.push_str(&format!(
+            "  CHECK(r.declared.count(\"{}\") == 1);\n",
+            g.name
+        ));
+    }
+    s.push_str("  auto & control = *r.publishers.at(\"control\");\n  auto & estimates = *r.array_publishers.at(\"~/theta_hat\");\n  auto & state = *r.subscriptions.at(\"state\");\n");
+    s.push_str(&format!(
+        "  std_msgs::msg::Float64MultiArray msg;\n  msg.data = {{{xs}}};\n  const double x[ns::N] = {{{xs}}};\n  double theta_hat[ns::P] = {{{nominal}}};\n  const ns::Params p = ns::PARAMS_DEFAULT;\n",
+        xs = xs.join(", "),
+        nominal = nominal.join(", ")
+    ));
+    let mut args = Vec::new();
+    if law.time {
+        args.push("r.clock_seconds".to_string());
+    }
+    args.push("x".into());
+    if law.external_reference {
+        let yr: Vec<String> = (0..=n)
+            .map(|j| format!("{:?}", 0.1 * (j as f64 + 1.0)))
+            .collect();
+        s.push_str(&format!(
+            "  const double yr[ns::N + 1] = {{{yr}}};\n  std_msgs::msg::Float64MultiArray ref;\n  ref.data = {{{yr}}};\n  r.subscriptions.at(\"reference\")->callback(ref);\n",
+            yr = yr.join(", ")
+        ));
+        args.push("yr".into());
+    }
+    args.push("theta_hat".into());
+    args.push("p".into());
+    let args = args.join(", ");
+    s.push_str(&format!(
+        "  r.clock_seconds = 1.0;\n  state.callback(msg);\n  CHECK(control.count == 1 && same(control.last.data, ns::control({args})));\n  CHECK(estimates.count == 1 && estimates.last.data.size() == ns::P);\n  for (std::size_t j = 0; j < ns::P; ++j) {{CHECK(estimates.last.data[j] == theta_hat[j]);}}\n"
+    ));
+    s.push_str(&format!(
+        "  r.clock_seconds = 1.01;\n  double d[ns::P];\n  ns::adapt({args}, d);\n  for (std::size_t j = 0; j < ns::P; ++j) {{theta_hat[j] += 0.01 * d[j];}}\n  state.callback(msg);\n  CHECK(control.count == 2 && same(control.last.data, ns::control({args})));\n  for (std::size_t j = 0; j < ns::P; ++j) {{CHECK(same(estimates.last.data[j], theta_hat[j]));}}\n"
+    ));
+    for g in &a.gains {
+        s.push_str(&format!(
+            "  CHECK(!rclcpp::set_parameters({{rclcpp::Parameter(\"{}\", -1.0)}}).successful);\n",
+            g.name
+        ));
+    }
+    s.push_str("  std::printf(\"ok\\n\");\n  return 0;\n}\n");
+    s
+}
+
 #[test]
-fn the_other_targets_refuse_adaptive_laws() {
-    let (_, law) = lowered(&examples()[0]);
-    for target in [Target::Ros2] {
-        let err = generate(&law, target, &Options::default()).expect_err("refused");
-        assert!(
-            err.to_string()
-                .starts_with("an adaptive law (method = \"adaptive\") is not available"),
-            "{target}: {err}"
+fn ros2_node_keeps_integrates_and_publishes_the_estimates() {
+    let test = "ros2_node_keeps_integrates_and_publishes_the_estimates";
+    if no_compile(test) || !have_tool("g++", &["--version"], test) {
+        return;
+    }
+    let mock = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros2_mock");
+    for path in examples() {
+        let (_, law) = lowered(&path);
+        let dir = workdir(&format!("{}-ros2", law.name));
+        write_files(&dir, &law, Target::Ros2, &Options::default());
+        let pkg = format!("{}_controller", law.name.to_lowercase());
+        // The law header alone, as C++, against the law at the random cases.
+        let cs = cases(&law);
+        write_cases(&dir, &cs);
+        let header = format!("{pkg}/{}.hpp", law.name.to_lowercase());
+        std::fs::write(
+            dir.join("law.cpp"),
+            c_harness_for(&law, &header, "double", Some(&pkg)),
+        )
+        .expect("harness written");
+        let include_dir = format!("-I{pkg}/include");
+        run(
+            &dir,
+            "g++",
+            &[
+                "-std=c++17",
+                "-Wall",
+                "-Wextra",
+                "-Wpedantic",
+                "-Wconversion",
+                "-Werror",
+                &include_dir,
+                "-o",
+                "law",
+                "law.cpp",
+            ],
         );
+        let out = run(&dir, "./law", &[]);
+        compare(
+            &format!("{} ROS 2 law header", law.name),
+            &parse(&out),
+            &expected(&law, &cs),
+            1e-12,
+        );
+        std::fs::write(dir.join("driver.cpp"), ros2_driver(&law)).expect("driver written");
+        let include = format!("-I{pkg}/include");
+        let src = format!("-I{pkg}/src");
+        let mock_include = format!("-I{}", mock.display());
+        run(
+            &dir,
+            "g++",
+            &[
+                "-std=c++17",
+                "-Wall",
+                "-Wextra",
+                "-Wpedantic",
+                "-Wconversion",
+                "-Wshadow",
+                "-Werror",
+                &mock_include,
+                &include,
+                &src,
+                "-o",
+                "driver",
+                "driver.cpp",
+            ],
+        );
+        let out = run(&dir, "./driver", &[]);
+        assert_eq!(out.trim(), "ok", "{}", law.name);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

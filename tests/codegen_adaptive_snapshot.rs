@@ -77,6 +77,11 @@ macro_rules! example {
             }
 
             #[test]
+            fn ros2() {
+                snapshot(stringify!($module), Target::Ros2, &Options::default(), "");
+            }
+
+            #[test]
             fn python() {
                 snapshot(stringify!($module), Target::Python, &Options::default(), "");
             }

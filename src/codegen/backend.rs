@@ -114,7 +114,7 @@ pub(super) const BACKENDS: [Backend; 5] = [
         comment: "//",
         f32: false,
         single_file: Err("a ROS 2 package is a folder of files"),
-        adaptive: false,
+        adaptive: true,
         ident: ident::Rules {
             keywords: &[ident::C_KEYWORDS, ident::C_MATH, ident::CPP_KEYWORDS],
             generated: ident::none_generated,

@@ -30,6 +30,15 @@ struct Context {
     control: Function,
     dynamics: Function,
     control_call: String,
+    /// The update law of an adaptive law, and its call in the node.
+    adapt: Option<Function>,
+    adapt_call: String,
+    /// The number of unknowns (0 unless adaptive).
+    p: usize,
+    /// The nominal values of the unknowns, the node's initial estimates, as C++ literals.
+    nominal_estimates: String,
+    /// The estimates' names, for comments.
+    estimates: String,
 }
 
 fn xml_escape(s: &str) -> String {
@@ -98,8 +107,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     // ROS package names are lowercase.
     let base = i.name.to_lowercase();
     let package = format!("{base}_controller");
-    // ROS 2 does not offer adaptive laws (the backend table says so), so there is no update law.
-    let (control, dynamics, _) = functions(m, &lang, "N", "Params", "");
+    let (control, dynamics, adapt) = functions(m, &lang, "N", "Params", "");
     let mut call_args = Vec::new();
     if m.has_time() {
         call_args.push("t");
@@ -107,6 +115,9 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     call_args.push("x.data()");
     if m.has_reference() {
         call_args.push("reference_.data()");
+    }
+    if m.is_adaptive() {
+        call_args.push("theta_hat_.data()");
     }
     call_args.push("params_");
     let preamble = m.header();
@@ -140,10 +151,27 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         fields: ros_parameters(names.fields(i, |v| super::Lang::literal(&lang, v))),
         has_time: m.has_time(),
         has_reference: m.has_reference(),
-        sign: uses_sign(&m.control) || uses_sign(&m.dynamics),
+        sign: uses_sign(&m.control)
+            || uses_sign(&m.dynamics)
+            || m.adapt.as_ref().is_some_and(uses_sign),
         control,
         dynamics,
         control_call: format!("control({})", call_args.join(", ")),
+        adapt_call: format!("adapt({}, dtheta_hat.data())", call_args.join(", ")),
+        adapt,
+        p: m.p_count(),
+        nominal_estimates: i
+            .adaptation
+            .iter()
+            .flat_map(|a| &a.nominal)
+            .map(|&v| super::Lang::literal(&lang, v))
+            .collect::<Vec<_>>()
+            .join(", "),
+        estimates: i
+            .adaptation
+            .as_ref()
+            .map(|a| a.estimates.join(", "))
+            .unwrap_or_default(),
         package: package.clone(),
     };
     let context = tera::Context::from_serialize(&ctx).expect("the ROS 2 context serialises");

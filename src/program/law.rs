@@ -37,6 +37,8 @@ pub struct AdaptationSpec {
     pub gains: Vec<(String, SymId, f64)>,
     /// The update law `θ̂̇_j`, one expression per estimate.
     pub update_law: Vec<ExprId>,
+    /// The nominal values of the unknowns: the estimates a deployed controller starts from.
+    pub nominal: Vec<f64>,
     /// Equal alternative forms of the `update_law` entries (one `Option` per estimate).
     pub update_law_expanded: Vec<Option<ExprId>>,
 }
@@ -48,6 +50,8 @@ pub struct LoweredAdaptation {
     pub estimates: Vec<String>,
     /// The adaptation gains `gamma_NAME` with their values.
     pub gains: Vec<Constant>,
+    /// The nominal values of the unknowns, in the order of the estimates.
+    pub nominal: Vec<f64>,
     /// The update law: one output `θ̂̇_j` per estimate.
     pub adapt: Program,
     /// What each input slot of `adapt` holds: the same order as the control law's.
@@ -350,6 +354,7 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
                         value: *value,
                     })
                     .collect(),
+                nominal: a.nominal.clone(),
                 adapt,
                 adapt_slots: control_slots.clone(),
             })
@@ -444,7 +449,11 @@ fn check(spec: &LawSpec) -> Result<(), ProgramError> {
     }
     if let Some(a) = &spec.adaptation {
         let p = a.estimates.len();
-        if a.gains.len() != p || a.update_law.len() != p || a.update_law_expanded.len() != p {
+        if a.gains.len() != p
+            || a.update_law.len() != p
+            || a.update_law_expanded.len() != p
+            || a.nominal.len() != p
+        {
             return Err(ProgramError::Input(format!(
                 "{p} estimates with {} adaptation gains and {} update laws",
                 a.gains.len(),

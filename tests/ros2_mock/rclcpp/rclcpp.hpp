@@ -105,6 +105,7 @@ struct Recorder
   std::map<std::string, double> values;
   std::map<std::string, std::shared_ptr<Subscription<std_msgs::msg::Float64MultiArray>>> subscriptions;
   std::map<std::string, std::shared_ptr<Publisher<std_msgs::msg::Float64>>> publishers;
+  std::map<std::string, std::shared_ptr<Publisher<std_msgs::msg::Float64MultiArray>>> array_publishers;
   std::vector<node_interfaces::OnSetParametersCallbackHandle::SharedPtr> parameter_callbacks;
   double clock_seconds = 0.0;
   int warnings = 0;
@@ -146,10 +147,13 @@ public:
   template<typename MessageT>
   typename Publisher<MessageT>::SharedPtr create_publisher(const std::string & topic, int depth)
   {
-    static_assert(std::is_same<MessageT, std_msgs::msg::Float64>::value, "the stand-in publishes Float64");
+    static_assert(
+      std::is_same<MessageT, std_msgs::msg::Float64>::value ||
+      std::is_same<MessageT, std_msgs::msg::Float64MultiArray>::value,
+      "the stand-in publishes Float64 and Float64MultiArray");
     (void)depth;
     auto p = std::make_shared<Publisher<MessageT>>();
-    recorder().publishers[topic] = p;
+    record(topic, p);
     return p;
   }
 
@@ -173,6 +177,16 @@ public:
   const std::string & get_name() const {return name_;}
 
 private:
+  void record(const std::string & topic, std::shared_ptr<Publisher<std_msgs::msg::Float64>> p)
+  {
+    recorder().publishers[topic] = p;
+  }
+  void record(
+    const std::string & topic, std::shared_ptr<Publisher<std_msgs::msg::Float64MultiArray>> p)
+  {
+    recorder().array_publishers[topic] = p;
+  }
+
   std::string name_;
 };
 
