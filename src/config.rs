@@ -543,6 +543,7 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
                 .iter()
                 .map(|u| sys.unknown_parameter(u).value)
                 .collect(),
+            parameters: sys.unknowns.iter().map(|u| u.param).collect(),
         }),
     }
 }

@@ -9,7 +9,7 @@ use crate::design::Law;
 use crate::program::{self, Construction, Lowered};
 use crate::sim::{self, ClosedLoop, ExportFormat, LawLoop, Metrics, RunInfo, SimOptions};
 use crate::system::{Method, System};
-use crate::{Error, GeneratedFile, Location, Result};
+use crate::{Error, GeneratedFile, Result};
 
 /// What to simulate and how to write it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -111,19 +111,18 @@ impl Simulation {
     pub fn load(path: impl AsRef<Path>, request: &SimRequest) -> Result<Simulation> {
         let path = path.as_ref();
         let derived = Derived::load(path, request.method)?;
-        if derived.law.adaptation.is_some() {
-            return Err(Error::invalid_hint(
-                Location::key(path, "controller.method"),
-                "simulating method = \"adaptive\" (plant and estimator) is not available yet",
-                "simulate the non-adaptive law with the nominal values with --method backstepping",
-            ));
-        }
         let lowered = derived
             .lower(request.construction)
             .map_err(|e| e.in_file(path))?;
         let sys = &derived.sys;
         let mut options = run_options(sys);
         options.open_loop = request.open_loop;
+        // Plant and estimator: the estimates start at [simulation] initial_estimate.
+        if lowered.adaptation.is_some() {
+            options
+                .initial_state
+                .extend_from_slice(&sys.simulation.initial_estimate);
+        }
         Ok(Simulation {
             file: sys.file.clone(),
             plant_parameters: sys.plant_param_values(),
@@ -247,6 +246,9 @@ impl Simulation {
 ///
 /// # Errors
 /// When the requested construction of the law does not exist.
+///
+/// For an adaptive law the loop's state is the plant's followed by the estimates: give
+/// [`run_options`]' `initial_state` the initial estimates too.
 pub fn law_loop(sys: &System, law: &Law, construction: Construction) -> Result<LawLoop> {
     let lowered = program::lower_law(&crate::config::spec(sys, law), construction)?;
     Ok(LawLoop::new(&lowered, &sys.plant_param_values()))
@@ -276,7 +278,12 @@ fn run_info(law: &Lowered) -> RunInfo {
     RunInfo {
         system: law.name.clone(),
         method: law.method.clone(),
-        states: law.states.clone(),
+        states: law
+            .states
+            .iter()
+            .chain(law.adaptation.iter().flat_map(|a| &a.estimates))
+            .cloned()
+            .collect(),
         input: law.input.clone(),
         law: format!("{} = {text}", law.input),
     }
@@ -318,6 +325,9 @@ impl<C: ClosedLoop> ClosedLoop for Progress<'_, C> {
     }
     fn stage_ops(&self) -> usize {
         self.inner.stage_ops()
+    }
+    fn estimated(&self) -> &[f64] {
+        self.inner.estimated()
     }
     fn sample_ops(&self) -> usize {
         self.inner.sample_ops()

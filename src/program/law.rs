@@ -39,6 +39,8 @@ pub struct AdaptationSpec {
     pub update_law: Vec<ExprId>,
     /// The nominal values of the unknowns: the estimates a deployed controller starts from.
     pub nominal: Vec<f64>,
+    /// The position of each unknown in [`LawSpec::parameters`].
+    pub parameters: Vec<usize>,
     /// Equal alternative forms of the `update_law` entries (one `Option` per estimate).
     pub update_law_expanded: Vec<Option<ExprId>>,
 }
@@ -52,6 +54,8 @@ pub struct LoweredAdaptation {
     pub gains: Vec<Constant>,
     /// The nominal values of the unknowns, in the order of the estimates.
     pub nominal: Vec<f64>,
+    /// The position of each unknown in [`Lowered::parameters`].
+    pub parameters: Vec<usize>,
     /// The update law: one output `θ̂̇_j` per estimate.
     pub adapt: Program,
     /// What each input slot of `adapt` holds: the same order as the control law's.
@@ -355,6 +359,7 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
                     })
                     .collect(),
                 nominal: a.nominal.clone(),
+                parameters: a.parameters.clone(),
                 adapt,
                 adapt_slots: control_slots.clone(),
             })
@@ -453,6 +458,8 @@ fn check(spec: &LawSpec) -> Result<(), ProgramError> {
             || a.update_law.len() != p
             || a.update_law_expanded.len() != p
             || a.nominal.len() != p
+            || a.parameters.len() != p
+            || a.parameters.iter().any(|&i| i >= spec.parameters.len())
         {
             return Err(ProgramError::Input(format!(
                 "{p} estimates with {} adaptation gains and {} update laws",

@@ -34,15 +34,18 @@ fn check_names(traj: &Trajectory, got: usize) -> Result<(), SimError> {
     }
 }
 
-/// The column names shared by CSV and JSON: `t`, the states, `u`, `reference`,
-/// `z1..zn`, `V`.
-fn columns<S: AsRef<str>>(n: usize, states: &[S]) -> Vec<String> {
-    let mut c = Vec::with_capacity(2 * n + 4);
+/// The column names shared by CSV and JSON: `t`, the plant's states, `u`, `reference`,
+/// the estimates of an adaptive run, `z1..zm` (`m` plant states), `V`. `states` names
+/// the trajectory's states, the plant's then the estimates.
+fn columns<S: AsRef<str>>(traj: &Trajectory, states: &[S]) -> Vec<String> {
+    let m = traj.plant_n();
+    let mut c = Vec::with_capacity(traj.n + m + 4);
     c.push("t".to_string());
-    c.extend(states.iter().map(|s| s.as_ref().to_string()));
+    c.extend(states[..m].iter().map(|s| s.as_ref().to_string()));
     c.push("u".into());
     c.push("reference".into());
-    c.extend((1..=n).map(|i| format!("z{i}")));
+    c.extend(states[m..].iter().map(|s| s.as_ref().to_string()));
+    c.extend((1..=m).map(|i| format!("z{i}")));
     c.push("V".into());
     c
 }
@@ -50,12 +53,15 @@ fn columns<S: AsRef<str>>(n: usize, states: &[S]) -> Vec<String> {
 /// Column `j` (in [`columns`] order) at sample `k`.
 fn cell(traj: &Trajectory, j: usize, k: usize) -> f64 {
     let n = traj.n;
+    let m = traj.plant_n();
+    let p = n - m;
     match j {
         0 => traj.t[k],
-        j if j <= n => traj.x[k * n + j - 1],
-        j if j == n + 1 => traj.u[k],
-        j if j == n + 2 => traj.reference[k],
-        j if j <= 2 * n + 2 => traj.z[k * n + j - n - 3],
+        j if j <= m => traj.x[k * n + j - 1],
+        j if j == m + 1 => traj.u[k],
+        j if j == m + 2 => traj.reference[k],
+        j if j <= m + 2 + p => traj.x[k * n + m + (j - m - 3)],
+        j if j <= 2 * m + 2 + p => traj.z[k * n + j - m - p - 3],
         _ => traj.v[k],
     }
 }
@@ -82,14 +88,15 @@ fn csv_field(s: &str) -> String {
 }
 
 /// The run as CSV: a header line `t,<states...>,u,reference,z1,...,zn,V`, then one line
-/// per sample, `\n`-terminated.
+/// per sample, `\n`-terminated. An adaptive run has its estimates after `reference`
+/// (`t,x1,x2,u,reference,theta_hat,z1,z2,V`); its `V` includes the estimation errors.
 ///
 /// # Errors
 ///
 /// [`SimError::StateNames`] unless `state_names` has `n` entries.
 pub fn to_csv<S: AsRef<str>>(traj: &Trajectory, state_names: &[S]) -> Result<String, SimError> {
     check_names(traj, state_names.len())?;
-    let cols = columns(traj.n, state_names);
+    let cols = columns(traj, state_names);
     let mut out = String::with_capacity(traj.len() * cols.len() * 12);
     let header: Vec<String> = cols.iter().map(|c| csv_field(c)).collect();
     out.push_str(&header.join(","));
@@ -124,11 +131,26 @@ impl Serialize for NamedMetrics<'_> {
                 map.end()
             }
         }
-        let mut map = s.serialize_map(Some(4))?;
+        struct Estimates<'a>(&'a [String], &'a [super::EstimateMetrics]);
+        impl Serialize for Estimates<'_> {
+            fn serialize<Z: Serializer>(&self, s: Z) -> Result<Z::Ok, Z::Error> {
+                let mut map = s.serialize_map(Some(self.1.len()))?;
+                let first = self.0.len() - self.1.len();
+                for (name, m) in self.0[first..].iter().zip(self.1) {
+                    map.serialize_entry(name, m)?;
+                }
+                map.end()
+            }
+        }
+        let adaptive = !self.m.estimates.is_empty();
+        let mut map = s.serialize_map(Some(4 + usize::from(adaptive)))?;
         map.serialize_entry("states", &States(self.names, &self.m.states))?;
         map.serialize_entry("z1", &self.m.z1)?;
         map.serialize_entry("control", &self.m.control)?;
         map.serialize_entry("lyapunov", &self.m.lyapunov)?;
+        if adaptive {
+            map.serialize_entry("estimates", &Estimates(self.names, &self.m.estimates))?;
+        }
         map.end()
     }
 }
@@ -181,7 +203,7 @@ struct JsonRun<'a> {
 /// [`SimError::StateNames`] unless `info.states` has `n` entries.
 pub fn to_json(traj: &Trajectory, metrics: &Metrics, info: &RunInfo) -> Result<String, SimError> {
     check_names(traj, info.states.len())?;
-    let cols = columns(traj.n, &info.states);
+    let cols = columns(traj, &info.states);
     let ncols = cols.len();
     let run = JsonRun {
         system: &info.system,

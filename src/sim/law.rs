@@ -54,9 +54,26 @@ impl Evaluator {
     /// arguments of [`eval`](Self::eval); parameter `i` is `parameters[i]`, gain `i` is
     /// `gains[i]`, and every reference slot is 0.
     pub fn new(program: &Program, slots: &[Slot], parameters: &[f64], gains: &[f64]) -> Evaluator {
+        Evaluator::adaptive(program, slots, parameters, gains, &[])
+    }
+
+    /// [`Evaluator::new`] for a program of an adaptive law: estimate `j` is state `n + j` of
+    /// the state passed to [`eval`](Self::eval) (after the `n` plant states), adaptation
+    /// gain `j` is `adaptation_gains[j]`.
+    pub fn adaptive(
+        program: &Program,
+        slots: &[Slot],
+        parameters: &[f64],
+        gains: &[f64],
+        adaptation_gains: &[f64],
+    ) -> Evaluator {
         let n_states = slots.iter().filter(|s| matches!(s, Slot::State(_))).count();
+        let n_estimates = slots
+            .iter()
+            .filter(|s| matches!(s, Slot::Estimate(_)))
+            .count();
         let mut time = None;
-        let mut states = vec![None; n_states];
+        let mut states = vec![None; n_states + n_estimates];
         let mut input = None;
         let mut inputs = vec![0.0; slots.len()];
         for (k, slot) in slots.iter().enumerate() {
@@ -67,9 +84,8 @@ impl Evaluator {
                 Slot::Reference(_) => inputs[k] = 0.0,
                 Slot::Param(i) => inputs[k] = parameters[i],
                 Slot::Gain(i) => inputs[k] = gains[i],
-                Slot::Estimate(_) | Slot::AdaptationGain(_) => {
-                    unreachable!("the simulation refuses adaptive laws before binding them")
-                }
+                Slot::Estimate(j) => states[n_states + j] = Some(k),
+                Slot::AdaptationGain(j) => inputs[k] = adaptation_gains[j],
             }
         }
         let tape = program.tape();
@@ -135,15 +151,36 @@ pub struct LawLoop {
     dynamics: Evaluator,
     errors: Evaluator,
     reference: Evaluator,
+    /// The estimator of an adaptive law: the update law, and for each unknown its true
+    /// value (the plant's) and `1/√γ`, which scales its estimation error into `V`.
+    estimator: Option<Estimator>,
+    /// The plant's states, then (adaptive laws) the estimates.
     state_names: Vec<String>,
     external_reference: bool,
     selection: Selection,
     input_limits: Option<(f64, f64)>,
 }
 
+/// The estimator of an adaptive law in a [`LawLoop`].
+#[derive(Debug)]
+struct Estimator {
+    /// The update law `θ̂̇(t, x, θ̂)`.
+    adapt: Evaluator,
+    /// The plant's values of the unknowns.
+    truth: Vec<f64>,
+    /// `1/√γ_j` of every unknown.
+    scale: Vec<f64>,
+    /// The number of the plant's states.
+    n: usize,
+}
+
 impl LawLoop {
     /// Binds the programs of `law`; the plant runs with `plant_parameters` (one value per
     /// parameter, in file order), everything else with the nominal values.
+    ///
+    /// For an adaptive law the loop is plant and estimator: its state is the plant's
+    /// state followed by the estimates, whose derivative is the update law, and the plant's
+    /// values of the unknowns are their true values ([`ClosedLoop::estimated`]).
     ///
     /// # Panics
     /// When `plant_parameters` does not have one value per parameter.
@@ -155,12 +192,31 @@ impl LawLoop {
         );
         let nominal: Vec<f64> = law.parameters.iter().map(|p| p.value).collect();
         let gains: Vec<f64> = law.gains.iter().map(|g| g.value).collect();
+        let gammas: Vec<f64> = law
+            .adaptation
+            .iter()
+            .flat_map(|a| a.gains.iter().map(|g| g.value))
+            .collect();
+        let bind = |program: &Program, slots: &[Slot], parameters: &[f64], gains: &[f64]| {
+            Evaluator::adaptive(program, slots, parameters, gains, &gammas)
+        };
+        let estimator = law.adaptation.as_ref().map(|a| Estimator {
+            adapt: bind(&a.adapt, &a.adapt_slots, &nominal, &gains),
+            truth: a.parameters.iter().map(|&i| plant_parameters[i]).collect(),
+            scale: gammas.iter().map(|g| 1.0 / g.sqrt()).collect(),
+            n: law.n(),
+        });
+        let mut state_names = law.states.clone();
+        if let Some(a) = &law.adaptation {
+            state_names.extend(a.estimates.iter().cloned());
+        }
         LawLoop {
-            control: Evaluator::new(&law.control, &law.control_slots, &nominal, &gains),
+            control: bind(&law.control, &law.control_slots, &nominal, &gains),
             dynamics: Evaluator::new(&law.dynamics, &law.dynamics_slots, plant_parameters, &[]),
-            errors: Evaluator::new(&law.errors, &law.errors_slots, &nominal, &gains),
+            errors: bind(&law.errors, &law.errors_slots, &nominal, &gains),
             reference: Evaluator::new(&law.reference, &law.reference_slots, &nominal, &[]),
-            state_names: law.states.clone(),
+            estimator,
+            state_names,
             external_reference: law.external_reference,
             selection: law.selection.clone(),
             input_limits: law.input_limits,
@@ -225,7 +281,14 @@ impl ClosedLoop for LawLoop {
 
     #[inline]
     fn dynamics(&self, t: f64, x: &[f64], u: f64, dx: &mut [f64]) {
-        self.dynamics.eval(t, x, u, dx);
+        match &self.estimator {
+            None => self.dynamics.eval(t, x, u, dx),
+            Some(e) => {
+                let (plant, estimates) = dx.split_at_mut(e.n);
+                self.dynamics.eval(t, x, u, plant);
+                e.adapt.eval(t, x, 0.0, estimates);
+            }
+        }
     }
 
     fn reference(&self, t: f64) -> f64 {
@@ -236,6 +299,15 @@ impl ClosedLoop for LawLoop {
 
     fn errors(&self, t: f64, x: &[f64], z: &mut [f64]) {
         self.errors.eval(t, x, 0.0, z);
+        if let Some(e) = &self.estimator {
+            for (j, (&truth, &scale)) in e.truth.iter().zip(&e.scale).enumerate() {
+                z[e.n + j] = (truth - x[e.n + j]) * scale;
+            }
+        }
+    }
+
+    fn estimated(&self) -> &[f64] {
+        self.estimator.as_ref().map_or(&[], |e| &e.truth)
     }
 
     fn state_name(&self, i: usize) -> String {
@@ -243,7 +315,9 @@ impl ClosedLoop for LawLoop {
     }
 
     fn stage_ops(&self) -> usize {
-        self.control.len() + self.dynamics.len()
+        self.control.len()
+            + self.dynamics.len()
+            + self.estimator.as_ref().map_or(0, |e| e.adapt.len())
     }
 
     fn sample_ops(&self) -> usize {

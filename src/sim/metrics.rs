@@ -133,6 +133,25 @@ pub struct Metrics {
     /// [`LawLoop::saturation`](super::LawLoop::saturation)).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub saturation: Option<SaturationMetrics>,
+    /// For an adaptive run, one entry per estimate (empty otherwise).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub estimates: Vec<EstimateMetrics>,
+}
+
+/// How an estimate of an adaptive run ended up against the true value.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EstimateMetrics {
+    /// The true value (the plant's).
+    pub true_value: f64,
+    /// `θ̂(0)`.
+    pub initial: f64,
+    /// `θ̂(t_final)`.
+    pub final_value: f64,
+    /// `|θ − θ̂(0)|`.
+    pub initial_error: f64,
+    /// `|θ − θ̂(t_final)|`: the tuning-function design guarantees `z → 0`, not that the
+    /// estimates converge (that needs persistent excitation).
+    pub final_error: f64,
 }
 
 impl Metrics {
@@ -159,8 +178,30 @@ impl Metrics {
             },
             lyapunov: LyapunovMetrics::compute_scaled(&traj.t, &traj.v, &half_squares(traj)),
             saturation: None,
+            estimates: estimate_metrics(traj),
         }
     }
+}
+
+/// The [`EstimateMetrics`] of every estimate of an adaptive run.
+fn estimate_metrics(traj: &Trajectory) -> Vec<EstimateMetrics> {
+    let m = traj.plant_n();
+    let last = traj.len() - 1;
+    traj.estimated
+        .iter()
+        .enumerate()
+        .map(|(j, &truth)| {
+            let initial = traj.x[m + j];
+            let final_value = traj.x[last * traj.n + m + j];
+            EstimateMetrics {
+                true_value: truth,
+                initial,
+                final_value,
+                initial_error: (truth - initial).abs(),
+                final_error: (truth - final_value).abs(),
+            }
+        })
+        .collect()
 }
 
 /// `½ |x(t_k)|²` for every sample `k`.

@@ -78,8 +78,8 @@ pub use crate::system::Integrator;
 pub use export::{to_csv, to_json, RunInfo};
 pub use law::{Evaluator, LawLoop};
 pub use metrics::{
-    ControlMetrics, LyapunovMetrics, Metrics, SaturationMetrics, SignalMetrics, V_TOLERANCE_REL,
-    V_TOLERANCE_TEXT,
+    ControlMetrics, EstimateMetrics, LyapunovMetrics, Metrics, SaturationMetrics, SignalMetrics,
+    V_TOLERANCE_REL, V_TOLERANCE_TEXT,
 };
 use output::Short;
 pub use output::{metrics_table, run_files, ExportFormat};
@@ -124,6 +124,13 @@ pub trait ClosedLoop {
     fn sample_ops(&self) -> usize {
         self.n()
     }
+
+    /// For the closed loop of an adaptive law with its estimator: the true values of the
+    /// unknowns, whose estimates are the last `estimated().len()` of the `n` states (the
+    /// plant's states come first). Empty (the default) for every other loop.
+    fn estimated(&self) -> &[f64] {
+        &[]
+    }
 }
 
 impl<C: ClosedLoop + ?Sized> ClosedLoop for &C {
@@ -150,6 +157,9 @@ impl<C: ClosedLoop + ?Sized> ClosedLoop for &C {
     }
     fn sample_ops(&self) -> usize {
         (**self).sample_ops()
+    }
+    fn estimated(&self) -> &[f64] {
+        (**self).estimated()
     }
 }
 
@@ -336,6 +346,11 @@ pub struct Trajectory {
     pub options: SimOptions,
     /// Work counters.
     pub stats: SimStats,
+    /// For a run of an adaptive law with its estimator, the true values of the unknowns:
+    /// the last `estimated.len()` states are their estimates, and the last
+    /// `estimated.len()` error coordinates are `(θ_j − θ̂_j)/√γ_j`, so that `V` includes
+    /// `½ Σ (θ_j − θ̂_j)²/γ_j`. Empty otherwise.
+    pub estimated: Vec<f64>,
 }
 
 impl Trajectory {
@@ -385,6 +400,11 @@ impl Trajectory {
     /// The error coordinates as an `n × len` matrix view.
     pub fn error_matrix(&self) -> DMatrixView<'_, f64> {
         DMatrixView::from_slice(&self.z, self.n, self.len())
+    }
+
+    /// The number of the plant's states: `n` less the estimates of an adaptive run.
+    pub fn plant_n(&self) -> usize {
+        self.n - self.estimated.len()
     }
 
     /// The last state.
@@ -460,6 +480,7 @@ pub fn simulate_partial<C: ClosedLoop + ?Sized>(
         options.initial_state.clone()
     };
     let mut rec = Recorder::new(n, grid.samples(), options.clone());
+    rec.traj.estimated = system.estimated().to_vec();
     check_state(system, 0.0, &x0, options.divergence_limit).map_err(bare)?;
     let result = match options.integrator {
         Integrator::Rk4 => integrate::fixed_step(system, &grid, &x0, true, &mut rec),
@@ -663,6 +684,7 @@ impl Recorder {
                 v: Vec::with_capacity(samples),
                 options,
                 stats: SimStats::default(),
+                estimated: Vec::new(),
             },
             zbuf: vec![0.0; n],
         }

@@ -188,12 +188,28 @@ pub fn metrics_table(
             short(v.max_increase)
         ),
     };
+    let v_text = if metrics.estimates.is_empty() {
+        "1/2*sum(z_i^2)"
+    } else {
+        "1/2*sum(z_i^2) + 1/2*sum((theta_j - theta_hat_j)^2/gamma_j)"
+    };
     out.push_str(&format!(
-        "V = 1/2*sum(z_i^2): {} at t = 0, {} at t_final, max {}, non-increasing: {trend}\n",
+        "V = {v_text}: {} at t = 0, {} at t_final, max {}, non-increasing: {trend}\n",
         short(v.initial),
         short(v.final_value),
         short(v.max)
     ));
+    let first = info.states.len().saturating_sub(metrics.estimates.len());
+    for (name, e) in info.states[first..].iter().zip(&metrics.estimates) {
+        out.push_str(&format!(
+            "estimate {name}: {} at t = 0, {} at t_final, true value {}, error {} -> {}\n",
+            short(e.initial),
+            short(e.final_value),
+            short(e.true_value),
+            short(e.initial_error),
+            short(e.final_error)
+        ));
+    }
     if let Some(lin) = linearization {
         out.push_str(lin);
         out.push('\n');

@@ -12,12 +12,17 @@
 //! | `lyapunov.svg` | `V(t)` on a logarithmic axis; samples with `V <= 0` are left out (the legend says how many) |
 //! | `phase.svg` | `n = 2` only: `x_2` against `x_1`, with start and end marked |
 //! | `trajectory3d.svg` | `n >= 3` only: the first three states in a projected 3D box |
+//! | `estimates.svg` | adaptive runs only: each estimate against `t`, with its true value dashed |
+//!
+//! In an adaptive run (plant and estimator) `n` counts the plant's states; the estimates
+//! appear only in `estimates.svg`, and `V` includes the estimation errors.
 
 use plotters::coord::types::RangedCoordf64;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use super::output::short;
 use super::{LyapunovMetrics, RunInfo, SimError, Trajectory};
 
 /// At most this many points are drawn per series (evenly strided; the last sample is
@@ -72,11 +77,14 @@ pub fn render(traj: &Trajectory, info: &RunInfo) -> Result<Vec<(String, String)>
         ("errors.svg".to_string(), p.errors()?),
         ("lyapunov.svg".to_string(), p.lyapunov()?),
     ];
-    if traj.n == 2 {
+    if traj.plant_n() == 2 {
         out.push(("phase.svg".to_string(), p.phase()?));
     }
-    if traj.n >= 3 {
+    if traj.plant_n() >= 3 {
         out.push(("trajectory3d.svg".to_string(), p.trajectory3d()?));
+    }
+    if !traj.estimated.is_empty() {
+        out.push(("estimates.svg".to_string(), p.estimates()?));
     }
     Ok(out)
 }
@@ -189,7 +197,7 @@ impl<'a> Plotter<'a> {
 
     fn states(&self) -> Result<String, SimError> {
         let tr = self.traj;
-        let mut s: Vec<Series> = (0..tr.n)
+        let mut s: Vec<Series> = (0..tr.plant_n())
             .map(|i| {
                 self.series(self.info.states[i].clone(), color(i), |k| {
                     tr.x[k * tr.n + i]
@@ -216,10 +224,30 @@ impl<'a> Plotter<'a> {
 
     fn errors(&self) -> Result<String, SimError> {
         let tr = self.traj;
-        let s: Vec<Series> = (0..tr.n)
+        let s: Vec<Series> = (0..tr.plant_n())
             .map(|i| self.series(format!("z{}", i + 1), color(i), |k| tr.z[k * tr.n + i]))
             .collect();
         self.time_plot("errors", &self.title("error coordinates z_i"), "z_i", &s)
+    }
+
+    /// Each estimate of an adaptive run against `t`, with its true value dashed.
+    fn estimates(&self) -> Result<String, SimError> {
+        let tr = self.traj;
+        let m = tr.plant_n();
+        let mut s = Vec::new();
+        for (j, &truth) in tr.estimated.iter().enumerate() {
+            let name = &self.info.states[m + j];
+            s.push(self.series(name.clone(), color(j), |k| tr.x[k * tr.n + m + j]));
+            let mut line = self.series(format!("true value {}", short(truth)), color(j), |_| truth);
+            line.dashed = true;
+            s.push(line);
+        }
+        self.time_plot(
+            "estimates",
+            &self.title("estimates and true values"),
+            "estimate",
+            &s,
+        )
     }
 
     fn time_plot(
@@ -387,7 +415,7 @@ impl<'a> Plotter<'a> {
         let pts: Vec<(f64, f64)> = self
             .idx
             .iter()
-            .map(|&k| (tr.x[2 * k], tr.x[2 * k + 1]))
+            .map(|&k| (tr.x[k * tr.n], tr.x[k * tr.n + 1]))
             .collect();
         let (x0, x1) = padded(pts.iter().map(|p| p.0));
         let (y0, y1) = padded(pts.iter().map(|p| p.1));
@@ -433,6 +461,7 @@ impl<'a> Plotter<'a> {
         let e = fail("trajectory3d");
         let tr = self.traj;
         let n = tr.n;
+        let plant_n = tr.plant_n();
         let names = &self.info.states;
         // plotters' y axis is the vertical one: draw (x1, x2, x3) as (X, Z, Y) so that the
         // third state points up.
@@ -445,7 +474,7 @@ impl<'a> Plotter<'a> {
         let (ay, by) = padded(pts.iter().map(|p| p.1));
         let (az, bz) = padded(pts.iter().map(|p| p.2));
         let (fx, fy, fz) = (ticker(ax, bx), ticker(ay, by), ticker(az, bz));
-        let what = if n == 3 {
+        let what = if plant_n == 3 {
             "3D trajectory".to_string()
         } else {
             format!(
