@@ -41,3 +41,27 @@ pub fn square_chain(n: usize) -> String {
 pub fn with_method(src: &str, method: &str) -> String {
     format!("{src}[controller]\nmethod = \"{method}\"\n")
 }
+
+/// `src` (a chain of [`chain`]) made adaptive: one unknown `theta` (nominal 1) enters every
+/// equation as `theta*x_i`, estimated online with unit adaptation gain.
+pub fn adaptive(src: &str, n: usize) -> String {
+    let mut out = String::new();
+    for line in src.lines() {
+        if line == "[dynamics]" {
+            out.push_str("[parameters]\ntheta = 1.0\n");
+        }
+        let eq = (1..=n).find(|i| line.starts_with(&format!("x{i} = \"")));
+        match eq {
+            Some(i) => {
+                let rhs = line
+                    .trim_start_matches(&format!("x{i} = \""))
+                    .trim_end_matches('"');
+                out.push_str(&format!("x{i} = \"{rhs} + theta*x{i}\""));
+            }
+            None => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out.push_str("[controller]\nmethod = \"adaptive\"\nunknown = [\"theta\"]\n");
+    out
+}

@@ -414,11 +414,6 @@ impl System {
         &self.parameters[u.param]
     }
 
-    /// Whether the method is adaptive (there are unknowns to estimate).
-    pub fn is_adaptive(&self) -> bool {
-        !self.unknowns.is_empty()
-    }
-
     /// Whether the reference is `"external"`.
     pub fn is_external_reference(&self) -> bool {
         matches!(self.reference, Reference::External { .. })
