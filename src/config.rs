@@ -558,6 +558,26 @@ pub fn spec<'a>(sys: &'a System, law: &Law) -> LawSpec<'a> {
         input_limits: sys.input_limits,
         reference_filter: sys.reference_filter,
         setpoint: sys.simulation.setpoint,
+        adaptation: law.adaptation.as_ref().map(|a| program::AdaptationSpec {
+            estimates: sys
+                .unknowns
+                .iter()
+                .map(|u| (u.estimate.name.clone(), u.estimate.sym))
+                .collect(),
+            gains: sys
+                .unknowns
+                .iter()
+                .map(|u| (u.gain.name.clone(), u.gain.sym, u.gain.value))
+                .collect(),
+            update_law: a.update_law.clone(),
+            update_law_expanded: a.update_law_expanded.clone(),
+            nominal: sys
+                .unknowns
+                .iter()
+                .map(|u| sys.unknown_parameter(u).value)
+                .collect(),
+            parameters: sys.unknowns.iter().map(|u| u.param).collect(),
+        }),
     }
 }
 

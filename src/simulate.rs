@@ -117,6 +117,12 @@ impl Simulation {
         let sys = &derived.sys;
         let mut options = run_options(sys);
         options.open_loop = request.open_loop;
+        // Plant and estimator: the estimates start at [simulation] initial_estimate.
+        if lowered.adaptation.is_some() {
+            options
+                .initial_state
+                .extend_from_slice(&sys.simulation.initial_estimate);
+        }
         Ok(Simulation {
             file: sys.file.clone(),
             plant_parameters: sys.plant_param_values(),
@@ -247,6 +253,9 @@ impl Simulation {
 ///
 /// # Errors
 /// When the requested construction of the law does not exist.
+///
+/// For an adaptive law the loop's state is the plant's followed by the estimates: give
+/// [`run_options`]' `initial_state` the initial estimates too.
 pub fn law_loop(sys: &System, law: &Law, construction: Construction) -> Result<LawLoop> {
     let lowered = program::lower_law(&crate::config::spec(sys, law), construction)?;
     Ok(LawLoop::new(&lowered, &sys.plant_param_values()))
@@ -277,7 +286,12 @@ fn run_info(law: &Lowered) -> RunInfo {
     RunInfo {
         system: law.name.clone(),
         method: law.method.clone(),
-        states: law.states.clone(),
+        states: law
+            .states
+            .iter()
+            .chain(law.adaptation.iter().flat_map(|a| &a.estimates))
+            .cloned()
+            .collect(),
         input: law.input.clone(),
         law: format!("{} = {text}", law.input),
     }
@@ -319,6 +333,9 @@ impl<C: ClosedLoop> ClosedLoop for Progress<'_, C> {
     }
     fn stage_ops(&self) -> usize {
         self.inner.stage_ops()
+    }
+    fn estimated(&self) -> &[f64] {
+        self.inner.estimated()
     }
     fn sample_ops(&self) -> usize {
         self.inner.sample_ops()

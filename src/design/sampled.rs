@@ -11,6 +11,10 @@
 //! where the first-order expansion `|1 + Ts λ_i| < 1` holds up to the first unstable
 //! period, then bisecting that step. A
 //! continuous loop that is not exponentially stable has no stable period at all.
+//!
+//! An adaptive law is analysed with its estimates held at their nominal values, the loop
+//! it is when they are right: the estimator is left out, since its estimates need not
+//! converge and the full loop has no exponentially stable equilibrium.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -187,6 +191,11 @@ pub struct Sampled {
     /// The period analysed and the spectral radius of its sampled loop, when a period was
     /// given.
     pub at: Option<(f64, f64)>,
+    /// Whether the loop is that of an adaptive law with its estimates held at their nominal
+    /// values (the certainty-equivalence loop). The estimator itself is left out: its
+    /// estimates need not converge, so the full loop has a continuum of equilibria and no
+    /// exponential stability to decide.
+    pub estimates_frozen: bool,
 }
 
 impl Sampled {
@@ -210,16 +219,21 @@ impl Sampled {
     /// The summary line: `sampled at Ts = 0.001 s: spectral radius 1.23 (unstable);
     /// Ts* = …`, or only `Ts*` without a period.
     pub fn summary(&self) -> String {
+        let hold = if self.estimates_frozen {
+            "zero-order hold, estimates held at their nominal values"
+        } else {
+            "zero-order hold"
+        };
         match self.at {
             Some((ts, rho)) => format!(
-                "sampled-data loop (zero-order hold) at Ts = {} s: spectral radius {} ({}); largest stable period {}",
+                "sampled-data loop ({hold}) at Ts = {} s: spectral radius {} ({}); largest stable period {}",
                 significant(ts),
                 significant(rho),
                 if rho < 1.0 { "stable" } else { "unstable" },
                 self.max_period_text()
             ),
             None => format!(
-                "sampled-data loop (zero-order hold): largest stable period {}",
+                "sampled-data loop ({hold}): largest stable period {}",
                 self.max_period_text()
             ),
         }
@@ -251,6 +265,7 @@ pub fn analyse(sys: &System, law: &Law, period: Option<f64>) -> Analysis {
                 linear,
                 max_period,
                 at,
+                estimates_frozen: !sys.unknowns.is_empty(),
             })
         }
     }
@@ -268,6 +283,9 @@ fn linearize(sys: &System, law: &Law) -> Result<(Vec<f64>, f64, LinearLoop), Str
     env[t.index()] = 0.0;
     for (sym, value) in sys.constant_values() {
         env[sym.index()] = value;
+    }
+    for u in &sys.unknowns {
+        env[u.estimate.sym.index()] = sys.unknown_parameter(u).value;
     }
     let r0 = match &sys.reference {
         Reference::Expr(r) => {

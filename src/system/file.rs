@@ -65,6 +65,10 @@ pub struct RawController {
     /// `reference_filter`: the filter that turns a raw setpoint into `y_r` and its
     /// derivatives (`reference = "external"` only).
     pub reference_filter: Option<RawReferenceFilter>,
+    /// `unknown`: the parameters estimated online (`adaptive` only), default `[]`.
+    pub unknown: Option<Vec<String>>,
+    /// `adaptation_gains`: one `γ_j > 0` per unknown (`adaptive` only), default all `1.0`.
+    pub adaptation_gains: Option<Vec<Number>>,
 }
 
 /// The `[controller] reference_filter` table.
@@ -85,6 +89,8 @@ impl Default for RawController {
             input_limits: None,
             sample_period: None,
             reference_filter: None,
+            unknown: None,
+            adaptation_gains: None,
         }
     }
 }
@@ -120,6 +126,9 @@ pub struct RawSimulation {
     pub sample_period: Option<Number>,
     /// `setpoint`: the raw setpoint `r(t)` fed through the reference filter.
     pub setpoint: Option<String>,
+    /// `initial_estimate`: `θ̂(0)`, one number per unknown (`adaptive` only); default the
+    /// nominal values.
+    pub initial_estimate: Option<Vec<Number>>,
 }
 
 impl Default for RawSimulation {
@@ -134,6 +143,7 @@ impl Default for RawSimulation {
             parameters: None,
             sample_period: None,
             setpoint: None,
+            initial_estimate: None,
         }
     }
 }
