@@ -27,6 +27,7 @@
 //! buffer in time linear in its length.
 
 use std::cmp::Ordering;
+use std::collections::{HashMap, HashSet};
 use std::fmt;
 
 use num_bigint::BigInt;
@@ -154,9 +155,14 @@ enum Piece<'a> {
     Owned(String),
     /// An item, parenthesised when it binds more loosely than the given precedence.
     Sub(Item<'a>, Prec),
+    /// The rendering of a shared node starts here (the output length is recorded).
+    Begin,
+    /// The rendering of a shared node ends here: what was written since the matching
+    /// [`Piece::Begin`] is its text, copied at its later uses.
+    End(ExprId),
 }
 
-use Piece::{Owned, Str, Sub};
+use Piece::{Begin, End, Owned, Str, Sub};
 
 struct Printer<'a> {
     pool: &'a Pool,
@@ -173,6 +179,12 @@ fn is_half(r: &Rational) -> bool {
 
 impl<'a> Printer<'a> {
     fn render(&self, root: ExprId) -> String {
+        // A node used more than once is written out at every use (the printed tree repeats
+        // shared subexpressions); its text is rendered once and copied after that, so the
+        // work is linear in the output rather than in the output times the depth.
+        let shared = self.shared_nodes(root);
+        let mut done: HashMap<ExprId, (usize, usize)> = HashMap::new();
+        let mut starts: Vec<usize> = Vec::new();
         let mut out = String::new();
         let mut stack: Vec<Piece<'a>> = vec![Sub(Item::Expr(root), Prec::Sum)];
         let (open, close) = match self.syntax {
@@ -183,13 +195,40 @@ impl<'a> Printer<'a> {
             match piece {
                 Str(s) => out.push_str(s),
                 Owned(s) => out.push_str(&s),
+                Begin => starts.push(out.len()),
+                End(id) => {
+                    let start = starts.pop().expect("every End follows its Begin");
+                    done.insert(id, (start, out.len()));
+                }
                 Sub(item, min) => {
                     let paren = self.prec(&item) < min;
+                    let id = match item {
+                        Item::Expr(id) if shared.contains(&id) => Some(id),
+                        _ => None,
+                    };
+                    if let Some(&(a, b)) = id.and_then(|id| done.get(&id)) {
+                        if paren {
+                            out.push_str(open);
+                        }
+                        // (`String::extend_from_within` is newer than the MSRV.)
+                        let text = out[a..b].to_string();
+                        out.push_str(&text);
+                        if paren {
+                            out.push_str(close);
+                        }
+                        continue;
+                    }
                     if paren {
                         stack.push(Str(close));
                     }
+                    if let Some(id) = id {
+                        stack.push(End(id));
+                    }
                     let pieces = self.expand(&item);
                     stack.extend(pieces.into_iter().rev());
+                    if id.is_some() {
+                        stack.push(Begin);
+                    }
                     if paren {
                         stack.push(Str(open));
                     }
@@ -197,6 +236,30 @@ impl<'a> Printer<'a> {
             }
         }
         out
+    }
+
+    /// The composite nodes below `root` that more than one node (or `root` twice) refers to.
+    fn shared_nodes(&self, root: ExprId) -> HashSet<ExprId> {
+        let mut seen: HashSet<ExprId> = HashSet::new();
+        let mut shared: HashSet<ExprId> = HashSet::new();
+        let mut stack = vec![root];
+        seen.insert(root);
+        while let Some(id) = stack.pop() {
+            for &c in self.pool.children(id).iter() {
+                if !matches!(
+                    self.pool[c],
+                    Node::Add(_) | Node::Mul(_) | Node::Pow(..) | Node::Call(..)
+                ) {
+                    continue;
+                }
+                if seen.insert(c) {
+                    stack.push(c);
+                } else {
+                    shared.insert(c);
+                }
+            }
+        }
+        shared
     }
 
     // ----- classification ---------------------------------------------------------------
@@ -747,7 +810,27 @@ fn latex_name(name: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::latex_name;
+    use super::{latex_name, to_latex, to_string};
+    use crate::expr::Pool;
+
+    #[test]
+    fn shared_subexpressions_are_written_at_every_use() {
+        // `sin(x + y)` is one node used three times, once inside a parenthesised sum: its
+        // copied text must be what rendering it again would give, parentheses outside.
+        let mut pool = Pool::new();
+        let id = pool
+            .parse("sin(x + y)*cos(sin(x + y)) + 2*(sin(x + y) + z)^3")
+            .unwrap();
+        assert_eq!(
+            to_string(&pool, id),
+            "2*(z + sin(x + y))^3 + sin(x + y)*cos(sin(x + y))"
+        );
+        assert_eq!(pool.parse(&to_string(&pool, id)).unwrap(), id);
+        assert_eq!(
+            to_latex(&pool, id),
+            r"2 \left(z + \sin\left(x + y\right)\right)^{3} + \sin\left(x + y\right) \cos\left(\sin\left(x + y\right)\right)"
+        );
+    }
 
     #[test]
     fn latex_names() {
