@@ -359,7 +359,8 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         .iter()
         .map(|&e| {
             // As for the control law: skip expansions that cannot fit without trying them.
-            let fits = p.expanded_terms_bound(e) <= super::NORMAL_FORM_MAX_TERMS.saturating_mul(4);
+            let fits = p.expanded_terms_bound(e) <= super::NORMAL_FORM_MAX_TERMS.saturating_mul(4)
+                && !p.expansion_surely_exceeds(e, super::NORMAL_FORM_MAX_TERMS);
             fits.then(|| p.expand_bounded(e, super::NORMAL_FORM_MAX_TERMS).ok())
                 .flatten()
         })

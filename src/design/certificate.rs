@@ -293,9 +293,13 @@ pub fn check_with(sys: &mut System, law: &mut Law, exact_max_nodes: usize) -> Re
         }
         Method::Adaptive => unreachable!("adaptive laws are checked above"),
         Method::Baclns => {
-            law.lyapunov_derivative = p
-                .expand_bounded(vdot, super::NORMAL_FORM_MAX_TERMS)
-                .unwrap_or(vdot);
+            law.lyapunov_derivative =
+                if p.expansion_surely_exceeds(vdot, super::NORMAL_FORM_MAX_TERMS) {
+                    vdot
+                } else {
+                    p.expand_bounded(vdot, super::NORMAL_FORM_MAX_TERMS)
+                        .unwrap_or(vdot)
+                };
             let last = law.errors[n - 1];
             let kz = p.mul2(gains[n - 1], last);
             let zn = law.z[n - 1];

@@ -269,8 +269,13 @@ pub fn derive_with(sys: &mut System, method: Method) -> Result<Law> {
     };
     // The bound skips expansions that cannot fit without trying them (they cost most of the
     // derivation time of long chains); 4x leaves room for cancellation.
-    let fits =
-        sys.pool.expanded_terms_bound(law.control) <= NORMAL_FORM_MAX_TERMS.saturating_mul(4);
+    // `expansion_surely_exceeds` then answers, without building anything, most of the
+    // attempts that pass the bound but would be abandoned.
+    let fits = sys.pool.expanded_terms_bound(law.control)
+        <= NORMAL_FORM_MAX_TERMS.saturating_mul(4)
+        && !sys
+            .pool
+            .expansion_surely_exceeds(law.control, NORMAL_FORM_MAX_TERMS);
     law.control_expanded = if fits {
         sys.pool
             .expand_bounded(law.control, NORMAL_FORM_MAX_TERMS)

@@ -22,6 +22,7 @@ pub mod eval;
 pub mod expand;
 pub mod identity;
 pub mod parse;
+mod predict;
 pub mod print;
 
 use std::cmp::Ordering;
