@@ -50,9 +50,8 @@ mean_ms() {
 }
 
 rss_mb() {
-  local kb
-  kb=$( { /usr/bin/time -f '%M' "$@" >/dev/null 2>/dev/null; } 2>&1 | tail -n1)
-  echo "scale=1; $kb / 1024" | bc
+  /usr/bin/time -f '%M' -o "$dir/rss" "$@" >/dev/null 2>&1
+  echo "scale=1; $(cat "$dir/rss") / 1024" | bc
 }
 
 echo "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'), $(nproc) cores; $(date -u +%Y-%m-%d); $runs runs per timed row"

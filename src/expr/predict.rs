@@ -140,10 +140,19 @@ impl Pool {
     /// Reads the pool only (nothing is added, so skipping a doomed expansion on its answer
     /// leaves the pool as it was).
     pub fn expansion_surely_exceeds(&self, id: ExprId, max_terms: usize) -> bool {
-        if self.expand_memo.contains_key(&id) {
+        // Where the linear-time bound already fits, so does every image: nothing to learn.
+        if self.expand_memo.contains_key(&id) || self.expanded_terms_bound(id) <= max_terms {
             return false;
         }
         let todo = self.pending(id, |n| self.expand_memo.contains_key(&n));
+        // An image is dropped after its last parent has used it, so that memory follows the
+        // frontier of the walk rather than the whole DAG.
+        let mut uses: HashMap<ExprId, usize> = HashMap::new();
+        for &n in &todo {
+            for &c in self.children(n).iter() {
+                *uses.entry(c).or_default() += 1;
+            }
+        }
         let mut images: HashMap<ExprId, Poly> = HashMap::new();
         for n in todo {
             match self.image(n, &images, max_terms) {
@@ -152,6 +161,14 @@ impl Pool {
                 }
                 Err(Stop::Exceeds) => return true,
                 Err(Stop::Unknown) => return false,
+            }
+            for &c in self.children(n).iter() {
+                if let Some(k) = uses.get_mut(&c) {
+                    *k -= 1;
+                    if *k == 0 {
+                        images.remove(&c);
+                    }
+                }
             }
         }
         false
