@@ -631,3 +631,58 @@ fn recursive_template_overrides_are_refused() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn long_sums_and_products_are_balanced_trees() {
+    let mut p = Pool::new();
+    let names = ["a", "b", "c", "d", "e", "f", "g", "h"];
+    let vars: Vec<ExprId> = names.iter().map(|n| p.var(n)).collect();
+    // 8 terms: 7 operations however they are grouped, but 3 levels, not 7.
+    let sum = p.add(&vars);
+    let prog = lower1(&p, &names, sum);
+    assert_eq!(prog.op_count(), ops(7, 0, 0, 0));
+    assert_eq!(prog.critical_path(), 3);
+    let product = p.mul(&vars);
+    let prog = lower1(&p, &names, product);
+    assert_eq!(prog.op_count(), ops(0, 7, 0, 0));
+    assert_eq!(prog.critical_path(), 3);
+    // Subtracted terms stay subtractions: a + b + c + d - e - f - g - h is
+    // (a + b + c + d) - (e + f + g + h), still 7 operations and 3 levels.
+    let neg: Vec<ExprId> = vars[4..].iter().map(|&v| p.neg(v)).collect();
+    let mixed = p.add(&[&vars[..4], &neg[..]].concat());
+    let prog = lower1(&p, &names, mixed);
+    assert_eq!(prog.op_count(), ops(7, 0, 0, 0));
+    assert_eq!(prog.critical_path(), 3);
+    assert!(!has(&prog, |o| matches!(o, Op::Neg(_))));
+    // A term that is ready late (a call) is added last, to the sum of the others.
+    let s = p.call(Func::Sin, &[vars[0]]);
+    let late = p.add(&[s, vars[1], vars[2], vars[3]]);
+    let prog = lower1(&p, &names[..4], late);
+    assert_eq!(prog.critical_path(), 3);
+    let root = prog.outputs()[0];
+    match prog.node(root) {
+        Op::Bin(BinOp::Add, l, r) => {
+            let call = |i: usize| matches!(prog.node(i), Op::Call1(..));
+            assert!(call(l) || call(r), "{:?}", prog.nodes());
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn the_lowering_is_deterministic_and_the_latency_figures_hold() {
+    let mut p = Pool::new();
+    let names = ["a", "b", "c", "d", "e"];
+    let vars: Vec<ExprId> = names.iter().map(|n| p.var(n)).collect();
+    let s = p.call(Func::Sin, &[vars[0]]);
+    let prod = p.mul(&[vars[1], vars[2], s]);
+    let e = p.add(&[prod, vars[3], vars[4]]);
+    let a = lower1(&p, &names, e);
+    let b = lower1(&p, &names, e);
+    assert_eq!(a.nodes(), b.nodes());
+    let l = a.latency();
+    // sin (40) then two multiplications and one addition at most (4 each) on the path.
+    assert!(l.path_cycles <= 40 + 3 * 4, "{l:?}");
+    assert_eq!(l.cycles(), l.path_cycles.max(l.work_cycles));
+    assert!(l.critical_path <= a.op_count().total());
+}

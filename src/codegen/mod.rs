@@ -729,6 +729,8 @@ fn p_arg(p: &Program, o: usize, lang: &dyn Lang, slots: &[Slot]) -> String {
 struct Body {
     /// `Total ops: 23 (…)`
     ops: String,
+    /// `Critical path: 9 ops`, the longest chain of dependent operations.
+    path: String,
     /// How the form of each output was chosen, when an alternative existed.
     forms: Vec<String>,
     /// Statements unpacking the states the function uses.
@@ -839,6 +841,7 @@ fn body(
         .collect();
     Body {
         ops: format!("Total ops: {}", p.op_count()),
+        path: format!("Critical path: {} ops", p.critical_path()),
         forms,
         loads,
         temps_header: format!("Intermediate terms ({})", p.temps().len()),

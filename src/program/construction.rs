@@ -4,7 +4,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use super::{lower, Output, Program, ProgramError};
+use super::{lower, Latency, Output, Program, ProgramError};
 use crate::expr::{ExprId, Pool, SymId};
 
 /// Which construction of the control law the generated code (and the simulation)
@@ -18,7 +18,8 @@ use crate::expr::{ExprId, Pool, SymId};
 /// It parses from `auto`, `symbolic` and `taylor` ([`FromStr`]).
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, Default)]
 pub enum Construction {
-    /// Lower both and emit the one with fewer operations (the symbolic one on a tie).
+    /// Lower both and emit the one the [latency model](super::Latency) estimates faster
+    /// (then the one with fewer operations, then the symbolic one).
     #[default]
     Auto,
     /// The symbolic law: its factored DAG or its expanded normal form, whichever is cheaper.
@@ -78,27 +79,45 @@ pub struct Selection {
     pub symbolic_ops: Option<usize>,
     /// Total operations of the Taylor-mode program, when it was lowered.
     pub taylor_ops: Option<usize>,
+    /// The latency model's figures of the symbolic program, when it was lowered.
+    pub symbolic_latency: Option<Latency>,
+    /// The latency model's figures of the Taylor-mode program, when it was lowered.
+    pub taylor_latency: Option<Latency>,
     /// Why there is no symbolic law, when there is none.
     pub symbolic_unavailable: Option<String>,
 }
 
 impl Selection {
     /// One line saying which construction was emitted and why, e.g.
-    /// `taylor: 812 ops vs symbolic 4007 ops`.
+    /// `taylor: 812 ops, critical path 40 (~420 cycles) vs symbolic 4007 ops, critical path 75 (~2010 cycles)`.
     pub fn reason(&self) -> String {
-        let ops = |o: Option<usize>| o.map_or_else(|| "?".to_string(), |o| o.to_string());
-        let (mine, other_name, other) = match self.chosen {
-            Construction::Taylor => (self.taylor_ops, "symbolic", self.symbolic_ops),
-            _ => (self.symbolic_ops, "taylor", self.taylor_ops),
+        let figures = |o: Option<usize>, l: Option<Latency>| {
+            let ops = o.map_or_else(|| "?".to_string(), |o| o.to_string());
+            match l {
+                Some(l) => format!(
+                    "{ops} ops, critical path {} (~{} cycles)",
+                    l.critical_path,
+                    l.cycles()
+                ),
+                None => format!("{ops} ops"),
+            }
         };
-        let head = format!("{}: {} ops", self.chosen, ops(mine));
+        let symbolic = (self.symbolic_ops, self.symbolic_latency);
+        let taylor = (self.taylor_ops, self.taylor_latency);
+        let (mine, other_name, other) = match self.chosen {
+            Construction::Taylor => (taylor, "symbolic", symbolic),
+            _ => (symbolic, "taylor", taylor),
+        };
+        let head = format!("{}: {}", self.chosen, figures(mine.0, mine.1));
         if self.requested != Construction::Auto {
             return format!("{head} (requested)");
         }
-        match (other, &self.symbolic_unavailable) {
+        match (other.0, &self.symbolic_unavailable) {
             (_, Some(why)) => format!("{head} (no symbolic law: {why})"),
-            (Some(o), None) if Some(o) == mine => format!("{head}, {other_name} {o} ops (tie)"),
-            (Some(o), None) => format!("{head} vs {other_name} {o} ops"),
+            (Some(_), None) if other == mine => {
+                format!("{head}, {other_name} {} (tie)", figures(other.0, other.1))
+            }
+            (Some(_), None) => format!("{head} vs {other_name} {}", figures(other.0, other.1)),
             (None, None) => format!("{head} (no Taylor-mode law for this input)"),
         }
     }
@@ -119,7 +138,8 @@ pub struct ControlForms<'s> {
 
 /// Lowers the control law as `construction` asks: with [`Construction::Auto`], both the
 /// symbolic law (factored or expanded, whichever is cheaper) and the Taylor-mode DAG,
-/// keeping the one with fewer operations.
+/// keeping the one the [latency model](super::Latency) estimates faster (then the one with
+/// fewer operations, then the symbolic one).
 ///
 /// # Errors
 /// [`ProgramError::UnknownSymbol`] when the law mentions a symbol that is not in `inputs`;
@@ -149,6 +169,8 @@ pub fn lower_control(
         chosen: Construction::Symbolic,
         symbolic_ops: None,
         taylor_ops: None,
+        symbolic_latency: None,
+        taylor_latency: None,
         symbolic_unavailable: forms.symbolic_unavailable.map(str::to_string),
     };
     let unavailable = |reason: String| ProgramError::ConstructionUnavailable {
@@ -178,9 +200,14 @@ pub fn lower_control(
     };
     selection.symbolic_ops = sp.as_ref().map(|p| p.op_count().total());
     selection.taylor_ops = tp.as_ref().map(|p| p.op_count().total());
+    selection.symbolic_latency = sp.as_ref().map(Program::latency);
+    selection.taylor_latency = tp.as_ref().map(Program::latency);
+    // The latency model's estimate decides, then the operation count; the symbolic
+    // program on a tie.
+    let rank = |p: &Program| (p.latency().cycles(), p.op_count().total());
     let program = match (sp, tp) {
         (Some(s), Some(t)) => {
-            if t.op_count().total() < s.op_count().total() {
+            if rank(&t) < rank(&s) {
                 selection.chosen = Construction::Taylor;
                 t
             } else {

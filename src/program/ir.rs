@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use super::{layout, Fun, Tape};
+use super::{layout, Fun, Latency, Tape};
 use crate::expr::{ExprId, SymId};
 
 /// A binary arithmetic operator.
@@ -150,8 +150,9 @@ pub enum Form {
     Expanded,
 }
 
-/// How the form of one output was chosen: the operations each alternative would add to
-/// the outputs before it.
+/// How the form of one output was chosen (by the [latency model](super::Latency) of the
+/// program with each alternative, then by operations): the operations each alternative
+/// would add to the outputs before it.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 pub struct Choice {
     /// The form emitted.
@@ -176,6 +177,7 @@ pub struct Program {
     temps: Vec<usize>,
     outputs: Vec<usize>,
     count: OpCount,
+    latency: Latency,
     choices: Vec<Choice>,
 }
 
@@ -223,6 +225,16 @@ impl Program {
     /// The operation counts.
     pub fn op_count(&self) -> OpCount {
         self.count
+    }
+
+    /// The latency model's figures: the critical path and the estimated cycles.
+    pub fn latency(&self) -> Latency {
+        self.latency
+    }
+
+    /// The longest chain of dependent operations, in operations.
+    pub fn critical_path(&self) -> usize {
+        self.latency.critical_path
     }
 
     /// How each output's form was chosen.
@@ -288,6 +300,7 @@ impl Program {
         for op in &ops {
             count.count(op);
         }
+        let latency = Latency::of(&ops, None);
         let mut program = Program {
             inputs,
             ops,
@@ -295,6 +308,7 @@ impl Program {
             temps: Vec::new(),
             outputs,
             count,
+            latency,
             choices,
         };
         program.set_temps(&is_temp);

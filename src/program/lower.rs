@@ -48,6 +48,7 @@ use std::collections::HashMap;
 
 use num_traits::{Signed, ToPrimitive};
 
+use super::latency::{latency, Latency};
 use super::{BinOp, Choice, Form, Fun, Op, OpCount, Output, Program, ProgramError};
 use crate::expr::eval::rational_to_f64;
 use crate::expr::{ExprId, Node, Pool, Rational, SymId};
@@ -80,20 +81,21 @@ pub fn lower(pool: &Pool, inputs: &[SymId], outputs: &[Output]) -> Result<Progra
         });
     }
 
-    // Choose the form of each output by the operations it adds to what is chosen so far.
+    // Choose the form of each output by the latency model's estimate of the program so
+    // far with it (then by the operations it adds, then factored).
     let mut chosen: Vec<usize> = Vec::with_capacity(outputs.len());
     let mut choices = Vec::with_capacity(outputs.len());
     let mut base = 0;
     for &(f, e) in &alts {
         chosen.push(f);
-        let with_f = b.cost(&chosen).total();
+        let with_f = (b.latency(&chosen).cycles(), b.cost(&chosen).total());
         let choice = match e {
             Some(e) => {
                 *chosen.last_mut().expect("just pushed") = e;
-                let with_e = b.cost(&chosen).total();
-                let (fo, eo) = (with_f - base, with_e - base);
-                if eo < fo {
-                    base = with_e;
+                let with_e = (b.latency(&chosen).cycles(), b.cost(&chosen).total());
+                let (fo, eo) = (with_f.1 - base, with_e.1 - base);
+                if with_e < with_f {
+                    base = with_e.1;
                     Choice {
                         form: Form::Expanded,
                         factored_ops: fo,
@@ -101,7 +103,7 @@ pub fn lower(pool: &Pool, inputs: &[SymId], outputs: &[Output]) -> Result<Progra
                     }
                 } else {
                     *chosen.last_mut().expect("just pushed") = f;
-                    base = with_f;
+                    base = with_f.1;
                     Choice {
                         form: Form::Factored,
                         factored_ops: fo,
@@ -110,8 +112,8 @@ pub fn lower(pool: &Pool, inputs: &[SymId], outputs: &[Output]) -> Result<Progra
                 }
             }
             None => {
-                let fo = with_f - base;
-                base = with_f;
+                let fo = with_f.1 - base;
+                base = with_f.1;
                 Choice {
                     form: Form::Factored,
                     factored_ops: fo,
@@ -153,6 +155,8 @@ struct Builder<'p> {
     pool: &'p Pool,
     slots: HashMap<SymId, usize>,
     ops: Vec<Op>,
+    /// the cycle at which each node's value is ready, by the latency model
+    ready: Vec<u64>,
     memo: HashMap<Key, usize>,
     /// canonical node → lowered value
     value: HashMap<ExprId, usize>,
@@ -174,6 +178,7 @@ impl<'p> Builder<'p> {
             pool,
             slots,
             ops: Vec::new(),
+            ready: Vec::new(),
             memo: HashMap::new(),
             value: HashMap::new(),
             konst: HashMap::new(),
@@ -187,11 +192,74 @@ impl<'p> Builder<'p> {
         if let Some(&i) = self.memo.get(&key) {
             return i;
         }
+        // `b + a` and `b*a` are `a + b` and `a*b` (exact in IEEE arithmetic).
+        if let Op::Bin(o @ (BinOp::Add | BinOp::Mul), a, b) = op {
+            if let Some(&i) = self.memo.get(&Key::Bin(o, b, a)) {
+                return i;
+            }
+        }
         debug_assert!(op.operands().all(|o| o < self.ops.len()));
         let i = self.ops.len();
+        let start = op.operands().map(|o| self.ready[o]).max().unwrap_or(0);
+        self.ready.push(start + latency(&op));
         self.ops.push(op);
         self.memo.insert(key, i);
         i
+    }
+
+    /// The sum of signed terms `(subtract?, magnitude)`, at least one of them added, as a
+    /// tree of `+` and `-` that the latency model finishes earliest: the two terms ready
+    /// first are combined first (a Huffman tree over ready times, which minimizes the time
+    /// the last operation ends). Ties go to the earlier term, and an operation prints its
+    /// earlier term first, so a sum of equally ready terms keeps its canonical order,
+    /// balanced: `(a + b) + (c + d)`. Uses `parts.len() - 1` operations, as a chain would.
+    fn balanced_sum(&mut self, parts: &[(bool, usize)]) -> usize {
+        let (neg, v) = self.reduce(parts, |b, (na, a), (nb, c)| match (na, nb) {
+            (false, false) => (false, b.bin(BinOp::Add, a, c)),
+            (false, true) => (false, b.bin(BinOp::Sub, a, c)),
+            (true, false) => (false, b.bin(BinOp::Sub, c, a)),
+            (true, true) => (true, b.bin(BinOp::Add, a, c)),
+        });
+        debug_assert!(!neg, "a sum with an added term is added");
+        v
+    }
+
+    /// The product of `factors` (at least one), as a tree of `*` built like
+    /// [`balanced_sum`](Self::balanced_sum)'s.
+    fn balanced_product(&mut self, factors: &[usize]) -> usize {
+        let parts: Vec<(bool, usize)> = factors.iter().map(|&f| (false, f)).collect();
+        self.reduce(&parts, |b, (_, a), (_, c)| (false, b.bin(BinOp::Mul, a, c)))
+            .1
+    }
+
+    /// Combines `parts` pairwise with `combine`, always the two that are ready first
+    /// (earlier position on a tie), the earlier-positioned one as the first operand.
+    fn reduce(
+        &mut self,
+        parts: &[(bool, usize)],
+        combine: impl Fn(&mut Self, (bool, usize), (bool, usize)) -> (bool, usize),
+    ) -> (bool, usize) {
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
+        // (ready, position, sign, value); a combined item takes the smaller position.
+        let mut heap: BinaryHeap<Reverse<(u64, usize, bool, usize)>> = parts
+            .iter()
+            .enumerate()
+            .map(|(pos, &(neg, v))| Reverse((self.ready[v], pos, neg, v)))
+            .collect();
+        loop {
+            let Reverse((_, pa, na, a)) = heap.pop().expect("at least one part");
+            let Some(Reverse((_, pb, nb, b))) = heap.pop() else {
+                return (na, a);
+            };
+            let ((n1, v1), (n2, v2)) = if pa < pb {
+                ((na, a), (nb, b))
+            } else {
+                ((nb, b), (na, a))
+            };
+            let (n, v) = combine(self, (n1, v1), (n2, v2));
+            heap.push(Reverse((self.ready[v], pa.min(pb), n, v)));
+        }
     }
 
     fn konst_op(&mut self, v: f64) -> usize {
@@ -421,18 +489,22 @@ impl<'p> Builder<'p> {
             num.push(self.value[&f]);
         }
         let negate = coeff == -1.0;
-        let mut top: Option<usize> = if coeff == 1.0 || negate || num.is_empty() {
+        let top: Option<usize> = if coeff == 1.0 || negate || num.is_empty() {
             None
         } else {
             Some(self.konst_op(coeff))
         };
-        for n in num {
-            top = Some(match top {
-                None => n,
-                Some(t) => self.bin(BinOp::Mul, t, n),
-            });
-        }
-        let den = den.into_iter().reduce(|a, d| self.bin(BinOp::Mul, a, d));
+        let top = if num.is_empty() {
+            top
+        } else {
+            let factors: Vec<usize> = top.into_iter().chain(num).collect();
+            Some(self.balanced_product(&factors))
+        };
+        let den = if den.is_empty() {
+            None
+        } else {
+            Some(self.balanced_product(&den))
+        };
         match (top, den) {
             (Some(t), None) => {
                 if negate {
@@ -507,17 +579,7 @@ impl<'p> Builder<'p> {
                 part.0 = false;
             }
         }
-        let first = parts
-            .iter()
-            .position(|(neg, _)| !neg)
-            .expect("some term is positive");
-        let mut acc = parts[first].1;
-        for (i, &(neg, mag)) in parts.iter().enumerate() {
-            if i == first {
-                continue;
-            }
-            acc = self.bin(if neg { BinOp::Sub } else { BinOp::Add }, acc, mag);
-        }
+        let acc = self.balanced_sum(&parts);
         if all_negative {
             self.neg(acc)
         } else {
@@ -538,6 +600,19 @@ impl<'p> Builder<'p> {
             stack.extend(self.ops[i].operands());
         }
         count
+    }
+
+    /// The latency model's figures of what `roots` need.
+    fn latency(&self, roots: &[usize]) -> Latency {
+        let mut seen = vec![false; self.ops.len()];
+        let mut stack: Vec<usize> = roots.to_vec();
+        while let Some(i) = stack.pop() {
+            if std::mem::replace(&mut seen[i], true) {
+                continue;
+            }
+            stack.extend(self.ops[i].operands());
+        }
+        Latency::of(&self.ops, Some(&seen))
     }
 
     /// Keeps what `roots` need, renumbered in evaluation order, and marks temporaries.

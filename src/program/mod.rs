@@ -20,6 +20,7 @@ mod construction;
 mod filter;
 mod fun;
 mod ir;
+mod latency;
 mod law;
 mod layout;
 mod lower;
@@ -31,6 +32,7 @@ pub use construction::{lower_control, Construction, ControlForms, Selection, Unk
 pub use filter::ReferenceFilter;
 pub use fun::Fun;
 pub use ir::{BinOp, Choice, Form, Op, OpCount, Output, Program};
+pub use latency::Latency;
 pub use law::{
     clamp, lower_law, AdaptationSpec, Constant, LawSpec, Lowered, LoweredAdaptation, Slot,
 };

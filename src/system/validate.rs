@@ -50,7 +50,10 @@ fn deserialize(src: &str, file: &Path) -> Result<RawSystem> {
 
 /// Deserializes any TOML file of the tool (a system file, a dataset family file) with the
 /// same errors: syntax errors at a line and column, data errors at their dotted key.
-pub(crate) fn deserialize_toml<T: serde::de::DeserializeOwned>(src: &str, file: &Path) -> Result<T> {
+pub(crate) fn deserialize_toml<T: serde::de::DeserializeOwned>(
+    src: &str,
+    file: &Path,
+) -> Result<T> {
     let de = toml::Deserializer::parse(src).map_err(|e| syntax_error(src, file, &e))?;
     serde_path_to_error::deserialize(de).map_err(|e| data_error(src, file, e))
 }

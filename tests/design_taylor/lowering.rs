@@ -73,7 +73,8 @@ fn control_value(progs: &Lowered, inputs: &[f64]) -> f64 {
 }
 
 /// The symbolic and the Taylor-mode control programs of `law` agree at random states, the
-/// automatic choice is the cheaper, and the Taylor-mode law passes the certificate in
+/// automatic choice is the one the latency model estimates faster (then the one with fewer
+/// operations), and the Taylor-mode law passes the certificate in
 /// place of the symbolic one. Returns (symbolic ops, Taylor ops).
 fn check_both_lowerings(sys: &mut System, law: &Law, what: &str) -> (usize, usize) {
     assert!(
@@ -87,10 +88,16 @@ fn check_both_lowerings(sys: &mut System, law: &Law, what: &str) -> (usize, usiz
     let pa = lower_law(&input, Construction::Auto).expect("auto");
     assert_eq!(ps.control_slots, pt.control_slots, "{what}");
     let (so, to) = (ps.control.op_count().total(), pt.control.op_count().total());
-    assert_eq!(pa.control.op_count().total(), so.min(to), "{what}: auto");
+    let rank = |p: &baclns_codegen::internal::program::Program| {
+        (p.latency().cycles(), p.op_count().total())
+    };
+    let (sr, tr) = (rank(&ps.control), rank(&pt.control));
+    assert_eq!(rank(&pa.control), sr.min(tr), "{what}: auto");
     assert_eq!(pa.selection.symbolic_ops, Some(so), "{what}");
     assert_eq!(pa.selection.taylor_ops, Some(to), "{what}");
-    let chosen = if to < so {
+    assert_eq!(pa.selection.symbolic_latency, Some(ps.control.latency()));
+    assert_eq!(pa.selection.taylor_latency, Some(pt.control.latency()));
+    let chosen = if tr < sr {
         Construction::Taylor
     } else {
         Construction::Symbolic
@@ -180,6 +187,15 @@ fn lowering_names_parse() {
     );
 }
 
+/// `text` with its comment lines joined: the words in order, one space apart, without the
+/// comment markers, so that a header line wrapped over several lines reads as one.
+fn unwrapped(text: &str) -> String {
+    text.split_whitespace()
+        .filter(|w| !matches!(*w, "//" | "#" | "%"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 #[test]
 fn the_header_says_which_lowering_and_why() {
     let mut sys = system(&sin_chain(10));
@@ -190,7 +206,18 @@ fn the_header_says_which_lowering_and_why() {
         progs.selection.symbolic_ops.unwrap(),
         progs.selection.taylor_ops.unwrap(),
     );
-    let reason = format!("taylor: {to} ops vs symbolic {so} ops");
+    let (sl, tl) = (
+        progs.selection.symbolic_latency.unwrap(),
+        progs.selection.taylor_latency.unwrap(),
+    );
+    assert!(tl.cycles() < sl.cycles(), "{tl:?} vs {sl:?}");
+    let reason = format!(
+        "taylor: {to} ops, critical path {} (~{} cycles) vs symbolic {so} ops, critical path {} (~{} cycles)",
+        tl.critical_path,
+        tl.cycles(),
+        sl.critical_path,
+        sl.cycles()
+    );
     assert_eq!(progs.selection.reason(), reason);
     for target in Target::ALL {
         let files = generate(
@@ -201,20 +228,30 @@ fn the_header_says_which_lowering_and_why() {
         .unwrap();
         let with_line = files
             .iter()
-            .filter(|f| f.contents.contains(&format!("Lowering: {reason}")))
+            .filter(|f| unwrapped(&f.contents).contains(&format!("Lowering: {reason}")))
             .count();
         assert!(with_line >= 1, "{target}: no lowering line in {files:?}");
     }
     // Forced lowerings are emitted as asked and say so.
-    for (l, ops) in [(Construction::Symbolic, so), (Construction::Taylor, to)] {
+    for (l, ops, lat) in [
+        (Construction::Symbolic, so, sl),
+        (Construction::Taylor, to, tl),
+    ] {
         let c = generate(
             &lower_law(&input, l).unwrap(),
             Target::C,
             &Options::default(),
         )
         .unwrap();
-        let line = format!("Lowering: {l}: {ops} ops (requested)");
-        assert!(c.iter().any(|f| f.contents.contains(&line)), "{line}");
+        let line = format!(
+            "Lowering: {l}: {ops} ops, critical path {} (~{} cycles) (requested)",
+            lat.critical_path,
+            lat.cycles()
+        );
+        assert!(
+            c.iter().any(|f| unwrapped(&f.contents).contains(&line)),
+            "{line}"
+        );
     }
     // A hand-built input without a Taylor-mode law keeps the symbolic one.
     let hand = codegen_support::pendulum();
@@ -260,8 +297,10 @@ fn a_stopped_symbolic_recursion_gives_the_taylor_law() {
     assert_eq!(
         progs.selection.reason(),
         format!(
-            "taylor: {} ops (no symbolic law: stopped for this test)",
-            progs.control.op_count().total()
+            "taylor: {} ops, critical path {} (~{} cycles) (no symbolic law: stopped for this test)",
+            progs.control.op_count().total(),
+            progs.control.critical_path(),
+            progs.control.latency().cycles()
         )
     );
     let err = lower_law(&input, Construction::Symbolic).unwrap_err();
