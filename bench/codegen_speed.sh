@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Generated-code speed against the other code generators, one markdown table:
-# `bash bench/codegen_speed.sh [--reps N] [--opt -O2] [--cases chain3,paper_jerk,...]`.
+# `bash bench/codegen_speed.sh [--reps N] [--opt -O2] [--cases chain3,paper_jerk,...]
+# [--baseline OTHER-BINARY]` (the last adds a column timing another build's code).
 #
 # Builds the release binary, makes the virtual environment target/bench-venv (bench/venv.sh)
 # and adds SymPy, wrenfold, SymForce and CasADi to it from PyPI (once; a package that does
@@ -23,5 +24,5 @@ for spec in wrenfold==0.5.3 symforce==0.12.0 casadi==3.8.2; do
 done
 
 cargo build --release --quiet --bin baclns-codegen
-exec "$venv/bin/python" bench/codegen_speed.py --bin target/release/baclns-codegen \
+exec "$venv/bin/python" bench/codegen_speed.py --bin "${CARGO_TARGET_DIR:-target}/release/baclns-codegen" \
   --root . --work target/codegen-speed "$@"
