@@ -117,7 +117,8 @@ def header_counts(text):
     """(ops, critical path or None) of the control function from a generated header."""
     m = re.search(r"^//\s+control\s+(\d+) \(([^)]*)\)(.*)$", text, re.M)
     ops = int(m.group(1))
-    cp = re.search(r"Critical paths[^:]*: control (\d+)", text)
+    cp = re.search(r"Critical paths[^:]*: control (\d+)", text) or re.search(
+        r"Critical path: (\d+) ops", text)  # the first function is the control law
     return ops, (int(cp.group(1)) if cp else None)
 
 

@@ -496,6 +496,21 @@ impl Model<'_> {
         if let Some(a) = &self.adapt {
             lines.push(format!("  adapt     {}", a.op_count()));
         }
+        let mut paths = vec![
+            format!("control {}", self.control.critical_path()),
+            format!("dynamics {}", self.dynamics.critical_path()),
+        ];
+        if let Some(a) = &self.adapt {
+            paths.push(format!("adapt {}", a.critical_path()));
+        }
+        lines.extend(wrap(
+            &format!(
+                "Critical paths (longest chains of dependent operations): {}",
+                paths.join(", ")
+            ),
+            PREAMBLE_WIDTH,
+            "  ",
+        ));
         lines.into_iter().map(comment_safe).collect()
     }
 
