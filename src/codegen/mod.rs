@@ -496,6 +496,21 @@ impl Model<'_> {
         if let Some(a) = &self.adapt {
             lines.push(format!("  adapt     {}", a.op_count()));
         }
+        let mut paths = vec![
+            format!("control {}", self.control.critical_path()),
+            format!("dynamics {}", self.dynamics.critical_path()),
+        ];
+        if let Some(a) = &self.adapt {
+            paths.push(format!("adapt {}", a.critical_path()));
+        }
+        lines.extend(wrap(
+            &format!(
+                "Critical paths (longest chains of dependent operations): {}",
+                paths.join(", ")
+            ),
+            PREAMBLE_WIDTH,
+            "  ",
+        ));
         lines.into_iter().map(comment_safe).collect()
     }
 
@@ -729,6 +744,8 @@ fn p_arg(p: &Program, o: usize, lang: &dyn Lang, slots: &[Slot]) -> String {
 struct Body {
     /// `Total ops: 23 (…)`
     ops: String,
+    /// `Critical path: 9 ops`, the longest chain of dependent operations.
+    path: String,
     /// How the form of each output was chosen, when an alternative existed.
     forms: Vec<String>,
     /// Statements unpacking the states the function uses.
@@ -839,6 +856,7 @@ fn body(
         .collect();
     Body {
         ops: format!("Total ops: {}", p.op_count()),
+        path: format!("Critical path: {} ops", p.critical_path()),
         forms,
         loads,
         temps_header: format!("Intermediate terms ({})", p.temps().len()),
