@@ -446,6 +446,15 @@ impl Derived {
         Ok(Derived { sys, law })
     }
 
+    /// Validates and derives the system file text `src` (named `file` in messages) with
+    /// `method` (default: the file's own), as [`Derived::load`] does for a file on disk.
+    pub fn from_source(src: &str, file: &Path, method: Option<Method>) -> Result<Derived> {
+        let mut sys = System::from_str(src, file)?;
+        let method = method.unwrap_or(sys.method);
+        let law = design::derive_with(&mut sys, method)?;
+        Ok(Derived { sys, law })
+    }
+
     /// The law's warnings, each with its file.
     pub fn warnings(&self) -> Vec<Warning> {
         self.law

@@ -90,6 +90,8 @@
 //! - `cli` (default): the `baclns-codegen` command line (clap, indicatif).
 //! - `sim` (default): the reference simulation, [`Simulation`] (nalgebra).
 //! - `plots` (default): SVG plots of a simulation run (plotters); implies `sim`.
+//! - `dataset` (default): certified system–law datasets in Apache Parquet, [`Dataset`]
+//!   (arrow, parquet, rayon); implies `sim`.
 //!
 //! Build scripts want `default-features = false`.
 //!
@@ -105,6 +107,8 @@
 
 mod codegen;
 mod config;
+#[cfg(feature = "dataset")]
+mod dataset;
 mod design;
 mod error;
 mod expr;
@@ -117,6 +121,11 @@ mod system;
 mod write;
 
 pub use codegen::{Capability, Float, GeneratedFile, Target, UnknownTarget};
+#[cfg(feature = "dataset")]
+pub use dataset::{
+    Dataset, DatasetReport, Family, PartReport, Rejected, Rejection, Row, RowCertificate,
+    RowTrajectory, Shard,
+};
 pub use config::{check, check_sampled, compile, law, Config, LawFormat, Report, Warning};
 pub use error::{Error, Location, Result};
 pub use program::{Construction, UnknownConstruction};

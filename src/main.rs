@@ -142,6 +142,35 @@ enum Command {
         #[arg(long, value_name = "auto|symbolic|taylor", value_parser = construction_parser(), default_value = "auto")]
         lowering: Construction,
     },
+    /// Write a dataset of certified system–law pairs drawn from a family file, as Apache
+    /// Parquet: DIR/part-IIIII-of-KKKKK.parquet and DIR/manifest.json.
+    #[cfg(feature = "dataset")]
+    Dataset {
+        /// The family file (docs/dataset.md).
+        #[arg(long, value_name = "FAMILY.toml")]
+        family: PathBuf,
+        /// The number of rows N (ids 0..N; rejected systems are counted, not written).
+        #[arg(long, value_name = "N")]
+        count: u64,
+        /// The seed: row i is a function of (family, seed, i) only.
+        #[arg(long, value_name = "S")]
+        seed: u64,
+        /// Write only shard I of K (from 0): the contiguous ids floor(I*N/K)..floor((I+1)*N/K).
+        #[arg(long, value_name = "I/K", conflicts_with = "shards")]
+        shard: Option<baclns_codegen::Shard>,
+        /// Write all K shards (default 1).
+        #[arg(long, value_name = "K")]
+        shards: Option<u32>,
+        /// Write no part: only DIR/manifest.json, from the K parts already in DIR.
+        #[arg(long)]
+        manifest_only: bool,
+        /// Write each row's derive_ms (otherwise null, so that runs are byte-identical).
+        #[arg(long)]
+        timings: bool,
+        /// The output folder (created when missing).
+        #[arg(short = 'o', long = "output", value_name = "DIR")]
+        output: PathBuf,
+    },
 }
 
 /// `--target`: derive the law, lower it and print or write the target's files.
@@ -258,6 +287,26 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 construction: lowering,
             },
         )?,
+        #[cfg(feature = "dataset")]
+        Command::Dataset {
+            family,
+            count,
+            seed,
+            shard,
+            shards,
+            manifest_only,
+            timings,
+            output,
+        } => dataset::run(&dataset::Args {
+            family,
+            count,
+            seed,
+            shard,
+            shards,
+            manifest_only,
+            timings,
+            output,
+        })?,
     }
     Ok(())
 }
@@ -372,6 +421,78 @@ mod simulate {
             names.push(file.display().to_string());
         }
         Ok(names)
+    }
+}
+
+/// `dataset`: derive the rows of the requested shards, write the parts and the manifest.
+#[cfg(feature = "dataset")]
+mod dataset {
+    use std::io::IsTerminal;
+    use std::path::PathBuf;
+
+    use baclns_codegen::{Dataset, Error, Family, Shard};
+    use indicatif::{ProgressBar, ProgressStyle};
+
+    pub struct Args {
+        pub family: PathBuf,
+        pub count: u64,
+        pub seed: u64,
+        pub shard: Option<Shard>,
+        pub shards: Option<u32>,
+        pub manifest_only: bool,
+        pub timings: bool,
+        pub output: PathBuf,
+    }
+
+    pub fn run(args: &Args) -> Result<(), Error> {
+        let family = Family::from_file(&args.family)?;
+        let mut dataset = Dataset::new(family, args.count, args.seed)?;
+        let k = args.shard.map(|s| s.count).or(args.shards).unwrap_or(1);
+        dataset.shards(k)?.timings(args.timings);
+        if args.manifest_only {
+            return match dataset.write_manifest(&args.output)? {
+                Ok(path) => super::print(&format!("wrote {}\n", path.display())),
+                Err(missing) => {
+                    let missing: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
+                    Err(Error::Config {
+                        message: format!(
+                            "{}: the parts of shards {} are missing, so there is no manifest",
+                            args.output.display(),
+                            missing.join(", ")
+                        ),
+                        hint: None,
+                    })
+                }
+            };
+        }
+        let only = args.shard.map(|s| s.index);
+        let total: u64 = match only {
+            Some(i) if i < k => dataset.ids(i).end - dataset.ids(i).start,
+            _ => args.count,
+        };
+        let report = if std::io::stderr().is_terminal() {
+            let bar = ProgressBar::new(total).with_style(
+                ProgressStyle::with_template("dataset {bar:40} {pos}/{len} rows (eta {eta})")
+                    .expect("a valid template"),
+            );
+            let progress = |done: u64| bar.set_position(done);
+            let report = dataset.write(&args.output, only, Some(&progress));
+            bar.finish_and_clear();
+            report?
+        } else {
+            dataset.write(&args.output, only, None)?
+        };
+        for part in &report.parts {
+            for r in &part.examples {
+                eprintln!(
+                    "note: row {} rejected ({}): {}",
+                    r.id,
+                    r.kind.name(),
+                    r.message
+                );
+            }
+        }
+        super::print(&report.summary())
     }
 }
 

@@ -52,6 +52,45 @@ pub(crate) fn deserialize_toml<T: serde::de::DeserializeOwned>(src: &str, file: 
     serde_path_to_error::deserialize(de).map_err(|e| data_error(src, file, e))
 }
 
+/// The 1-based line and column of the value at the dotted `key` (`drift.library[2]`,
+/// `states.n`) in the TOML text `src`, when the text parses and holds the key; for a key
+/// that is not there but whose table is, the position of the table's closest parent.
+pub(crate) fn key_position(src: &str, key: &str) -> Option<(usize, usize)> {
+    use toml::de::{DeTable, DeValue};
+    let doc = DeTable::parse(src).ok()?;
+    let mut span = doc.span();
+    let mut table = Some(doc.get_ref());
+    for part in key.split('.') {
+        let (name, indices) = match part.find('[') {
+            Some(i) => (&part[..i], &part[i..]),
+            None => (part, ""),
+        };
+        let name = name.trim_matches('"');
+        let Some(mut value) = table.and_then(|t| {
+            t.iter()
+                .find(|(k, _)| k.get_ref().as_ref() == name)
+                .map(|(_, v)| v)
+        }) else {
+            break;
+        };
+        span = value.span();
+        for index in indices.split(['[', ']']).filter(|s| !s.is_empty()) {
+            let i: usize = index.parse().ok()?;
+            let DeValue::Array(items) = value.get_ref() else {
+                break;
+            };
+            let Some(item) = items.get(i) else { break };
+            value = item;
+            span = value.span();
+        }
+        table = match value.get_ref() {
+            DeValue::Table(t) => Some(t),
+            _ => None,
+        };
+    }
+    Some(line_column(src, span.start))
+}
+
 /// The 1-based line and character column of byte `offset` in `src`.
 pub(super) fn line_column(src: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(src.len());
@@ -355,7 +394,7 @@ struct Validator<'a> {
 }
 
 /// The SHA-256 of `bytes` in lowercase hex.
-fn sha256_hex(bytes: &[u8]) -> String {
+pub(crate) fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::{Digest, Sha256};
     Sha256::digest(bytes)
         .iter()
