@@ -34,7 +34,6 @@ use sha2::{Digest, Sha256};
 
 pub use family::Family;
 pub use row::{Rejected, Rejection, Row, RowCertificate, RowTrajectory};
-pub use table::COLUMNS;
 
 use crate::error::{Error, Result};
 

@@ -131,7 +131,11 @@ pub fn batch(schema: &SchemaRef, rows: &[Row]) -> RecordBatch {
         Arc::new(Float64Array::from_iter(rows.iter().map(|r| r.derive_ms))),
     ];
     if schema.fields().len() > columns.len() {
-        let traj = |r: &Row| r.trajectory.as_ref().expect("every row of the dataset has its run");
+        fn traj(r: &Row) -> &super::row::RowTrajectory {
+            r.trajectory
+                .as_ref()
+                .expect("every row of the dataset has its run")
+        }
         columns.push(series(rows, |r| &traj(r).t));
         let mut x = ListBuilder::new(ListBuilder::new(Float64Builder::new()));
         for r in rows {
