@@ -107,7 +107,7 @@ fn unknown_top_level_table() {
         "unknown_table",
         "",
         "[plant]\nx = 1",
-        "error: unknown_table.toml: plant: line 24, column 1: unknown top-level key 'plant'\n  hint: the top level accepts name, description, decimals, states, drift, input, parameters, controller, simulation",
+        "error: unknown_table.toml: plant: line 23, column 1: unknown top-level key 'plant'\n  hint: the top level accepts name, description, decimals, states, drift, input, parameters, controller, simulation",
     );
 }
 
@@ -197,7 +197,7 @@ fn a_syntax_error_has_its_line_and_column() {
         "syntax",
         "max_degree",
         "max_degree = = 2",
-        "error: syntax.toml: line 9, column 14: string values must be quoted, expected literal string",
+        "error: syntax.toml: line 9, column 14: extra `=`, expected nothing",
     );
 }
 
