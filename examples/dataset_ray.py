@@ -42,7 +42,8 @@ def run_shard(binary, family_name, family_bytes, count, seed, index, shards, tim
             raise RuntimeError(f"shard {index}/{shards} failed:\n{done.stderr}")
         name = f"part-{index:05d}-of-{shards:05d}.parquet"
         with open(os.path.join(out, name), "rb") as fh:
-            return name, fh.read(), done.stdout.splitlines()[0]
+            # "wrote DIR/part-...: ids 0..30, 30 rows, 0 rejected": the counts.
+            return name, fh.read(), done.stdout.splitlines()[0].split(": ", 1)[-1]
 
 
 def main(argv=None):
@@ -81,7 +82,7 @@ def main(argv=None):
             with open(temp, "wb") as fh:
                 fh.write(data)
             os.replace(temp, path)
-            print(f"ray: {report}")
+            print(f"ray: wrote {path}: {report}")
     finally:
         ray.shutdown()
 

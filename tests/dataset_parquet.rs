@@ -11,7 +11,7 @@ use arrow_array::{Array, RecordBatch, StringArray, UInt64Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use sha2::{Digest, Sha256};
 
-const FAMILY: &str = "examples/dataset/family.toml";
+const FAMILY: &str = "tests/dataset/family.toml";
 const COUNT: u64 = 96;
 const SEED: u64 = 5;
 

@@ -48,7 +48,7 @@ fn run_check(script: &str, name: &str, limit: Duration) {
     let out = Command::new(python())
         .arg(root.join("tests/python").join(script))
         .arg(env!("CARGO_BIN_EXE_baclns-codegen"))
-        .arg(root.join("examples/dataset/family.toml"))
+        .arg(root.join("tests/dataset/family.toml"))
         .arg(work_dir(name))
         .current_dir(&root)
         .output()

@@ -49,7 +49,7 @@ FUNCS.update({"pi": cmath.pi, "e": cmath.e, "pow": lambda a, b: a ** b})
 
 def compile_expr(text):
     """An expression of the system-file grammar as a Python code object (`^` is `**`)."""
-    return compile(text.replace("^", "**"), "<expr>", "eval")
+    return compile(text.strip().replace("^", "**"), "<expr>", "eval")
 
 
 def evaluate(code, env):
