@@ -52,7 +52,10 @@ fn cpu() -> String {
         .find_map(|l| l.strip_prefix("model name"))
         .map(|l| l.trim_start_matches([' ', '\t', ':']).to_string())
         .unwrap_or_else(|| "unknown CPU".into());
-    format!("{model}, {} cores", std::thread::available_parallelism().map_or(1, |n| n.get()))
+    format!(
+        "{model}, {} cores",
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    )
 }
 
 fn main() {
@@ -62,7 +65,9 @@ fn main() {
         .unwrap_or(10.0);
     let dir = std::env::temp_dir().join(format!("baclns-bench-dataset-{}", std::process::id()));
     println!("CPU: {}", cpu());
-    println!("| n | trajectories | rows | rejected | seconds | certified rows/s/core | ms per row |");
+    println!(
+        "| n | trajectories | rows | rejected | seconds | certified rows/s/core | ms per row |"
+    );
     println!("|---|---|---:|---:|---:|---:|---:|");
     for n in [2u32, 4, 8] {
         for trajectories in [false, true] {
@@ -75,7 +80,11 @@ fn main() {
             let (rows, rejected, seconds) = run(&family, count, &dir);
             println!(
                 "| {n} | {} | {rows} | {rejected} | {seconds:.2} | {:.0} | {:.3} |",
-                if trajectories { "yes (51 samples, 500 RK4 steps)" } else { "no" },
+                if trajectories {
+                    "yes (51 samples, 500 RK4 steps)"
+                } else {
+                    "no"
+                },
                 rows as f64 / seconds,
                 seconds * 1e3 / count as f64
             );

@@ -121,12 +121,12 @@ mod system;
 mod write;
 
 pub use codegen::{Capability, Float, GeneratedFile, Target, UnknownTarget};
+pub use config::{check, check_sampled, compile, law, Config, LawFormat, Report, Warning};
 #[cfg(feature = "dataset")]
 pub use dataset::{
     Dataset, DatasetReport, Family, PartReport, Rejected, Rejection, Row, RowCertificate,
     RowTrajectory, Shard,
 };
-pub use config::{check, check_sampled, compile, law, Config, LawFormat, Report, Warning};
 pub use error::{Error, Location, Result};
 pub use program::{Construction, UnknownConstruction};
 #[cfg(feature = "sim")]

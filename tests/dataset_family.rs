@@ -88,7 +88,10 @@ fn case(name: &str, from: &str, to: &str, expected: &str) {
 fn the_good_family_writes_a_dataset() {
     let (code, stdout, stderr) = run("good", GOOD, &["--count", "10", "--seed", "1"]);
     assert_eq!(code, Some(0), "{stderr}");
-    assert!(stdout.contains("part-00000-of-00001.parquet: ids 0..10"), "{stdout}");
+    assert!(
+        stdout.contains("part-00000-of-00001.parquet: ids 0..10"),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -205,13 +208,19 @@ fn a_syntax_error_has_its_line_and_column() {
 fn count_zero() {
     let (code, stdout, stderr) = run("count", GOOD, &["--count", "0", "--seed", "1"]);
     assert_eq!((code, stdout.as_str()), (Some(1), ""));
-    assert_eq!(stderr, "error: --count 0: a dataset needs at least one row\n");
+    assert_eq!(
+        stderr,
+        "error: --count 0: a dataset needs at least one row\n"
+    );
 }
 
 #[test]
 fn shard_index_not_below_the_shard_count() {
-    let (code, stdout, stderr) =
-        run("shard", GOOD, &["--count", "10", "--seed", "1", "--shard", "4/4"]);
+    let (code, stdout, stderr) = run(
+        "shard",
+        GOOD,
+        &["--count", "10", "--seed", "1", "--shard", "4/4"],
+    );
     assert_eq!((code, stdout.as_str()), (Some(1), ""));
     assert_eq!(
         stderr,
@@ -221,7 +230,11 @@ fn shard_index_not_below_the_shard_count() {
 
 #[test]
 fn a_malformed_shard_is_a_usage_error() {
-    let (code, _, stderr) = run("shard_usage", GOOD, &["--count", "10", "--seed", "1", "--shard", "4"]);
+    let (code, _, stderr) = run(
+        "shard_usage",
+        GOOD,
+        &["--count", "10", "--seed", "1", "--shard", "4"],
+    );
     assert_eq!(code, Some(2), "{stderr}");
     assert!(stderr.contains("expected I/K"), "{stderr}");
 }

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use arrow_array::{Array, RecordBatch, StringArray, UInt64Array};
+use baclns_codegen::{Dataset, Family, Rejection};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use sha2::{Digest, Sha256};
 
@@ -175,8 +176,13 @@ fn four_shards_equal_one_shard_row_for_row() {
         assert!(!separate.join("manifest.json").exists());
     }
     let out = dataset(&separate, &["--shard", "1/4"], None);
-    assert!(String::from_utf8(out.stdout).unwrap().contains("manifest.json"));
-    assert!(files(&separate) == files(&four), "per-shard runs differ from --shards 4");
+    assert!(String::from_utf8(out.stdout)
+        .unwrap()
+        .contains("manifest.json"));
+    assert!(
+        files(&separate) == files(&four),
+        "per-shard runs differ from --shards 4"
+    );
 
     // --manifest-only rebuilds the manifest from the parts.
     std::fs::remove_file(separate.join("manifest.json")).unwrap();
@@ -231,12 +237,66 @@ fn every_row_is_what_law_derives_from_its_system_text() {
         for i in (0..batch.num_rows()).step_by(8) {
             let path = sysdir.join(format!("row_{}.toml", ids.value(i)));
             std::fs::write(&path, toml.value(i)).unwrap();
-            let report =
-                baclns_codegen::law(&path, None, baclns_codegen::LawFormat::Json).unwrap();
+            let report = baclns_codegen::law(&path, None, baclns_codegen::LawFormat::Json).unwrap();
             let json: serde_json::Value = serde_json::from_str(&report.text).unwrap();
             assert_eq!(json["law"], law.value(i), "row {}", ids.value(i));
             assert_eq!(json["lyapunov_derivative"], vdot.value(i));
             assert_eq!(json["certificate"]["exact"], true);
         }
     }
+}
+
+#[test]
+fn rejected_rows_are_counted_and_left_out() {
+    // The BaCLNS recursion ignores the drift of x1, so from x(0) near (1, 2) these cubic
+    // chains mostly diverge: their runs fail and the rows are rejected.
+    let dir = temp_dir("rejected");
+    let family = dir.join("wild.toml");
+    std::fs::write(
+        &family,
+        "name = \"wild\"\n[states]\nn = [2, 2]\n[drift]\nlibrary = [\"poly\"]\nmin_terms = 1\nmax_terms = 2\ncoefficients = [0.5, 2.0]\n[input]\nforms = [\"constant\"]\n[controller]\nmethods = [\"baclns\"]\ngains = [1.0, 1.0]\n[simulation]\ninitial_state = [1.0, 2.0]\nt_final = 5.0\ndt = 0.01\nsamples = 11\n",
+    )
+    .unwrap();
+    let out = bin()
+        .args(["dataset", "--family"])
+        .arg(&family)
+        .args(["--count", "40", "--seed", "1", "-o"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    let m = manifest(&dir.join("out"));
+    let rows = m["rows"].as_u64().unwrap();
+    let rejected = m["rejected"]["simulation"].as_u64().unwrap();
+    assert!(rejected > 0 && rows > 0, "{m}");
+    assert_eq!(rows + rejected, 40);
+    assert!(
+        stdout.contains(&format!(
+            "ids 0..40, {rows} rows, {rejected} rejected ({rejected} simulation)"
+        )),
+        "{stdout}"
+    );
+    assert!(
+        stderr.starts_with("note: row ")
+            && stderr.contains("rejected (simulation): the simulation diverged at t = "),
+        "{stderr}"
+    );
+    let ids: Vec<u64> = row_hashes(&dir.join("out"))
+        .into_iter()
+        .map(|r| r.0)
+        .collect();
+    assert_eq!(ids.len() as u64, rows);
+    // The rows kept are exactly those whose own run converges: each is the same alone.
+    for &id in &ids {
+        let one = Dataset::new(Family::from_file(&family).unwrap(), 40, 1).unwrap();
+        assert!(one.row(id).is_ok(), "row {id}");
+    }
+    let first_rejected = (0..40).find(|i| !ids.contains(i)).unwrap();
+    let one = Dataset::new(Family::from_file(&family).unwrap(), 40, 1).unwrap();
+    assert_eq!(
+        one.row(first_rejected).unwrap_err().kind,
+        Rejection::Simulation
+    );
 }

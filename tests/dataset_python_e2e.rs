@@ -61,7 +61,10 @@ fn run_check(script: &str, name: &str, limit: Duration) {
         "{script} failed\n--- stdout ---\n{stdout}\n--- stderr ---\n{stderr}"
     );
     eprintln!("{stdout}");
-    assert!(elapsed < limit, "{script} took {elapsed:?}, more than {limit:?}");
+    assert!(
+        elapsed < limit,
+        "{script} took {elapsed:?}, more than {limit:?}"
+    );
 }
 
 #[test]

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::error::{Error, Location, Result};
-use crate::system::{self, Method, MAX_NAME_CHARS, MAX_STATES};
+use crate::system::{self, MAX_NAME_CHARS, MAX_STATES};
 
 /// The longest family `name`: row systems are named `NAME_ID` with an id of up to 20 digits.
 pub const MAX_FAMILY_NAME_CHARS: usize = MAX_NAME_CHARS - 21;
@@ -67,6 +67,26 @@ pub(crate) enum InputForm {
     /// `g_i = c + s(x_j)^2` with `s` a factor of the term library (degree 1 for `poly`),
     /// `j <= i`: never 0, since `c > 0`.
     Squared,
+}
+
+/// A design method a row may draw (the system file's `[controller] method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum RowMethod {
+    /// `backstepping`.
+    Backstepping,
+    /// `baclns`.
+    Baclns,
+}
+
+impl RowMethod {
+    /// The name in the system file.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            RowMethod::Backstepping => "backstepping",
+            RowMethod::Baclns => "baclns",
+        }
+    }
 }
 
 /// A validated family file.
@@ -133,7 +153,7 @@ pub(crate) struct Parameters {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Controller {
     /// `methods`: each row draws one.
-    pub(crate) methods: Vec<Method>,
+    pub(crate) methods: Vec<RowMethod>,
     /// `gains`: the range of every gain `k_i > 0`.
     pub(crate) gains: (f64, f64),
 }
@@ -228,7 +248,7 @@ struct RawParameters {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawController {
-    methods: Option<Vec<Method>>,
+    methods: Option<Vec<RowMethod>>,
     gains: Option<[f64; 2]>,
 }
 
@@ -326,11 +346,22 @@ impl Checker<'_> {
     }
 
     /// A range `[lo, hi]` of finite numbers with `lo <= hi`, both above 0 when `positive`.
-    fn range(&self, key: &str, v: Option<[f64; 2]>, default: (f64, f64), positive: bool) -> Result<(f64, f64)> {
-        let Some([lo, hi]) = v else { return Ok(default) };
+    fn range(
+        &self,
+        key: &str,
+        v: Option<[f64; 2]>,
+        default: (f64, f64),
+        positive: bool,
+    ) -> Result<(f64, f64)> {
+        let Some([lo, hi]) = v else {
+            return Ok(default);
+        };
         for (i, x) in [lo, hi].into_iter().enumerate() {
             if !x.is_finite() {
-                return Err(self.err(&format!("{key}[{i}]"), format!("{key} must be two finite numbers, found {x}")));
+                return Err(self.err(
+                    &format!("{key}[{i}]"),
+                    format!("{key} must be two finite numbers, found {x}"),
+                ));
             }
             if positive && x <= 0.0 {
                 return Err(self.err_hint(
@@ -354,7 +385,10 @@ impl Checker<'_> {
     fn probability(&self, key: &str, v: Option<f64>) -> Result<f64> {
         let p = v.unwrap_or(0.0);
         if !(0.0..=1.0).contains(&p) {
-            return Err(self.err(key, format!("{key} is a probability and must be within [0, 1], found {p}")));
+            return Err(self.err(
+                key,
+                format!("{key} is a probability and must be within [0, 1], found {p}"),
+            ));
         }
         Ok(p)
     }
@@ -375,7 +409,8 @@ impl Checker<'_> {
         let name = raw.name;
         let identifier = {
             let mut c = name.chars();
-            c.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            c.next()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
                 && c.all(|c| c.is_ascii_alphanumeric() || c == '_')
         };
         if !identifier {
@@ -410,7 +445,9 @@ impl Checker<'_> {
         if n_lo > n_hi {
             return Err(self.err_hint(
                 "states.n",
-                format!("states.n is the range [{n_lo}, {n_hi}], whose low end is above its high end"),
+                format!(
+                    "states.n is the range [{n_lo}, {n_hi}], whose low end is above its high end"
+                ),
                 "write [lo, hi] with lo <= hi",
             ));
         }
@@ -425,7 +462,10 @@ impl Checker<'_> {
         }
         for (i, f) in d.library.iter().enumerate() {
             if d.library[..i].contains(f) {
-                return Err(self.err(&format!("drift.library[{i}]"), format!("\"{}\" is listed twice", f.name())));
+                return Err(self.err(
+                    &format!("drift.library[{i}]"),
+                    format!("\"{}\" is listed twice", f.name()),
+                ));
             }
         }
         let max_degree = self.int("drift.max_degree", d.max_degree, 3, 1, MAX_DEGREE)?;
@@ -440,7 +480,10 @@ impl Checker<'_> {
         }
         let coefficients = self.range("drift.coefficients", d.coefficients, (-2.0, 2.0), false)?;
 
-        let forms = raw.input.forms.unwrap_or_else(|| vec![InputForm::Constant, InputForm::Squared]);
+        let forms = raw
+            .input
+            .forms
+            .unwrap_or_else(|| vec![InputForm::Constant, InputForm::Squared]);
         if forms.is_empty() {
             return Err(self.err_hint(
                 "input.forms",
@@ -456,7 +499,10 @@ impl Checker<'_> {
             input: self.probability("parameters.input", raw.parameters.input)?,
         };
 
-        let methods = raw.controller.methods.unwrap_or_else(|| vec![Method::Backstepping]);
+        let methods = raw
+            .controller
+            .methods
+            .unwrap_or_else(|| vec![RowMethod::Backstepping]);
         if methods.is_empty() {
             return Err(self.err_hint(
                 "controller.methods",
@@ -493,7 +539,12 @@ impl Checker<'_> {
     }
 
     fn simulation(&self, s: RawSimulation) -> Result<Simulation> {
-        let initial_state = self.range("simulation.initial_state", s.initial_state, (-1.0, 1.0), false)?;
+        let initial_state = self.range(
+            "simulation.initial_state",
+            s.initial_state,
+            (-1.0, 1.0),
+            false,
+        )?;
         let positive = |key: &str, v: Option<f64>, default: f64| -> Result<f64> {
             let v = v.unwrap_or(default);
             if !(v.is_finite() && v > 0.0) {

@@ -51,8 +51,13 @@ fn read_part(path: &Path) -> Result<Value> {
         .key_value_metadata()
         .and_then(|kv| kv.iter().find(|kv| kv.key == PART_KEY))
         .and_then(|kv| kv.value.clone())
-        .ok_or_else(|| invalid(format!("the file has no {PART_KEY} entry: it was not written by baclns-codegen dataset")))?;
-    serde_json::from_str(&entry).map_err(|e| invalid(format!("its {PART_KEY} entry is not JSON: {e}")))
+        .ok_or_else(|| {
+            invalid(format!(
+                "the file has no {PART_KEY} entry: it was not written by baclns-codegen dataset"
+            ))
+        })?;
+    serde_json::from_str(&entry)
+        .map_err(|e| invalid(format!("its {PART_KEY} entry is not JSON: {e}")))
 }
 
 /// Writes `dir/manifest.json` when every part of `dataset` is in `dir`; otherwise returns
@@ -68,7 +73,9 @@ pub fn assemble(dataset: &Dataset, dir: &Path) -> Result<std::result::Result<Pat
         }
         let entry = read_part(&path)?;
         let expected = dataset.part_meta(i, 0, &[0; 4]);
-        for key in ["tool", "family", "seed", "count", "shards", "shard", "ids", "timings"] {
+        for key in [
+            "tool", "family", "seed", "count", "shards", "shard", "ids", "timings",
+        ] {
             if entry.get(key) != expected.get(key) {
                 return Err(Error::invalid_hint(
                     Location::file(&path),
@@ -112,7 +119,10 @@ pub fn assemble(dataset: &Dataset, dir: &Path) -> Result<std::result::Result<Pat
         table::COLUMNS[..table::COLUMNS.len() - 4].to_vec()
     };
     let mut manifest = Map::new();
-    manifest.insert("tool".into(), json!(concat!("baclns-codegen ", env!("CARGO_PKG_VERSION"))));
+    manifest.insert(
+        "tool".into(),
+        json!(concat!("baclns-codegen ", env!("CARGO_PKG_VERSION"))),
+    );
     manifest.insert("family".into(), family_json(&dataset.family));
     if let Some(d) = &dataset.family.description {
         manifest.insert("description".into(), json!(d));

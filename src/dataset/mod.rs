@@ -187,7 +187,9 @@ impl Dataset {
     pub fn shards(&mut self, k: u32) -> Result<&mut Self> {
         if k == 0 || k > MAX_SHARDS {
             return Err(Error::Config {
-                message: format!("{k} shards: the number of shards K must be within 1..={MAX_SHARDS}"),
+                message: format!(
+                    "{k} shards: the number of shards K must be within 1..={MAX_SHARDS}"
+                ),
                 hint: None,
             });
         }
@@ -318,7 +320,11 @@ impl Dataset {
         progress: Option<&(dyn Fn(u64) + Sync)>,
     ) -> Result<PartReport> {
         let file = dir.join(self.part_name(index));
-        let temp = dir.join(format!(".{}.tmp-{}", self.part_name(index), std::process::id()));
+        let temp = dir.join(format!(
+            ".{}.tmp-{}",
+            self.part_name(index),
+            std::process::id()
+        ));
         let write_error = |source: std::io::Error| Error::Write {
             file: file.clone(),
             source,
@@ -340,14 +346,19 @@ impl Dataset {
         let mut start = ids.start;
         while start < ids.end {
             let end = (start + ROWS_PER_GROUP).min(ids.end);
-            let results: Vec<std::result::Result<Row, Rejected>> =
-                (start..end).into_par_iter().map(|id| self.row(id)).collect();
+            let results: Vec<std::result::Result<Row, Rejected>> = (start..end)
+                .into_par_iter()
+                .map(|id| self.row(id))
+                .collect();
             let mut kept = Vec::with_capacity(results.len());
             for r in results {
                 match r {
                     Ok(row) => kept.push(row),
                     Err(rej) => {
-                        let k = Rejection::ALL.iter().position(|&k| k == rej.kind).unwrap_or(0);
+                        let k = Rejection::ALL
+                            .iter()
+                            .position(|&k| k == rej.kind)
+                            .unwrap_or(0);
                         rejected[k] += 1;
                         if !examples.iter().any(|e| e.kind == rej.kind) {
                             examples.push(rej);

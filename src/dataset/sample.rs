@@ -6,9 +6,8 @@
 
 use std::fmt::Write as _;
 
-use super::family::{round, Factor, Family, InputForm};
+use super::family::{round, Factor, Family, InputForm, RowMethod};
 use crate::expr::identity::SplitMix64;
-use crate::system::Method;
 
 /// The random stream of row `id` of the dataset with `seed`: SplitMix64 started from
 /// `mix(mix(seed) ^ mix(id ^ ROW_TAG))`, where `mix` is SplitMix64's first output.
@@ -60,7 +59,7 @@ pub(crate) struct Drawn {
     /// The number of states.
     pub n: usize,
     /// The method of its `[controller]`.
-    pub method: Method,
+    pub method: RowMethod,
     /// The complete system file.
     pub system_toml: String,
 }
@@ -138,8 +137,7 @@ pub(crate) fn draw(family: &Family, seed: u64, id: u64) -> Drawn {
             if c == 0.0 {
                 continue;
             }
-            let coefficient =
-                names.constant(&mut rng, family.parameters.drift, c.abs(), true);
+            let coefficient = names.constant(&mut rng, family.parameters.drift, c.abs(), true);
             let sign = if c < 0.0 { "-" } else { "+" };
             if text.is_empty() {
                 if c < 0.0 {
@@ -152,7 +150,10 @@ pub(crate) fn draw(family: &Family, seed: u64, id: u64) -> Drawn {
         }
         // The input coefficient g_i, of x_{i+1} (or of u): c, or c + s(x_j)^2.
         let form = rng.pick(&family.input.forms);
-        let c = round(rng.uniform(family.input.constant.0, family.input.constant.1), d);
+        let c = round(
+            rng.uniform(family.input.constant.0, family.input.constant.1),
+            d,
+        );
         let c = names.constant(&mut rng, family.parameters.input, c, false);
         let g = match form {
             InputForm::Constant => c,
@@ -174,7 +175,12 @@ pub(crate) fn draw(family: &Family, seed: u64, id: u64) -> Drawn {
         }
     }
     let gains: Vec<String> = (0..n)
-        .map(|_| number(round(rng.uniform(family.controller.gains.0, family.controller.gains.1), d)))
+        .map(|_| {
+            number(round(
+                rng.uniform(family.controller.gains.0, family.controller.gains.1),
+                d,
+            ))
+        })
         .collect();
     let initial: Option<Vec<String>> = family.simulation.as_ref().map(|s| {
         (0..n)

@@ -27,6 +27,7 @@ mod file;
 pub mod text;
 mod validate;
 pub(crate) use validate::short_text;
+#[cfg(feature = "dataset")]
 pub(crate) use validate::{deserialize_toml, key_position, sha256_hex};
 
 use std::path::{Path, PathBuf};

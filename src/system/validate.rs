@@ -47,7 +47,10 @@ fn deserialize(src: &str, file: &Path) -> Result<RawSystem> {
 
 /// Deserializes any TOML file of the tool (a system file, a dataset family file) with the
 /// same errors: syntax errors at a line and column, data errors at their dotted key.
-pub(crate) fn deserialize_toml<T: serde::de::DeserializeOwned>(src: &str, file: &Path) -> Result<T> {
+pub(crate) fn deserialize_toml<T: serde::de::DeserializeOwned>(
+    src: &str,
+    file: &Path,
+) -> Result<T> {
     let de = toml::Deserializer::parse(src).map_err(|e| syntax_error(src, file, &e))?;
     serde_path_to_error::deserialize(de).map_err(|e| data_error(src, file, e))
 }
@@ -55,6 +58,7 @@ pub(crate) fn deserialize_toml<T: serde::de::DeserializeOwned>(src: &str, file: 
 /// The 1-based line and column of the value at the dotted `key` (`drift.library[2]`,
 /// `states.n`) in the TOML text `src`, when the text parses and holds the key; for a key
 /// that is not there but whose table is, the position of the table's closest parent.
+#[cfg(feature = "dataset")]
 pub(crate) fn key_position(src: &str, key: &str) -> Option<(usize, usize)> {
     use toml::de::{DeTable, DeValue};
     let doc = DeTable::parse(src).ok()?;
