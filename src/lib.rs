@@ -12,8 +12,8 @@
 //! controllers compiled into it on every build, the way `prost-build` does for protobuf.
 //!
 //! 1. Add the build dependency. `default-features = false` leaves out the command line,
-//!    the simulation and the plots (clap, indicatif, nalgebra, plotters), so only the
-//!    symbolic core and the code generator are built:
+//!    the simulation, the plots and the datasets (clap, indicatif, plotters, arrow,
+//!    parquet, rayon), so only the symbolic core and the code generator are built:
 //!
 //!    ```toml
 //!    [build-dependencies]
