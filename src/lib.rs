@@ -12,8 +12,8 @@
 //! controllers compiled into it on every build, the way `prost-build` does for protobuf.
 //!
 //! 1. Add the build dependency. `default-features = false` leaves out the command line,
-//!    the simulation and the plots (clap, indicatif, nalgebra, plotters), so only the
-//!    symbolic core and the code generator are built:
+//!    the simulation, the plots and the datasets (clap, indicatif, plotters, arrow,
+//!    parquet, rayon), so only the symbolic core and the code generator are built:
 //!
 //!    ```toml
 //!    [build-dependencies]
@@ -90,6 +90,8 @@
 //! - `cli` (default): the `baclns-codegen` command line (clap, indicatif).
 //! - `sim` (default): the reference simulation, [`Simulation`] (nalgebra).
 //! - `plots` (default): SVG plots of a simulation run (plotters); implies `sim`.
+//! - `dataset` (default): certified system–law datasets in Apache Parquet, [`Dataset`]
+//!   (arrow, parquet, rayon); implies `sim`.
 //!
 //! Build scripts want `default-features = false`.
 //!
@@ -105,6 +107,8 @@
 
 mod codegen;
 mod config;
+#[cfg(feature = "dataset")]
+mod dataset;
 mod design;
 mod error;
 mod expr;
@@ -118,6 +122,11 @@ mod write;
 
 pub use codegen::{Capability, Float, GeneratedFile, Target, UnknownTarget};
 pub use config::{check, check_sampled, compile, law, Config, LawFormat, Report, Warning};
+#[cfg(feature = "dataset")]
+pub use dataset::{
+    Dataset, DatasetReport, Family, PartReport, Rejected, Rejection, Row, RowCertificate,
+    RowTrajectory, Shard,
+};
 pub use error::{Error, Location, Result};
 pub use program::{Construction, UnknownConstruction};
 #[cfg(feature = "sim")]

@@ -27,6 +27,8 @@ mod file;
 pub mod text;
 mod validate;
 pub(crate) use validate::{ident_columns, short_text};
+#[cfg(feature = "dataset")]
+pub(crate) use validate::{deserialize_toml, key_position, sha256_hex};
 
 use std::path::{Path, PathBuf};
 
