@@ -370,8 +370,9 @@ fn f32_problem(v: f64) -> Option<&'static str> {
 }
 
 /// Every parameter value, gain and constant of the printed programs (the control law and
-/// the plant) is representable in `f32`, for `--float f32`; the error names the key.
-fn check_f32(lowered: &Lowered, path: &Path) -> Result<()> {
+/// the plant) is representable in `f32`, for `--float f32`; the error names the key
+/// (internal: [`Config::generate`] and the Python bindings call it).
+pub fn check_f32(lowered: &Lowered, path: &Path) -> Result<()> {
     let refuse = |key: String, what: String, problem: &str| {
         Err(Error::invalid_hint(
             Location::key(path, key),

@@ -160,7 +160,7 @@ pub mod internal {
     pub mod system {
         pub use crate::system::*;
     }
-    pub use crate::config::{spec, Derived};
+    pub use crate::config::{check_f32, spec, Derived};
     #[cfg(feature = "sim")]
     pub use crate::simulate::{law_loop, run_options};
 }

@@ -1,0 +1,93 @@
+"""simulate() against `baclns-codegen simulate`, and code generation."""
+
+import numpy as np
+import pytest
+
+import baclns_codegen as b
+from conftest import ROOT, run
+
+PENDULUM = ROOT / "examples" / "pendulum.toml"
+
+
+def test_simulation_equals_cli_csv(rust_cli, tmp_path):
+    out = run([rust_cli, "simulate", str(PENDULUM), "-o", str(tmp_path)])
+    assert out.returncode == 0, out.stderr
+    sim = b.simulate(b.load(PENDULUM))
+    assert sim.csv() == (tmp_path / "pendulum.csv").read_text()
+    sim.to_csv(tmp_path / "again.csv")
+    assert (tmp_path / "again.csv").read_text() == (tmp_path / "pendulum.csv").read_text()
+    # The metrics table is the one the command prints (before its `files:` line).
+    assert out.stdout.startswith(sim.table)
+
+
+def test_arrays_and_metrics():
+    law = b.load(PENDULUM).derive()
+    sim = b.simulate(law, t_final=2.0, dt=0.01)
+    m = len(sim)
+    assert m == 201
+    assert sim.t.shape == (m,) and sim.t[-1] == pytest.approx(2.0)
+    assert sim.x.shape == (m, 2) and sim.z.shape == (m, 2)
+    assert sim.u.shape == (m,) and sim.V.shape == (m,)
+    np.testing.assert_allclose(sim.x[0], [0.5, 0.0])
+    # u is the law at the stored states, V = 1/2 |z|^2.
+    np.testing.assert_allclose(sim.u, law.control(sim.x), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.V, 0.5 * (sim.z**2).sum(axis=1), rtol=1e-12, atol=1e-15)
+    assert set(sim.metrics) >= {"states", "z1", "control", "lyapunov"}
+    assert set(sim.metrics["states"]) == {"theta", "omega"}
+    assert sim.metrics["lyapunov"]["non_increasing"] is True
+    assert b.simulate(PENDULUM, t_final=2.0, dt=0.01).csv() == sim.csv()
+
+
+def test_overrides():
+    system = b.load(PENDULUM)
+    open_loop = b.simulate(system, open_loop=True, t_final=1.0, initial_state=[0.1, 0.0])
+    assert np.all(open_loop.u == 0.0)
+    np.testing.assert_allclose(open_loop.x[0], [0.1, 0.0])
+    euler = b.simulate(system, integrator="euler", t_final=1.0)
+    rk4 = b.simulate(system, t_final=1.0)
+    assert not np.array_equal(euler.x, rk4.x)
+    heavy = b.simulate(system, t_final=1.0, plant_parameters={"m": 2.0})
+    assert not np.array_equal(heavy.x, rk4.x)
+    with pytest.raises(ValueError, match="unknown parameter 'mass'"):
+        b.simulate(system, plant_parameters={"mass": 2.0})
+    with pytest.raises(ValueError, match="unknown integrator"):
+        b.simulate(system, integrator="rk45")
+
+
+def test_divergence_raises_with_partial_run():
+    path = ROOT / "examples" / "baclns_failures" / "unstable_drift.toml"
+    with pytest.raises(b.SimulationError) as info:
+        b.simulate(b.load(path), method="baclns", t_final=100.0)
+    e = info.value
+    assert "simulation:" in str(e)
+    assert e.partial is None or len(e.partial) > 0
+
+
+def test_plot():
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    fig = b.simulate(PENDULUM, t_final=1.0).plot()
+    assert len(fig.axes) == 4
+
+
+def test_generate_and_write(rust_cli, tmp_path):
+    law = b.load(PENDULUM).derive()
+    files = law.generate("c")
+    assert sorted(files) == ["pendulum.c", "pendulum.h"]
+    out = run([rust_cli, "--target", "c", "-o", str(tmp_path / "cli"), str(PENDULUM)])
+    assert out.returncode == 0, out.stderr
+    for name, text in files.items():
+        assert (tmp_path / "cli" / name).read_text() == text
+    single = law.generate("c", single_file=True)
+    assert list(single.values())[0] == run([rust_cli, "--target", "c", str(PENDULUM)]).stdout
+    rust = law.generate("rust", float="f32", no_std=True)
+    assert "libm::" in rust["pendulum.rs"]
+    written = law.write("matlab", tmp_path / "m")
+    assert sorted(p.rsplit("/", 1)[1] for p in written) == [
+        "pendulum_control.m", "pendulum_dynamics.m", "pendulum_params.m"]
+    with pytest.raises(ValueError, match="single precision is not available for the python target"):
+        law.generate("python", float="f32")
+    with pytest.raises(ValueError, match="unknown target 'fortran'"):
+        law.generate("fortran")
