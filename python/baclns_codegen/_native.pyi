@@ -111,13 +111,13 @@ class Law:
     def control(
         self,
         x: _States,
-        t: Optional[_Floats] = None,
+        t: Optional[_Floats] = 0.0,
         yr: Optional[Union[Sequence[float], npt.NDArray[np.float64]]] = None,
         theta_hat: None = None,
     ) -> Union[float, npt.NDArray[np.float64]]:
         """u(t, x): a float for x of shape (n,), an array (m,) for x of shape (m, n)."""
     def dynamics(
-        self, x: _States, u: _Floats, t: Optional[_Floats] = None
+        self, x: _States, u: _Floats, t: Optional[_Floats] = 0.0
     ) -> npt.NDArray[np.float64]:
         """dx/dt = f(t, x, u) with the nominal parameters: shape (n,) or (m, n)."""
     def generate(

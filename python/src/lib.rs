@@ -11,19 +11,24 @@ use std::path::{Path, PathBuf};
 
 use baclns_codegen::internal::codegen::{self, Options};
 use baclns_codegen::internal::design::{derive_with, report};
-use baclns_codegen::internal::program::{clamp, Construction, Lowered, Program, Slot, Tape};
+use baclns_codegen::internal::program::{Construction, Lowered};
 use baclns_codegen::internal::sim::{
     self as bsim, metrics_table, to_csv, LawLoop, Metrics, RunInfo, SimOptions, Trajectory,
 };
 use baclns_codegen::internal::system::{Integrator, System as Sys};
 use baclns_codegen::internal::{check_f32, run_options, Derived};
 use baclns_codegen::{Error, Float, Method, Target};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 use serde_json::Value;
+
+mod kernel;
+use kernel::{Col, Kernel, Refs, RowArgs};
 
 create_exception!(
     baclns_codegen,
@@ -331,154 +336,6 @@ fn pairs<'py>(py: Python<'py>, pairs: &[(String, f64)]) -> PyResult<Bound<'py, P
     Ok(d)
 }
 
-/// One lowered program with its input slots, evaluated over many rows.
-struct Kernel {
-    tape: Tape,
-    /// The inputs with the parameters and gains bound, and 0 elsewhere.
-    base: Vec<f64>,
-    time: Option<usize>,
-    states: Vec<Option<usize>>,
-    input: Option<usize>,
-    /// Where each reference component `yr_j` goes, when read.
-    references: Vec<Option<usize>>,
-}
-
-impl Kernel {
-    fn new(
-        program: &Program,
-        slots: &[Slot],
-        n: usize,
-        parameters: &[f64],
-        gains: &[f64],
-    ) -> Kernel {
-        let mut k = Kernel {
-            tape: program.tape(),
-            base: vec![0.0; slots.len()],
-            time: None,
-            states: vec![None; n],
-            input: None,
-            references: Vec::new(),
-        };
-        for (i, slot) in slots.iter().enumerate() {
-            match *slot {
-                Slot::Time => k.time = Some(i),
-                Slot::State(s) => k.states[s] = Some(i),
-                Slot::Input => k.input = Some(i),
-                Slot::Reference(j) => {
-                    if k.references.len() <= j {
-                        k.references.resize(j + 1, None);
-                    }
-                    k.references[j] = Some(i);
-                }
-                Slot::Param(p) => k.base[i] = parameters[p],
-                Slot::Gain(g) => k.base[i] = gains[g],
-            }
-        }
-        k
-    }
-
-    /// Evaluates the rows `x` (`m × n`, row-major) into `out` (`m × outputs`).
-    fn eval_rows(
-        &self,
-        n: usize,
-        x: &[f64],
-        args: &RowArgs,
-        out: &mut [f64],
-        limits: Option<(f64, f64)>,
-    ) {
-        let n_out = self.tape.n_outputs();
-        let m = out.len() / n_out.max(1);
-        // Rows in chunks over the available cores: each chunk has its own registers.
-        let threads = if m >= 1 << 15 {
-            std::thread::available_parallelism()
-                .map_or(1, |p| p.get())
-                .min(8)
-        } else {
-            1
-        };
-        let rows_per = m.div_ceil(threads).max(1);
-        std::thread::scope(|scope| {
-            for (c, chunk) in out.chunks_mut(rows_per * n_out).enumerate() {
-                let first = c * rows_per;
-                let mut work = move || {
-                    let mut inputs = self.base.clone();
-                    let mut regs = vec![0.0; self.tape.n_regs()];
-                    for (r, o) in chunk.chunks_mut(n_out).enumerate() {
-                        let k = first + r;
-                        if let Some(i) = self.time {
-                            inputs[i] = args.t.at(k);
-                        }
-                        if let Some(i) = self.input {
-                            inputs[i] = args.u.at(k);
-                        }
-                        let row = &x[k * n..(k + 1) * n];
-                        for (s, &v) in self.states.iter().zip(row) {
-                            if let Some(i) = *s {
-                                inputs[i] = v;
-                            }
-                        }
-                        if let Some(yr) = args.yr {
-                            let yr = yr.row(k);
-                            for (j, s) in self.references.iter().enumerate() {
-                                if let Some(i) = *s {
-                                    inputs[i] = yr[j];
-                                }
-                            }
-                        }
-                        self.tape.eval(&inputs, &mut regs, o);
-                        if limits.is_some() {
-                            o[0] = clamp(limits, o[0]);
-                        }
-                    }
-                };
-                if threads == 1 {
-                    work();
-                } else {
-                    scope.spawn(work);
-                }
-            }
-        });
-    }
-}
-
-/// A per-row argument: one value for all rows, or one per row.
-enum Col<'a> {
-    Scalar(f64),
-    Rows(&'a [f64]),
-}
-
-impl Col<'_> {
-    fn at(&self, k: usize) -> f64 {
-        match self {
-            Col::Scalar(v) => *v,
-            Col::Rows(v) => v[k],
-        }
-    }
-}
-
-/// The reference components: one vector for all rows, or one row per row.
-struct Refs<'a> {
-    values: &'a [f64],
-    width: usize,
-    per_row: bool,
-}
-
-impl Refs<'_> {
-    fn row(&self, k: usize) -> &[f64] {
-        if self.per_row {
-            &self.values[k * self.width..(k + 1) * self.width]
-        } else {
-            self.values
-        }
-    }
-}
-
-struct RowArgs<'a> {
-    t: Col<'a>,
-    u: Col<'a>,
-    yr: Option<&'a Refs<'a>>,
-}
-
 /// `np.ascontiguousarray(obj, dtype=np.float64)`.
 fn as_f64_array<'py>(py: Python<'py>, obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let np = py.import("numpy")?;
@@ -487,20 +344,26 @@ fn as_f64_array<'py>(py: Python<'py>, obj: &Bound<'py, PyAny>) -> PyResult<Bound
     np.call_method("ascontiguousarray", (obj,), Some(&kw))
 }
 
-/// An array argument with its shape and contiguous values.
-struct Arr {
-    shape: Vec<usize>,
-    values: Vec<f64>,
+/// An array argument, contiguous and of float64, read in place (no copy when the caller
+/// passes such an array, as NumPy's own functions do).
+struct Arr<'py> {
+    array: PyReadonlyArrayDyn<'py, f64>,
 }
 
-fn array(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Arr> {
-    let a = as_f64_array(py, obj)?;
-    let a = a.downcast::<numpy::PyArrayDyn<f64>>()?;
-    let ro = a.readonly();
-    Ok(Arr {
-        shape: a.shape().to_vec(),
-        values: ro.as_slice()?.to_vec(),
-    })
+impl<'py> Arr<'py> {
+    fn new(py: Python<'py>, obj: &Bound<'py, PyAny>) -> PyResult<Arr<'py>> {
+        let a = as_f64_array(py, obj)?;
+        let array = a.downcast::<PyArrayDyn<f64>>()?.readonly();
+        // Contiguous by construction; checked here so that `values` cannot fail.
+        array.as_slice()?;
+        Ok(Arr { array })
+    }
+    fn shape(&self) -> &[usize] {
+        self.array.shape()
+    }
+    fn values(&self) -> &[f64] {
+        self.array.as_slice().unwrap_or(&[])
+    }
 }
 
 /// A derived and certified control law, with its lowered programs.
@@ -517,9 +380,6 @@ struct Law {
     latex: String,
     control: Kernel,
     dynamics: Kernel,
-    /// The number of reference components the control reads (`n + 1` with an external
-    /// reference, 0 otherwise).
-    n_ref: usize,
 }
 
 impl Law {
@@ -533,18 +393,16 @@ impl Law {
             n,
             &nominal,
             &gains,
+            lowered.input_limits,
         );
-        let dynamics = Kernel::new(&lowered.dynamics, &lowered.dynamics_slots, n, &nominal, &[]);
-        let n_ref = lowered
-            .control_slots
-            .iter()
-            .chain(&lowered.errors_slots)
-            .filter_map(|s| match s {
-                Slot::Reference(j) => Some(j + 1),
-                _ => None,
-            })
-            .max()
-            .unwrap_or(0);
+        let dynamics = Kernel::new(
+            &lowered.dynamics,
+            &lowered.dynamics_slots,
+            n,
+            &nominal,
+            &[],
+            None,
+        );
         Law {
             json: report::law_json(&derived.sys, &derived.law),
             text: report::law_text(&derived.sys, &derived.law),
@@ -554,7 +412,16 @@ impl Law {
             source,
             control,
             dynamics,
-            n_ref,
+        }
+    }
+
+    /// The number of reference components `control` takes: y_r and its first n
+    /// derivatives with an external reference, none otherwise.
+    fn n_ref(&self) -> usize {
+        if self.lowered.external_reference {
+            self.lowered.n() + 1
+        } else {
+            0
         }
     }
 
@@ -750,7 +617,7 @@ impl Law {
     /// `yr` (external reference only) holds y_r and its first n derivatives: shape (n+1,)
     /// for every row, or (m, n+1). With `input_limits` the value is clamped, as in the
     /// generated code. The rows are evaluated in native code with the GIL released.
-    #[pyo3(signature = (x, t=None, yr=None, theta_hat=None))]
+    #[pyo3(signature = (x, t=None, yr=None, theta_hat=None), text_signature = "($self, x, t=0.0, yr=None, theta_hat=None)")]
     fn control<'py>(
         &self,
         py: Python<'py>,
@@ -765,14 +632,14 @@ impl Law {
             ));
         }
         let n = self.lowered.n();
-        let x = array(py, x)?;
+        let x = Arr::new(py, x)?;
         let (m, single) = rows(&x, n, "x")?;
         let t = column(py, t, m, "t")?;
-        let yr_arr = match yr {
-            Some(v) if !v.is_none() => Some(array(py, v)?),
+        let yr = match yr {
+            Some(v) if !v.is_none() => Some(Arr::new(py, v)?),
             _ => None,
         };
-        let refs = match (&yr_arr, self.n_ref) {
+        let refs = match (&yr, self.n_ref()) {
             (None, 0) => None,
             (None, w) => {
                 return Err(PyValueError::new_err(format!(
@@ -786,9 +653,9 @@ impl Law {
                 ))
             }
             (Some(a), w) => Some(Refs {
-                values: &a.values,
+                values: a.values(),
                 width: w,
-                per_row: match a.shape.as_slice() {
+                per_row: match a.shape() {
                     [k] if *k == w => false,
                     [r, k] if *r == m && *k == w => true,
                     s => {
@@ -799,22 +666,24 @@ impl Law {
                 },
             }),
         };
-        let mut out = vec![0.0; m];
         let args = RowArgs {
             t: t.col(),
             u: Col::Scalar(0.0),
-            yr: refs.as_ref(),
+            yr: refs,
         };
-        let limits = self.lowered.input_limits;
-        py.allow_threads(|| {
-            self.control
-                .eval_rows(n, &x.values, &args, &mut out, limits)
-        });
+        let xs = x.values();
         if single {
-            Ok(out[0].into_pyobject(py)?.into_any())
-        } else {
-            Ok(PyArray1::from_vec(py, out).into_any())
+            let mut out = [0.0];
+            self.control.eval_rows(xs, &args, &mut out);
+            return Ok(out[0].into_pyobject(py)?.into_any());
         }
+        let out = PyArray1::<f64>::zeros(py, m, false);
+        {
+            let mut w = out.readwrite();
+            let o = w.as_slice_mut()?;
+            py.allow_threads(|| self.control.eval_rows(xs, &args, o));
+        }
+        Ok(out.into_any())
     }
 
     /// The plant model dx/dt = f(t, x, u) with the nominal parameters: shape (n,) gives an
@@ -822,7 +691,7 @@ impl Law {
     ///
     /// `u` and `t` are floats or arrays of m values. Evaluated in native code with the GIL
     /// released.
-    #[pyo3(signature = (x, u, t=None))]
+    #[pyo3(signature = (x, u, t=None), text_signature = "($self, x, u, t=0.0)")]
     fn dynamics<'py>(
         &self,
         py: Python<'py>,
@@ -831,22 +700,28 @@ impl Law {
         t: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.lowered.n();
-        let x = array(py, x)?;
+        let x = Arr::new(py, x)?;
         let (m, single) = rows(&x, n, "x")?;
         let t = column(py, t, m, "t")?;
         let u = column(py, Some(u), m, "u")?;
-        let mut out = vec![0.0; m * n];
         let args = RowArgs {
             t: t.col(),
             u: u.col(),
             yr: None,
         };
-        py.allow_threads(|| self.dynamics.eval_rows(n, &x.values, &args, &mut out, None));
-        if single {
-            Ok(PyArray1::from_vec(py, out).into_any())
+        let xs = x.values();
+        let out = if single {
+            PyArray1::<f64>::zeros(py, n, false).into_any()
         } else {
-            Ok(PyArray1::from_vec(py, out).reshape([m, n])?.into_any())
+            PyArray2::<f64>::zeros(py, [m, n], false).into_any()
+        };
+        {
+            let out = out.downcast::<PyArrayDyn<f64>>()?;
+            let mut w = out.readwrite();
+            let o = w.as_slice_mut()?;
+            py.allow_threads(|| self.dynamics.eval_rows(xs, &args, o));
         }
+        Ok(out)
     }
 
     /// The generated source files of `target` ("c", "rust", "python", "matlab", "ros2"), as
@@ -924,29 +799,34 @@ impl Law {
     }
 }
 
-/// An argument given once or per row.
-enum Column {
+/// An argument given once or per row (`t`, `u`).
+enum Column<'py> {
     Scalar(f64),
-    Rows(Vec<f64>),
+    Rows(Arr<'py>),
 }
 
-impl Column {
+impl Column<'_> {
     fn col(&self) -> Col<'_> {
         match self {
             Column::Scalar(v) => Col::Scalar(*v),
-            Column::Rows(v) => Col::Rows(v),
+            Column::Rows(a) => Col::Rows(a.values()),
         }
     }
 }
 
-fn column(py: Python<'_>, v: Option<&Bound<'_, PyAny>>, m: usize, what: &str) -> PyResult<Column> {
+fn column<'py>(
+    py: Python<'py>,
+    v: Option<&Bound<'py, PyAny>>,
+    m: usize,
+    what: &str,
+) -> PyResult<Column<'py>> {
     let Some(v) = v.filter(|v| !v.is_none()) else {
         return Ok(Column::Scalar(0.0));
     };
-    let a = array(py, v)?;
-    match a.shape.as_slice() {
-        [] => Ok(Column::Scalar(a.values[0])),
-        [k] if *k == m => Ok(Column::Rows(a.values)),
+    let a = Arr::new(py, v)?;
+    match a.shape() {
+        [] => Ok(Column::Scalar(a.values()[0])),
+        [k] if *k == m => Ok(Column::Rows(a)),
         s => Err(PyValueError::new_err(format!(
             "{what}: expected a number or an array of shape ({m},), got shape {s:?}"
         ))),
@@ -954,8 +834,8 @@ fn column(py: Python<'_>, v: Option<&Bound<'_, PyAny>>, m: usize, what: &str) ->
 }
 
 /// The number of rows of a state argument, and whether it was a single state.
-fn rows(x: &Arr, n: usize, what: &str) -> PyResult<(usize, bool)> {
-    match x.shape.as_slice() {
+fn rows(x: &Arr<'_>, n: usize, what: &str) -> PyResult<(usize, bool)> {
+    match x.shape() {
         [k] if *k == n => Ok((1, true)),
         [m, k] if *k == n => Ok((*m, false)),
         s => Err(PyValueError::new_err(format!(

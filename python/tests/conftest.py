@@ -5,6 +5,7 @@ Without it the tests that compare with the binary skip, or fail when
 ``BACLNS_REQUIRE_ALL_TOOLS=1`` (as in CI), as the Rust tests do for missing tools.
 """
 
+import importlib
 import importlib.util
 import os
 import pathlib
@@ -32,6 +33,14 @@ def require(tool):
     if os.environ.get("BACLNS_REQUIRE_ALL_TOOLS") == "1":
         pytest.fail(message + " (BACLNS_REQUIRE_ALL_TOOLS=1)")
     pytest.skip(message)
+
+
+def import_or_require(name):
+    """The optional package `name` (SymPy, matplotlib), or skip (fail in CI) without it."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        require(f"the Python package {name}")
 
 
 @pytest.fixture(scope="session")

@@ -21,12 +21,15 @@ def generated_module(law, tmp_path):
     return import_file(path, f"generated_{law.name}")
 
 
-def call(f, kwargs, *args):
-    """f(*args, **kwargs) keeping only the keywords f takes; NaN where Python's math raises
-    (the native code, like C, gives NaN or inf instead)."""
-    names = inspect.signature(f).parameters
+def call(f, **values):
+    """f called with the arguments it takes, by name (`t` comes first only when time
+    enters, docs/interfaces); None where Python's math raises (the native code, like C,
+    gives NaN or inf instead)."""
+    names = [n for n in inspect.signature(f).parameters if n != "p"]
+    missing = [n for n in names if n not in values]
+    assert not missing, f"the generated function takes {missing}, not given"
     try:
-        return f(*args, **{k: v for k, v in kwargs.items() if k in names})
+        return f(**{n: values[n] for n in names})
     except (ValueError, ZeroDivisionError, OverflowError):
         return None
 
@@ -56,13 +59,13 @@ def test_control_and_dynamics_equal_generated_python(path, tmp_path):
     assert got_f.shape == (ROWS, n)
     bad = []
     for k in range(ROWS):
-        kw = {"t": float(t[k])}
+        row = {"t": float(t[k]), "x": list(x[k]), "u": float(u[k])}
         if yr is not None:
-            kw["yr"] = list(yr[k])
-        want_u = call(module.control, kw, list(x[k]))
+            row["yr"] = list(yr[k])
+        want_u = call(module.control, **row)
         if not close(got_u[k], want_u):
             bad.append(("control", k, got_u[k], want_u))
-        want_f = call(module.dynamics, {"t": float(t[k])}, list(x[k]), float(u[k]))
+        want_f = call(module.dynamics, **row)
         if not close(got_f[k], want_f):
             bad.append(("dynamics", k, got_f[k], want_f))
         # One row at a time gives the same values as the whole array.
@@ -114,8 +117,13 @@ def test_argument_checks():
 def test_input_limits_clamp():
     path = ROOT / "examples" / "ship_autopilot.toml"
     law = b.load(path).derive()
-    if law.input_limits is None:
-        pytest.skip("ship_autopilot has no input limits")
+    assert law.input_limits is not None, "ship_autopilot.toml should have input_limits"
     lo, hi = law.input_limits
-    u = law.control(np.random.default_rng(1).uniform(-50, 50, size=(1000, law.n)))
-    assert u.min() >= lo and u.max() <= hi
+    rng = np.random.default_rng(1)
+    # Far from the origin the law saturates both ways; near it, it does not.
+    x = np.vstack([rng.uniform(-50, 50, size=(500, law.n)),
+                   rng.uniform(-1e-3, 1e-3, size=(500, law.n))])
+    u = law.control(x)
+    assert u.min() == lo and u.max() == hi
+    inside = (u > lo) & (u < hi)
+    assert np.all(inside[500:])

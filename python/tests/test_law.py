@@ -1,11 +1,12 @@
 """derive() against `baclns-codegen law`, on every example."""
 
 import json
+import sys
 
 import pytest
 
 import baclns_codegen as b
-from conftest import EXAMPLES, ROOT, example_id, run
+from conftest import EXAMPLES, ROOT, example_id, import_or_require, run
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=example_id)
@@ -68,7 +69,7 @@ def test_loads_and_system_attributes():
 
 
 def test_to_sympy_evaluates_like_control():
-    sympy = pytest.importorskip("sympy")
+    sympy = import_or_require("sympy")
     law = b.load(ROOT / "examples" / "pendulum.toml").derive()
     exprs = law.to_sympy()
     rhs = exprs["law"].rhs
@@ -79,3 +80,10 @@ def test_to_sympy_evaluates_like_control():
     k1, k2 = sympy.symbols("k1 k2", real=True)
     assert sympy.simplify(exprs["lyapunov_derivative"] - (-k1 * z1**2 - k2 * z2**2)) == 0
     assert exprs["errors"][0] == sympy.Symbol("theta", real=True)
+
+
+def test_to_sympy_without_sympy(monkeypatch):
+    law = b.load(ROOT / "examples" / "pendulum.toml").derive()
+    monkeypatch.setitem(sys.modules, "sympy", None)  # `import sympy` raises ImportError
+    with pytest.raises(ImportError, match=r"Law.to_sympy\(\) needs SymPy: pip install sympy"):
+        law.to_sympy()

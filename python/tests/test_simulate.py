@@ -1,10 +1,12 @@
 """simulate() against `baclns-codegen simulate`, and code generation."""
 
+import sys
+
 import numpy as np
 import pytest
 
 import baclns_codegen as b
-from conftest import ROOT, run
+from conftest import ROOT, import_or_require, run
 
 PENDULUM = ROOT / "examples" / "pendulum.toml"
 
@@ -59,17 +61,35 @@ def test_divergence_raises_with_partial_run():
     with pytest.raises(b.SimulationError) as info:
         b.simulate(b.load(path), method="baclns", t_final=100.0)
     e = info.value
-    assert "simulation:" in str(e)
-    assert e.partial is None or len(e.partial) > 0
+    assert str(e).startswith(f"{path}: simulation: the simulation diverged at t = ")
+    # The samples stored before the run stopped.
+    partial = e.partial
+    assert isinstance(partial, b.Simulation)
+    assert 0 < len(partial) and partial.t[-1] < 100.0
+    assert partial.x.shape == (len(partial), 2)
+    assert np.max(np.abs(partial.x[-1])) > 1e3
 
 
 def test_plot():
-    pytest.importorskip("matplotlib")
-    import matplotlib
-
+    matplotlib = import_or_require("matplotlib")
     matplotlib.use("Agg")
-    fig = b.simulate(PENDULUM, t_final=1.0).plot()
-    assert len(fig.axes) == 4
+    sim = b.simulate(PENDULUM, t_final=1.0)
+    fig = sim.plot()
+    assert [ax.get_title() for ax in fig.axes] == [
+        "states", "control tau", "errors", "Lyapunov function V"]
+    # The curves are the run's arrays.
+    theta, omega = fig.axes[0].get_lines()
+    assert theta.get_label() == "theta"
+    np.testing.assert_array_equal(theta.get_ydata(), sim.x[:, 0])
+    np.testing.assert_array_equal(fig.axes[3].get_lines()[0].get_ydata(), sim.V)
+
+
+def test_plot_without_matplotlib(monkeypatch):
+    sim = b.simulate(PENDULUM, t_final=0.1)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    monkeypatch.setitem(sys.modules, "matplotlib.pyplot", None)
+    with pytest.raises(ImportError, match=r"Simulation.plot\(\) needs matplotlib: pip install matplotlib"):
+        sim.plot()
 
 
 def test_generate_and_write(rust_cli, tmp_path):

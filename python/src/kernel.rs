@@ -1,0 +1,251 @@
+//! Evaluating a lowered program over many rows at once, for `Law.control` and
+//! `Law.dynamics`.
+//!
+//! The program is the one the code generator prints and the simulation runs
+//! (`program::Tape` evaluates it one row at a time). Here each instruction is run over a
+//! block of rows before the next one, so the dispatch on the instruction is paid once per
+//! block instead of once per row and the arithmetic becomes loops over contiguous
+//! registers, which the compiler vectorises. The operations and their order are those of
+//! the tape, so every value is the tape's to the bit.
+
+use baclns_codegen::internal::program::{clamp, BinOp, Op, Program, Slot};
+
+/// The most rows of one block. A block's registers take `nodes × rows` values, so long
+/// programs use shorter blocks (see [`Kernel::block`]).
+const MAX_BLOCK: usize = 256;
+/// The register file of one block stays under this many values (512 KiB), within the
+/// caches of one core.
+const BLOCK_VALUES: usize = 1 << 16;
+/// Below this many rows the work is not split over threads.
+const PARALLEL_ROWS: usize = 1 << 15;
+
+/// Where one input slot of the program comes from.
+#[derive(Clone, Copy, Debug)]
+enum Source {
+    /// A parameter or a gain, bound to its nominal value.
+    Value(f64),
+    Time,
+    State(usize),
+    Reference(usize),
+    Input,
+}
+
+/// A per-row argument: one value for all rows, or one per row.
+#[derive(Clone, Copy)]
+pub enum Col<'a> {
+    /// The same value in every row.
+    Scalar(f64),
+    /// One value per row.
+    Rows(&'a [f64]),
+}
+
+impl Col<'_> {
+    fn fill(&self, first: usize, dst: &mut [f64]) {
+        match *self {
+            Col::Scalar(v) => dst.fill(v),
+            Col::Rows(v) => dst.copy_from_slice(&v[first..first + dst.len()]),
+        }
+    }
+}
+
+/// The reference components y_r, y_r', ...: one vector for all rows, or one row per row.
+#[derive(Clone, Copy)]
+pub struct Refs<'a> {
+    /// The values, row-major when `per_row`.
+    pub values: &'a [f64],
+    /// The number of components.
+    pub width: usize,
+    /// Whether `values` has one row per state row.
+    pub per_row: bool,
+}
+
+/// The per-row arguments besides the states.
+#[derive(Clone, Copy)]
+pub struct RowArgs<'a> {
+    /// The time.
+    pub t: Col<'a>,
+    /// The input (plant model only).
+    pub u: Col<'a>,
+    /// The reference (external reference only).
+    pub yr: Option<Refs<'a>>,
+}
+
+/// One lowered program with its input slots bound, evaluated over rows of states.
+pub struct Kernel {
+    ops: Vec<Op>,
+    outputs: Vec<usize>,
+    sources: Vec<Source>,
+    /// The number of states (the width of a row of `x`).
+    n: usize,
+    /// The actuator range the first output is clamped to (the control law).
+    limits: Option<(f64, f64)>,
+}
+
+impl Kernel {
+    /// `program`, whose input slots are `slots`, with the parameters and gains bound to
+    /// `parameters` and `gains`; `limits` clamps the first output.
+    pub fn new(
+        program: &Program,
+        slots: &[Slot],
+        n: usize,
+        parameters: &[f64],
+        gains: &[f64],
+        limits: Option<(f64, f64)>,
+    ) -> Kernel {
+        let sources = slots
+            .iter()
+            .map(|slot| match *slot {
+                Slot::Time => Source::Time,
+                Slot::State(s) => Source::State(s),
+                Slot::Reference(j) => Source::Reference(j),
+                Slot::Input => Source::Input,
+                Slot::Param(p) => Source::Value(parameters[p]),
+                Slot::Gain(g) => Source::Value(gains[g]),
+            })
+            .collect();
+        Kernel {
+            ops: program.nodes().to_vec(),
+            outputs: program.outputs().to_vec(),
+            sources,
+            n,
+            limits,
+        }
+    }
+
+    /// The number of outputs per row.
+    pub fn n_outputs(&self) -> usize {
+        self.outputs.len()
+    }
+
+    /// The rows of one block for this program.
+    fn block(&self) -> usize {
+        (BLOCK_VALUES / self.ops.len().max(1)).clamp(1, MAX_BLOCK)
+    }
+
+    /// Evaluates the rows of `x` (`m × n`, row-major) into `out` (`m × outputs`,
+    /// row-major), over several threads for large `m`.
+    pub fn eval_rows(&self, x: &[f64], args: &RowArgs<'_>, out: &mut [f64]) {
+        let n_out = self.n_outputs();
+        if n_out == 0 {
+            return;
+        }
+        let m = out.len() / n_out;
+        debug_assert_eq!(x.len(), m * self.n);
+        let threads = if m >= PARALLEL_ROWS {
+            std::thread::available_parallelism()
+                .map_or(1, |p| p.get())
+                .min(8)
+        } else {
+            1
+        };
+        if threads == 1 {
+            self.eval_range(0, x, args, out);
+            return;
+        }
+        // Chunks of whole blocks, one per thread.
+        let block = self.block();
+        let rows_per = m.div_ceil(threads).div_ceil(block) * block;
+        std::thread::scope(|scope| {
+            for (c, chunk) in out.chunks_mut(rows_per * n_out).enumerate() {
+                scope.spawn(move || self.eval_range(c * rows_per, x, args, chunk));
+            }
+        });
+    }
+
+    /// Evaluates the rows `first..first + out.len() / outputs` into `out`.
+    fn eval_range(&self, first: usize, x: &[f64], args: &RowArgs<'_>, out: &mut [f64]) {
+        let n_out = self.n_outputs();
+        let block = self.block();
+        let mut regs = vec![0.0; self.ops.len() * block];
+        for (b, chunk) in out.chunks_mut(block * n_out).enumerate() {
+            let start = first + b * block;
+            let rows = chunk.len() / n_out;
+            self.eval_block(start, rows, block, x, args, &mut regs);
+            for (o, &reg) in self.outputs.iter().enumerate() {
+                let values = &regs[reg * block..reg * block + rows];
+                for (r, &v) in values.iter().enumerate() {
+                    chunk[r * n_out + o] = v;
+                }
+            }
+            if self.limits.is_some() {
+                for r in 0..rows {
+                    chunk[r * n_out] = clamp(self.limits, chunk[r * n_out]);
+                }
+            }
+        }
+    }
+
+    /// Runs every instruction over the `rows` rows from `start`; register `i` of row `r`
+    /// is `regs[i * stride + r]`.
+    fn eval_block(
+        &self,
+        start: usize,
+        rows: usize,
+        stride: usize,
+        x: &[f64],
+        args: &RowArgs<'_>,
+        regs: &mut [f64],
+    ) {
+        let n = self.n;
+        for (i, op) in self.ops.iter().enumerate() {
+            // Operands are earlier nodes (Program's invariant), so they are in `done`.
+            let (done, rest) = regs.split_at_mut(i * stride);
+            let dst = &mut rest[..rows];
+            let reg = |a: usize| &done[a * stride..a * stride + rows];
+            match *op {
+                Op::Input(slot) => match self.sources[slot] {
+                    Source::Value(v) => dst.fill(v),
+                    Source::Time => args.t.fill(start, dst),
+                    Source::Input => args.u.fill(start, dst),
+                    Source::State(s) => {
+                        let rows_x = &x[start * n..(start + rows) * n];
+                        for (d, row) in dst.iter_mut().zip(rows_x.chunks_exact(n)) {
+                            *d = row[s];
+                        }
+                    }
+                    Source::Reference(j) => match args.yr {
+                        Some(Refs {
+                            values,
+                            width,
+                            per_row: true,
+                        }) => {
+                            let rows_yr = &values[start * width..(start + rows) * width];
+                            for (d, row) in dst.iter_mut().zip(rows_yr.chunks_exact(width)) {
+                                *d = row[j];
+                            }
+                        }
+                        Some(Refs { values, .. }) => dst.fill(values[j]),
+                        // Checked by the caller; a program never reads an absent reference.
+                        None => dst.fill(f64::NAN),
+                    },
+                },
+                Op::Const(c) => dst.fill(c),
+                Op::Neg(a) => {
+                    for (d, &a) in dst.iter_mut().zip(reg(a)) {
+                        *d = -a;
+                    }
+                }
+                Op::Bin(o, a, b) => {
+                    let (a, b) = (reg(a), reg(b));
+                    let pairs = dst.iter_mut().zip(a.iter().zip(b));
+                    match o {
+                        BinOp::Add => pairs.for_each(|(d, (&a, &b))| *d = a + b),
+                        BinOp::Sub => pairs.for_each(|(d, (&a, &b))| *d = a - b),
+                        BinOp::Mul => pairs.for_each(|(d, (&a, &b))| *d = a * b),
+                        BinOp::Div => pairs.for_each(|(d, (&a, &b))| *d = a / b),
+                    }
+                }
+                Op::Call1(f, a) => {
+                    for (d, &a) in dst.iter_mut().zip(reg(a)) {
+                        *d = f.apply(a, 0.0);
+                    }
+                }
+                Op::Call2(f, a, b) => {
+                    for (d, (&a, &b)) in dst.iter_mut().zip(reg(a).iter().zip(reg(b))) {
+                        *d = f.apply(a, b);
+                    }
+                }
+            }
+        }
+    }
+}
