@@ -5,12 +5,16 @@
 //! (`program::Tape` evaluates it one row at a time). Here each instruction is run over a
 //! block of rows before the next one, so the dispatch on the instruction is paid once per
 //! block instead of once per row and the arithmetic becomes loops over contiguous
-//! registers, which the compiler vectorises. The operations and their order are those of
-//! the tape, so every value is the tape's to the bit.
+//! registers, which the compiler vectorises. The nodes that read only constants,
+//! parameters and gains are the same in every row: they are computed once, when the
+//! kernel is built, and the instructions read them as scalars. The operations and their
+//! order are those of the tape, so every value is the tape's to the bit.
 
-use baclns_codegen::internal::program::{clamp, BinOp, Op, Program, Slot};
+use baclns_codegen::internal::program::{clamp, BinOp, Fun, Func, Op, Program, Slot};
 
-/// The most rows of one block. A block's registers take `nodes × rows` values, so long
+use crate::vmath::{self, Trig};
+
+/// The most rows of one block. A block's registers take `registers × rows` values, so long
 /// programs use shorter blocks (see [`Kernel::block`]).
 const MAX_BLOCK: usize = 256;
 /// The register file of one block stays under this many values (512 KiB), within the
@@ -70,11 +74,29 @@ pub struct RowArgs<'a> {
     pub yr: Option<Refs<'a>>,
 }
 
+/// An operand: a register (one value per row) or a value shared by every row.
+#[derive(Clone, Copy, Debug)]
+enum Arg {
+    Reg(usize),
+    Val(f64),
+}
+
+/// One instruction over a block of rows; it writes the next register.
+#[derive(Clone, Copy, Debug)]
+enum Ins {
+    Load(Source),
+    Neg(usize),
+    Bin(BinOp, Arg, Arg),
+    Call1(Fun, usize),
+    Call2(Fun, Arg, Arg),
+}
+
 /// One lowered program with its input slots bound, evaluated over rows of states.
 pub struct Kernel {
-    ops: Vec<Op>,
-    outputs: Vec<usize>,
-    sources: Vec<Source>,
+    /// The instructions of the nodes that vary from row to row; instruction `i` writes
+    /// register `i`, and reads only registers below `i`.
+    code: Vec<Ins>,
+    outputs: Vec<Arg>,
     /// The number of states (the width of a row of `x`).
     n: usize,
     /// The actuator range the first output is clamped to (the control law).
@@ -92,21 +114,55 @@ impl Kernel {
         gains: &[f64],
         limits: Option<(f64, f64)>,
     ) -> Kernel {
-        let sources = slots
-            .iter()
-            .map(|slot| match *slot {
-                Slot::Time => Source::Time,
-                Slot::State(s) => Source::State(s),
-                Slot::Reference(j) => Source::Reference(j),
-                Slot::Input => Source::Input,
-                Slot::Param(p) => Source::Value(parameters[p]),
-                Slot::Gain(g) => Source::Value(gains[g]),
-            })
-            .collect();
+        let source = |slot: usize| match slots[slot] {
+            Slot::Time => Source::Time,
+            Slot::State(s) => Source::State(s),
+            Slot::Reference(j) => Source::Reference(j),
+            Slot::Input => Source::Input,
+            Slot::Param(p) => Source::Value(parameters[p]),
+            Slot::Gain(g) => Source::Value(gains[g]),
+        };
+        // What each node is: a value shared by the rows, or a register.
+        let mut args: Vec<Arg> = Vec::with_capacity(program.nodes().len());
+        let mut code = Vec::new();
+        for op in program.nodes() {
+            let arg = |a: usize| args[a];
+            // The node's value when all its operands are shared values (the tape's
+            // operation, once), or its instruction.
+            let shared = match *op {
+                Op::Input(slot) => match source(slot) {
+                    Source::Value(v) => Ok(v),
+                    s => Err(Ins::Load(s)),
+                },
+                Op::Const(c) => Ok(c),
+                Op::Neg(a) => match arg(a) {
+                    Arg::Val(a) => Ok(-a),
+                    Arg::Reg(r) => Err(Ins::Neg(r)),
+                },
+                Op::Bin(o, a, b) => match (arg(a), arg(b)) {
+                    (Arg::Val(a), Arg::Val(b)) => Ok(bin(o, a, b)),
+                    (a, b) => Err(Ins::Bin(o, a, b)),
+                },
+                Op::Call1(f, a) => match arg(a) {
+                    Arg::Val(a) => Ok(f.apply(a, 0.0)),
+                    Arg::Reg(r) => Err(Ins::Call1(f, r)),
+                },
+                Op::Call2(f, a, b) => match (arg(a), arg(b)) {
+                    (Arg::Val(a), Arg::Val(b)) => Ok(f.apply(a, b)),
+                    (a, b) => Err(Ins::Call2(f, a, b)),
+                },
+            };
+            args.push(match shared {
+                Ok(v) => Arg::Val(v),
+                Err(ins) => {
+                    code.push(ins);
+                    Arg::Reg(code.len() - 1)
+                }
+            });
+        }
         Kernel {
-            ops: program.nodes().to_vec(),
-            outputs: program.outputs().to_vec(),
-            sources,
+            code,
+            outputs: program.outputs().iter().map(|&o| args[o]).collect(),
             n,
             limits,
         }
@@ -119,7 +175,7 @@ impl Kernel {
 
     /// The rows of one block for this program.
     fn block(&self) -> usize {
-        (BLOCK_VALUES / self.ops.len().max(1)).clamp(1, MAX_BLOCK)
+        (BLOCK_VALUES / self.code.len().max(1)).clamp(1, MAX_BLOCK)
     }
 
     /// Evaluates the rows of `x` (`m × n`, row-major) into `out` (`m × outputs`,
@@ -156,15 +212,20 @@ impl Kernel {
     fn eval_range(&self, first: usize, x: &[f64], args: &RowArgs<'_>, out: &mut [f64]) {
         let n_out = self.n_outputs();
         let block = self.block();
-        let mut regs = vec![0.0; self.ops.len() * block];
+        let mut regs = vec![0.0; self.code.len() * block];
         for (b, chunk) in out.chunks_mut(block * n_out).enumerate() {
             let start = first + b * block;
             let rows = chunk.len() / n_out;
             self.eval_block(start, rows, block, x, args, &mut regs);
-            for (o, &reg) in self.outputs.iter().enumerate() {
-                let values = &regs[reg * block..reg * block + rows];
-                for (r, &v) in values.iter().enumerate() {
-                    chunk[r * n_out + o] = v;
+            for (o, &arg) in self.outputs.iter().enumerate() {
+                match arg {
+                    Arg::Reg(reg) => {
+                        let values = &regs[reg * block..reg * block + rows];
+                        for (r, &v) in values.iter().enumerate() {
+                            chunk[r * n_out + o] = v;
+                        }
+                    }
+                    Arg::Val(v) => (0..rows).for_each(|r| chunk[r * n_out + o] = v),
                 }
             }
             if self.limits.is_some() {
@@ -187,13 +248,13 @@ impl Kernel {
         regs: &mut [f64],
     ) {
         let n = self.n;
-        for (i, op) in self.ops.iter().enumerate() {
-            // Operands are earlier nodes (Program's invariant), so they are in `done`.
+        for (i, ins) in self.code.iter().enumerate() {
+            // Operands are earlier registers, so they are in `done`.
             let (done, rest) = regs.split_at_mut(i * stride);
             let dst = &mut rest[..rows];
             let reg = |a: usize| &done[a * stride..a * stride + rows];
-            match *op {
-                Op::Input(slot) => match self.sources[slot] {
+            match *ins {
+                Ins::Load(source) => match source {
                     Source::Value(v) => dst.fill(v),
                     Source::Time => args.t.fill(start, dst),
                     Source::Input => args.u.fill(start, dst),
@@ -219,33 +280,69 @@ impl Kernel {
                         None => dst.fill(f64::NAN),
                     },
                 },
-                Op::Const(c) => dst.fill(c),
-                Op::Neg(a) => {
+                Ins::Neg(a) => {
                     for (d, &a) in dst.iter_mut().zip(reg(a)) {
                         *d = -a;
                     }
                 }
-                Op::Bin(o, a, b) => {
-                    let (a, b) = (reg(a), reg(b));
-                    let pairs = dst.iter_mut().zip(a.iter().zip(b));
-                    match o {
-                        BinOp::Add => pairs.for_each(|(d, (&a, &b))| *d = a + b),
-                        BinOp::Sub => pairs.for_each(|(d, (&a, &b))| *d = a - b),
-                        BinOp::Mul => pairs.for_each(|(d, (&a, &b))| *d = a * b),
-                        BinOp::Div => pairs.for_each(|(d, (&a, &b))| *d = a / b),
+                Ins::Bin(o, a, b) => match (a, b) {
+                    (Arg::Reg(a), Arg::Reg(b)) => {
+                        let pairs = dst.iter_mut().zip(reg(a).iter().zip(reg(b)));
+                        match o {
+                            BinOp::Add => pairs.for_each(|(d, (&a, &b))| *d = a + b),
+                            BinOp::Sub => pairs.for_each(|(d, (&a, &b))| *d = a - b),
+                            BinOp::Mul => pairs.for_each(|(d, (&a, &b))| *d = a * b),
+                            BinOp::Div => pairs.for_each(|(d, (&a, &b))| *d = a / b),
+                        }
                     }
-                }
-                Op::Call1(f, a) => {
+                    (Arg::Reg(a), Arg::Val(b)) => {
+                        let each = dst.iter_mut().zip(reg(a));
+                        match o {
+                            BinOp::Add => each.for_each(|(d, &a)| *d = a + b),
+                            BinOp::Sub => each.for_each(|(d, &a)| *d = a - b),
+                            BinOp::Mul => each.for_each(|(d, &a)| *d = a * b),
+                            BinOp::Div => each.for_each(|(d, &a)| *d = a / b),
+                        }
+                    }
+                    (Arg::Val(a), Arg::Reg(b)) => {
+                        let each = dst.iter_mut().zip(reg(b));
+                        match o {
+                            BinOp::Add => each.for_each(|(d, &b)| *d = a + b),
+                            BinOp::Sub => each.for_each(|(d, &b)| *d = a - b),
+                            BinOp::Mul => each.for_each(|(d, &b)| *d = a * b),
+                            BinOp::Div => each.for_each(|(d, &b)| *d = a / b),
+                        }
+                    }
+                    // Folded when the kernel was built.
+                    (Arg::Val(a), Arg::Val(b)) => dst.fill(bin(o, a, b)),
+                },
+                Ins::Call1(Fun::Func(Func::Sin), a) => vmath::apply(Trig::Sin, reg(a), dst),
+                Ins::Call1(Fun::Func(Func::Cos), a) => vmath::apply(Trig::Cos, reg(a), dst),
+                Ins::Call1(f, a) => {
                     for (d, &a) in dst.iter_mut().zip(reg(a)) {
                         *d = f.apply(a, 0.0);
                     }
                 }
-                Op::Call2(f, a, b) => {
-                    for (d, (&a, &b)) in dst.iter_mut().zip(reg(a).iter().zip(reg(b))) {
-                        *d = f.apply(a, b);
+                Ins::Call2(f, a, b) => {
+                    let value = |arg: Arg, r: usize| match arg {
+                        Arg::Reg(i) => done[i * stride + r],
+                        Arg::Val(v) => v,
+                    };
+                    for (r, d) in dst.iter_mut().enumerate() {
+                        *d = f.apply(value(a, r), value(b, r));
                     }
                 }
             }
         }
+    }
+}
+
+/// `a op b`, as the tape computes it.
+fn bin(o: BinOp, a: f64, b: f64) -> f64 {
+    match o {
+        BinOp::Add => a + b,
+        BinOp::Sub => a - b,
+        BinOp::Mul => a * b,
+        BinOp::Div => a / b,
     }
 }

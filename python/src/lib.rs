@@ -19,7 +19,8 @@ use baclns_codegen::internal::system::{Integrator, System as Sys};
 use baclns_codegen::internal::{check_f32, run_options, Derived};
 use baclns_codegen::{Error, Float, Method, Target};
 use numpy::{
-    PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+    PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
+    PyUntypedArrayMethods,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
@@ -28,6 +29,7 @@ use pyo3::types::{PyDict, PyList, PyString};
 use serde_json::Value;
 
 mod kernel;
+mod vmath;
 use kernel::{Col, Kernel, Refs, RowArgs};
 
 create_exception!(
@@ -823,9 +825,15 @@ fn column<'py>(
     let Some(v) = v.filter(|v| !v.is_none()) else {
         return Ok(Column::Scalar(0.0));
     };
+    // A number (also a NumPy scalar or a 0-d array); arrays and lists of values otherwise.
+    let is_array = v.downcast::<PyUntypedArray>().is_ok_and(|a| a.ndim() > 0);
+    if !is_array {
+        if let Ok(value) = v.extract::<f64>() {
+            return Ok(Column::Scalar(value));
+        }
+    }
     let a = Arr::new(py, v)?;
     match a.shape() {
-        [] => Ok(Column::Scalar(a.values()[0])),
         [k] if *k == m => Ok(Column::Rows(a)),
         s => Err(PyValueError::new_err(format!(
             "{what}: expected a number or an array of shape ({m},), got shape {s:?}"

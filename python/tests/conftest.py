@@ -22,9 +22,19 @@ EXAMPLES = sorted(
     + [ROOT / "examples" / "systems" / "template.toml"]
 )
 
+# Beyond the examples, for evaluation: a Taylor-lowered law (the program of a long chain)
+# and a law that calls every function of the grammar.
+EXTRA = [
+    ROOT / "tests" / "systems" / "sin_chain_6.toml",
+    pathlib.Path(__file__).resolve().parent / "systems" / "functions.toml",
+]
+
 
 def example_id(path):
-    return str(path.relative_to(ROOT / "examples"))
+    for base in (ROOT / "examples", ROOT):
+        if path.is_relative_to(base):
+            return str(path.relative_to(base))
+    return str(path)
 
 
 def require(tool):

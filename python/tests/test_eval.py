@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import baclns_codegen as b
-from conftest import EXAMPLES, ROOT, example_id, import_file
+from conftest import EXAMPLES, EXTRA, ROOT, example_id, import_file
 
 ROWS = 1000
 
@@ -43,7 +43,7 @@ def close(got, want):
     return bool(np.all(ok | both_nan))
 
 
-@pytest.mark.parametrize("path", EXAMPLES, ids=example_id)
+@pytest.mark.parametrize("path", EXAMPLES + EXTRA, ids=example_id)
 def test_control_and_dynamics_equal_generated_python(path, tmp_path):
     law = b.load(path).derive()
     module = generated_module(law, tmp_path)
@@ -97,6 +97,36 @@ def test_million_states_vectorised(tmp_path):
     assert np.array_equal(f[:, 0], x[:, 1])
 
 
+def test_vectorised_sin_and_cos_against_math():
+    """The kernel computes sin and cos four at a time (python/src/vmath.rs): within 2 ulp
+    of the C library (Python's math), 1e-24 near their zeros, for |x| <= 65536; beyond
+    that, and for inf and NaN, the C library's own values."""
+    law = b.load(ROOT / "python" / "tests" / "systems" / "trig.toml").derive()
+    rng = np.random.default_rng(4)
+    k = np.arange(-41000, 41001)
+    special = [0.0, -0.0, 5e-324, 1e-300, 1e-8, np.pi, np.pi / 2, 65535.9, 65536.0,
+               np.nextafter(65536.0, np.inf), 1e6, -1e15, 1e300, np.inf, -np.inf, np.nan]
+    x1 = np.concatenate([
+        rng.uniform(-4, 4, 100_000),
+        rng.uniform(-65536, 65536, 100_000),
+        k * (np.pi / 2),                        # near the zeros of sin and cos
+        special,
+    ])
+    # dynamics = [x2 + sin(x1), u + cos(x1)] at x2 = u = 0
+    got = law.dynamics(np.column_stack([x1, np.zeros_like(x1)]), 0.0)
+    for column, f in ((0, math.sin), (1, math.cos)):
+        want = np.array([f(v) if math.isfinite(v) else math.nan for v in x1])
+        err = np.abs(got[:, column] - want)
+        bound = 2 * np.spacing(np.abs(want)) + 1e-24
+        bad = ~((err <= bound) | (np.isnan(want) & np.isnan(got[:, column])))
+        assert not bad.any(), list(zip(x1[bad][:5], got[bad, column][:5], want[bad][:5]))
+        beyond = ~(np.abs(x1) <= 65536)
+        assert np.array_equal(got[beyond, column], want[beyond], equal_nan=True)
+    # One state alone gives its value in an array.
+    for i in range(0, len(x1), 997):
+        assert np.array_equal(law.dynamics([x1[i], 0.0], 0.0), got[i], equal_nan=True)
+
+
 def test_argument_checks():
     law = b.load(ROOT / "examples" / "pendulum.toml").derive()
     with pytest.raises(ValueError, match=r"expected shape \(2,\) or \(m, 2\)"):
@@ -109,6 +139,14 @@ def test_argument_checks():
         law.control([0.0, 0.0], theta_hat=[1.0])
     # Lists and integer arrays are accepted.
     assert law.control([[1, 0]])[0] == law.control(np.array([1.0, 0.0]))
+    # t and u: a number (also a NumPy scalar or a 0-d array) for every row, or one per row.
+    x = np.random.default_rng(2).uniform(-1, 1, size=(5, 2))
+    f = law.dynamics(x, np.full(5, 0.25), t=np.full(5, 1.5))
+    for u, t in ((0.25, 1.5), (np.float64(0.25), 1), (np.array(0.25), np.array(1.5)), ([0.25] * 5, None)):
+        assert np.array_equal(law.dynamics(x, u, t=t), f)
+    assert np.array_equal(law.control(x, t=2.0), law.control(x))
+    with pytest.raises(ValueError, match=r"u: expected a number or an array of shape \(5,\), got shape \[1\]"):
+        law.dynamics(x, [0.25])
     external = b.load(ROOT / "examples" / "jerk_external.toml").derive()
     with pytest.raises(ValueError, match="external reference"):
         external.control([0.0, 0.0, 0.0])

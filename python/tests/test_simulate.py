@@ -31,8 +31,10 @@ def test_arrays_and_metrics():
     assert sim.x.shape == (m, 2) and sim.z.shape == (m, 2)
     assert sim.u.shape == (m,) and sim.V.shape == (m,)
     np.testing.assert_allclose(sim.x[0], [0.5, 0.0])
-    # u is the law at the stored states, V = 1/2 |z|^2.
-    np.testing.assert_allclose(sim.u, law.control(sim.x), rtol=0, atol=1e-12)
+    # u is the law at the stored states (the simulation runs the same program, with the C
+    # library's sin where Law.control computes four at a time: docs/python.md),
+    # V = 1/2 |z|^2.
+    np.testing.assert_allclose(sim.u, law.control(sim.x), rtol=1e-14, atol=1e-14)
     np.testing.assert_allclose(sim.V, 0.5 * (sim.z**2).sum(axis=1), rtol=1e-12, atol=1e-15)
     assert set(sim.metrics) >= {"states", "z1", "control", "lyapunov"}
     assert set(sim.metrics["states"]) == {"theta", "omega"}
