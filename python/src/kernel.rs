@@ -16,7 +16,7 @@ use crate::vmath::{self, Trig};
 
 /// The most rows of one block. A block's registers take `registers × rows` values, so long
 /// programs use shorter blocks (see [`Kernel::block`]).
-const MAX_BLOCK: usize = 256;
+const MAX_BLOCK: usize = 64;
 /// The register file of one block stays under this many values (512 KiB), within the
 /// caches of one core.
 const BLOCK_VALUES: usize = 1 << 16;
@@ -239,6 +239,41 @@ impl Kernel {
     /// Runs every instruction over the `rows` rows from `start`; register `i` of row `r`
     /// is `regs[i * stride + r]`.
     fn eval_block(
+        &self,
+        start: usize,
+        rows: usize,
+        stride: usize,
+        x: &[f64],
+        args: &RowArgs<'_>,
+        regs: &mut [f64],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, just checked.
+            return unsafe { self.eval_block_avx2(start, rows, stride, x, args, regs) };
+        }
+        self.eval_block_any(start, rows, stride, x, args, regs)
+    }
+
+    /// [`Kernel::eval_block`] with the loops over the rows four values wide. Only AVX2,
+    /// not FMA: the compiler never fuses a multiplication and an addition on its own, so
+    /// the values are those of [`Kernel::eval_block_any`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn eval_block_avx2(
+        &self,
+        start: usize,
+        rows: usize,
+        stride: usize,
+        x: &[f64],
+        args: &RowArgs<'_>,
+        regs: &mut [f64],
+    ) {
+        self.eval_block_any(start, rows, stride, x, args, regs)
+    }
+
+    #[inline(always)]
+    fn eval_block_any(
         &self,
         start: usize,
         rows: usize,
