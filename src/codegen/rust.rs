@@ -28,6 +28,8 @@ impl Lang for RustLang<'_> {
             Slot::State(i) => self.names.states[i].clone(),
             Slot::Reference(j) => format!("yr[{j}]"),
             Slot::Input => "u".into(),
+            Slot::Estimate(j) => format!("theta_hat[{j}]"),
+            Slot::AdaptationGain(_) => format!("p.{}", self.names.field(slot)),
             Slot::Param(_) | Slot::Gain(_) => format!("p.{}", self.names.field(slot)),
         }
     }
@@ -122,6 +124,10 @@ struct Context {
     dynamics: Function,
     /// The reference filter, when the system has one.
     rf: Option<FilterContext>,
+    /// The update law of an adaptive law.
+    adapt: Option<Function>,
+    /// The number of unknowns (0 unless adaptive).
+    p: usize,
 }
 
 /// rustfmt puts a struct literal on one line when its fields take at most this many
@@ -153,6 +159,12 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     if m.has_reference() {
         args.push(format!("{}: &[{ty}; N + 1]", arg(cb.uses.yr, "yr")));
     }
+    if m.is_adaptive() {
+        args.push(format!(
+            "{}: &[{ty}; P]",
+            arg(cb.uses.theta_hat, "theta_hat")
+        ));
+    }
     args.push(format!("{}: &Params", arg(cb.uses.p, "p")));
     let control = Function {
         doc: control_doc(m, "`x`", m.has_reference().then_some("`yr`")),
@@ -175,6 +187,27 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         body: db,
     };
 
+    let adapt = m.adapt_body(&lang, &names.states).map(|ab| {
+        let mut args = Vec::new();
+        if m.has_time() {
+            args.push(format!("{}: {ty}", arg(ab.uses.t, "t")));
+        }
+        args.push(format!("{}: &[{ty}; N]", arg(ab.uses.x, "x")));
+        if m.has_reference() {
+            args.push(format!("{}: &[{ty}; N + 1]", arg(ab.uses.yr, "yr")));
+        }
+        args.push(format!(
+            "{}: &[{ty}; P]",
+            arg(ab.uses.theta_hat, "theta_hat")
+        ));
+        args.push(format!("{}: &Params", arg(ab.uses.p, "p")));
+        Function {
+            doc: super::adapt_doc(m, "`x`", m.has_reference().then_some("`yr`")),
+            signature: format!("pub fn adapt({}) -> [{ty}; P]", args.join(", ")),
+            unused: Vec::new(),
+            body: ab,
+        }
+    });
     let fields = names.fields(m.input, |v| lang.literal(v));
     let inline: Vec<String> = fields
         .iter()
@@ -205,10 +238,16 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         float: ty,
         fields,
         nominal_inline,
-        sign: m.control.calls(Fun::Func(Func::Sign)) || m.dynamics.calls(Fun::Func(Func::Sign)),
+        sign: m.control.calls(Fun::Func(Func::Sign))
+            || m.dynamics.calls(Fun::Func(Func::Sign))
+            || m.adapt
+                .as_ref()
+                .is_some_and(|a| a.calls(Fun::Func(Func::Sign))),
         control,
         dynamics,
         rf: m.filter(&lang, "REFERENCE_BANDWIDTH"),
+        adapt,
+        p: m.p_count(),
         module: module.clone(),
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Rust context serialises");

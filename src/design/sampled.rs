@@ -7,9 +7,14 @@
 //! `Γ = ∫₀^Ts e^{A s} ds · B`, both read off one matrix exponential of the augmented
 //! matrix `[[A, B], [0, 0]] Ts`. The sampled loop is (locally) stable when the spectral
 //! radius of `Φ + Γ K` is below 1. `Ts*`, the largest period below which every period is
-//! stable, is found by scanning the periods on a geometric grid from far below the fastest
-//! closed-loop time constant up to the first unstable one, then bisecting that step. A
+//! stable, is found by scanning the periods on a geometric grid from far inside the range
+//! where the first-order expansion `|1 + Ts λ_i| < 1` holds up to the first unstable
+//! period, then bisecting that step. A
 //! continuous loop that is not exponentially stable has no stable period at all.
+//!
+//! An adaptive law is analysed with its estimates held at their nominal values, the loop
+//! it is when they are right: the estimator is left out, since its estimates need not
+//! converge and the full loop has no exponentially stable equilibrium.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -21,8 +26,10 @@ use crate::system::{Reference, System};
 /// narrower than this step (2 %) below the first crossing could be missed.
 pub const SCAN_RATIO: f64 = 1.02;
 
-/// The scan for `Ts*` starts at this fraction of `1/|λ|max` of the continuous loop.
-const SCAN_START: f64 = 1e-3;
+/// The scan for `Ts*` starts at this fraction of `min_i 2|Re λ_i|/|λ_i|²`, the period below
+/// which `|1 + Ts λ_i| < 1` for every eigenvalue of the continuous loop (the first-order
+/// expansion of the sampled loop's eigenvalues `e^{λ_i Ts}`): far inside the stable range.
+const SCAN_START: f64 = 0.1;
 
 /// The scan ends at this multiple of the slowest time constant `1/|Re λ|min` (at least
 /// `1e4/|λ|max`): periods beyond it are reported as "no instability found up to".
@@ -112,7 +119,11 @@ impl LinearLoop {
         {
             return MaxPeriod::None;
         }
-        let start = SCAN_START / fastest;
+        let first_order = eig
+            .iter()
+            .map(|(re, im)| 2.0 * re.abs() / (re * re + im * im))
+            .fold(f64::INFINITY, f64::min);
+        let start = SCAN_START * first_order;
         let end = (SCAN_END / slowest).max(1e4 / fastest);
         let stable = |ts: f64| self.spectral_radius(ts) < 1.0;
         if !stable(start) {
@@ -180,6 +191,11 @@ pub struct Sampled {
     /// The period analysed and the spectral radius of its sampled loop, when a period was
     /// given.
     pub at: Option<(f64, f64)>,
+    /// Whether the loop is that of an adaptive law with its estimates held at their nominal
+    /// values (the certainty-equivalence loop). The estimator itself is left out: its
+    /// estimates need not converge, so the full loop has a continuum of equilibria and no
+    /// exponential stability to decide.
+    pub estimates_frozen: bool,
 }
 
 impl Sampled {
@@ -196,23 +212,28 @@ impl Sampled {
                 "Ts* > {} s (every period scanned up to there is stable)",
                 significant(ts)
             ),
-            MaxPeriod::None => "no stable period (the continuous loop is not exponentially stable at the equilibrium)".to_string(),
+            MaxPeriod::None => "none (the continuous loop is not exponentially stable at the equilibrium, so no period is stable)".to_string(),
         }
     }
 
     /// The summary line: `sampled at Ts = 0.001 s: spectral radius 1.23 (unstable);
     /// Ts* = …`, or only `Ts*` without a period.
     pub fn summary(&self) -> String {
+        let hold = if self.estimates_frozen {
+            "zero-order hold, estimates held at their nominal values"
+        } else {
+            "zero-order hold"
+        };
         match self.at {
             Some((ts, rho)) => format!(
-                "sampled-data loop (zero-order hold) at Ts = {} s: spectral radius {} ({}); largest stable period {}",
+                "sampled-data loop ({hold}) at Ts = {} s: spectral radius {} ({}); largest stable period {}",
                 significant(ts),
                 significant(rho),
                 if rho < 1.0 { "stable" } else { "unstable" },
                 self.max_period_text()
             ),
             None => format!(
-                "sampled-data loop (zero-order hold): largest stable period {}",
+                "sampled-data loop ({hold}): largest stable period {}",
                 self.max_period_text()
             ),
         }
@@ -244,6 +265,7 @@ pub fn analyse(sys: &System, law: &Law, period: Option<f64>) -> Analysis {
                 linear,
                 max_period,
                 at,
+                estimates_frozen: !sys.unknowns.is_empty(),
             })
         }
     }
@@ -261,6 +283,9 @@ fn linearize(sys: &System, law: &Law) -> Result<(Vec<f64>, f64, LinearLoop), Str
     env[t.index()] = 0.0;
     for (sym, value) in sys.constant_values() {
         env[sym.index()] = value;
+    }
+    for u in &sys.unknowns {
+        env[u.estimate.sym.index()] = sys.unknown_parameter(u).value;
     }
     let r0 = match &sys.reference {
         Reference::Expr(r) => {

@@ -18,6 +18,9 @@ use crate::error::{Error, Location, Result};
 use crate::expr::parse::{decimal_value, parse_spanned, Parsed};
 use crate::expr::{ExprId, Func, Node, Pool, Rational};
 
+mod adaptive;
+pub(crate) use adaptive::ident_columns;
+
 /// The expansion bound of the zero-denominator test (beyond it the test is skipped).
 const DENOMINATOR_TEST_TERMS: usize = 5_000;
 
@@ -42,6 +45,15 @@ pub(super) fn validate(src: &str, file: &Path) -> Result<System> {
 /// Deserializes `src` into the raw structs, mapping TOML syntax errors to a line and column
 /// and data errors (unknown keys, wrong types, missing keys) to their dotted key.
 fn deserialize(src: &str, file: &Path) -> Result<RawSystem> {
+    deserialize_toml(src, file)
+}
+
+/// Deserializes any TOML file of the tool (a system file, a dataset family file) with the
+/// same errors: syntax errors at a line and column, data errors at their dotted key.
+pub(crate) fn deserialize_toml<T: serde::de::DeserializeOwned>(
+    src: &str,
+    file: &Path,
+) -> Result<T> {
     let de = toml::Deserializer::parse(src).map_err(|e| syntax_error(src, file, &e))?;
     serde_path_to_error::deserialize(de).map_err(|e| data_error(src, file, e))
 }
@@ -477,15 +489,28 @@ impl Validator<'_> {
             None => None,
         };
         let reference_filter = self.reference_filter(raw.controller.reference_filter.as_ref())?;
+        let (unknowns, initial_estimate) = self.unknowns(
+            &adaptive::RawAdaptive {
+                method: raw.controller.method,
+                unknown: raw.controller.unknown.as_deref(),
+                gains: raw.controller.adaptation_gains.as_deref(),
+                initial_estimate: raw.simulation.initial_estimate.as_deref(),
+                reference_src: &raw.controller.reference,
+            },
+            &parameters,
+            &declared,
+            &reference,
+        )?;
 
         // simulation
-        let simulation = self.simulation(
+        let mut simulation = self.simulation(
             raw.simulation,
             &state_names,
             &param_names,
             sample_period,
             reference_filter.is_some(),
         )?;
+        simulation.initial_estimate = initial_estimate;
 
         Ok(System {
             file: self.file.to_path_buf(),
@@ -502,6 +527,7 @@ impl Validator<'_> {
             dynamics,
             dynamics_source,
             method: raw.controller.method,
+            unknowns,
             reference,
             assumptions,
             input_limits,
@@ -1387,6 +1413,7 @@ impl Validator<'_> {
             plant_parameters,
             sample_period,
             setpoint,
+            initial_estimate: Vec::new(),
         })
     }
 
