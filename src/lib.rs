@@ -162,5 +162,7 @@ pub mod internal {
     }
     pub use crate::config::{check_f32, spec, Derived};
     #[cfg(feature = "sim")]
-    pub use crate::simulate::{law_loop, run_options};
+    pub use crate::simulate::{
+        law_loop, linearization_line, loop_options, run_info, run_notes, run_options,
+    };
 }

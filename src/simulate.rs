@@ -115,33 +115,15 @@ impl Simulation {
             .lower(request.construction)
             .map_err(|e| e.in_file(path))?;
         let sys = &derived.sys;
-        let mut options = run_options(sys);
+        let mut options = loop_options(sys, &lowered);
         options.open_loop = request.open_loop;
-        // Plant and estimator: the estimates start at [simulation] initial_estimate.
-        if lowered.adaptation.is_some() {
-            options
-                .initial_state
-                .extend_from_slice(&sys.simulation.initial_estimate);
-        }
         Ok(Simulation {
             file: sys.file.clone(),
             plant_parameters: sys.plant_param_values(),
             options,
             info: run_info(&lowered),
             format: request.format,
-            linearization: derived.law.linearization.as_ref().map(|lin| {
-                format!(
-                    "linearization at the origin (nominal parameters): eigenvalues {}, {}",
-                    lin.eigenvalues_text(),
-                    if lin.is_stable() {
-                        "stable"
-                    } else if lin.unstable_count() > 0 {
-                        "unstable"
-                    } else {
-                        "marginal"
-                    }
-                )
-            }),
+            linearization: linearization_line(&derived.law),
             warnings: derived.warnings(),
             lowered,
         })
@@ -155,17 +137,7 @@ impl Simulation {
     /// What the run assumes that the system file does not say (an external reference
     /// simulated as zero, or driven through the reference filter).
     pub fn notes(&self) -> Vec<String> {
-        let mut notes = Vec::new();
-        match (&self.lowered.reference_filter, &self.lowered.setpoint) {
-            (Some(f), Some(_)) => notes.push(format!(
-                "the reference is external: simulating with y_r and its derivatives from the reference filter (bandwidth {} rad/s, starting at rest at 0) driven by [simulation] setpoint, sampled every {} s and held",
-                f.bandwidth,
-                self.options.sample_period.unwrap_or(self.options.dt)
-            )),
-            _ if self.lowered.external_reference => notes.push("the reference is external: simulating with y_r(t) = 0 and all its derivatives 0 (regulation); a [controller] reference_filter with a [simulation] setpoint drives it instead".to_string()),
-            _ => {}
-        }
-        notes
+        run_notes(&self.lowered, &self.options)
     }
 
     /// The run settings.
@@ -277,8 +249,57 @@ pub fn run_options(sys: &System) -> SimOptions {
     }
 }
 
-/// The names that label the exports and plots of a run.
-fn run_info(law: &Lowered) -> RunInfo {
+/// The run options of a lowered law: [`run_options`], and for an adaptive law (whose
+/// loop's state is the plant's followed by the estimates) the `[simulation]
+/// initial_estimate` after the initial state (internal: [`Simulation::load`] and the
+/// Python bindings).
+pub fn loop_options(sys: &System, lowered: &Lowered) -> SimOptions {
+    let mut options = run_options(sys);
+    if lowered.adaptation.is_some() {
+        options
+            .initial_state
+            .extend_from_slice(&sys.simulation.initial_estimate);
+    }
+    options
+}
+
+/// What a run with `options` assumes that the system file does not say (internal:
+/// [`Simulation::notes`] and the Python bindings).
+pub fn run_notes(lowered: &Lowered, options: &SimOptions) -> Vec<String> {
+    let mut notes = Vec::new();
+    match (&lowered.reference_filter, &lowered.setpoint) {
+        (Some(f), Some(_)) => notes.push(format!(
+            "the reference is external: simulating with y_r and its derivatives from the reference filter (bandwidth {} rad/s, starting at rest at 0) driven by [simulation] setpoint, sampled every {} s and held",
+            f.bandwidth,
+            options.sample_period.unwrap_or(options.dt)
+        )),
+        _ if lowered.external_reference => notes.push("the reference is external: simulating with y_r(t) = 0 and all its derivatives 0 (regulation); a [controller] reference_filter with a [simulation] setpoint drives it instead".to_string()),
+        _ => {}
+    }
+    notes
+}
+
+/// The last line of the metrics table: the linearization at the origin, when the design
+/// computed it (internal: [`Simulation::load`] and the Python bindings).
+pub fn linearization_line(law: &Law) -> Option<String> {
+    law.linearization.as_ref().map(|lin| {
+        format!(
+            "linearization at the origin (nominal parameters): eigenvalues {}, {}",
+            lin.eigenvalues_text(),
+            if lin.is_stable() {
+                "stable"
+            } else if lin.unstable_count() > 0 {
+                "unstable"
+            } else {
+                "marginal"
+            }
+        )
+    })
+}
+
+/// The names that label the exports and plots of a run (internal: [`Simulation::load`]
+/// and the Python bindings).
+pub fn run_info(law: &Lowered) -> RunInfo {
     let text = match &law.law_text {
         Some(u) => u.clone(),
         None => format!("(too large to print: {} DAG nodes)", law.law_nodes),

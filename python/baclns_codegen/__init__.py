@@ -23,7 +23,8 @@ Contents:
 - ``System.derive(method=None)`` -> ``Law``: the law, errors, virtual controls, Lyapunov
   function and derivative (strings in the system-file grammar), ``latex``,
   ``certificate``, ``warnings``, ``to_dict()`` (``law --format json``), ``to_sympy()``.
-- ``Law.control(x, t, yr)``, ``Law.dynamics(x, u, t)``: native, vectorised evaluation.
+- ``Law.control(x, t, yr, theta_hat)``, ``Law.dynamics(x, u, t)``, ``Law.adapt(x,
+  theta_hat, t, yr)`` (adaptive laws): native, vectorised evaluation.
 - ``Law.generate(target, ...)``, ``Law.write(target, out_dir, ...)``: code generation.
 - ``simulate(system, **overrides)`` -> ``Simulation`` (``SimulationError`` when a run
   cannot complete).

@@ -1,7 +1,7 @@
 """Type stubs of ``baclns_codegen._native`` (re-exported by ``baclns_codegen``)."""
 
 from os import PathLike
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -9,7 +9,21 @@ import numpy.typing as npt
 _Path = Union[str, "PathLike[str]"]
 _Floats = Union[float, Sequence[float], npt.NDArray[np.float64]]
 _States = Union[Sequence[float], Sequence[Sequence[float]], npt.NDArray[np.float64]]
+_Vectors = Union[Sequence[float], Sequence[Sequence[float]], npt.NDArray[np.float64]]
 
+__all__ = [
+    "Law",
+    "Simulation",
+    "SimulationError",
+    "System",
+    "SystemFileError",
+    "TARGETS",
+    "__version__",
+    "load",
+    "loads",
+    "run_cli",
+    "simulate",
+]
 __version__: str
 #: The code generation targets: "c", "rust", "python", "matlab", "ros2".
 TARGETS: List[str]
@@ -36,6 +50,7 @@ class SimulationError(RuntimeError):
     #: The run up to where it stopped, or None.
     partial: Optional["Simulation"]
 
+@final
 class System:
     """A system file, read and validated (not yet derived)."""
 
@@ -58,8 +73,10 @@ class System:
     @property
     def method(self) -> str: ...
     def derive(self, method: Optional[str] = None) -> "Law":
-        """Derive and certify the law ("backstepping" or "baclns"; default: the file's)."""
+        """Derive and certify the law ("backstepping", "baclns" or "adaptive"; default:
+        the file's)."""
 
+@final
 class Law:
     """A derived and certified control law with its lowered programs."""
 
@@ -89,6 +106,19 @@ class Law:
     @property
     def warnings(self) -> List[str]: ...
     @property
+    def reference(self) -> str: ...
+    @property
+    def unknown(self) -> Optional[List[str]]:
+        """The unknown parameters of an adaptive law, or None."""
+    @property
+    def estimates(self) -> Optional[List[str]]:
+        """The estimates' names (the order of ``theta_hat``), or None."""
+    @property
+    def adaptation_gains(self) -> Optional[Dict[str, float]]: ...
+    @property
+    def update_law(self) -> Optional[Dict[str, str]]:
+        """Estimate name -> its time derivative, or None."""
+    @property
     def parameters(self) -> Dict[str, float]: ...
     @property
     def gains(self) -> Dict[str, float]: ...
@@ -112,10 +142,21 @@ class Law:
         self,
         x: _States,
         t: Optional[_Floats] = 0.0,
-        yr: Optional[Union[Sequence[float], npt.NDArray[np.float64]]] = None,
-        theta_hat: None = None,
+        yr: Optional[_Vectors] = None,
+        theta_hat: Optional[_Vectors] = None,
     ) -> Union[float, npt.NDArray[np.float64]]:
-        """u(t, x): a float for x of shape (n,), an array (m,) for x of shape (m, n)."""
+        """u(t, x): a float for x of shape (n,), an array (m,) for x of shape (m, n).
+
+        ``yr`` (external reference) and ``theta_hat`` (adaptive laws) are required exactly
+        when the law reads them: shape (k,) for every row, or (m, k)."""
+    def adapt(
+        self,
+        x: _States,
+        theta_hat: _Vectors,
+        t: Optional[_Floats] = 0.0,
+        yr: Optional[_Vectors] = None,
+    ) -> npt.NDArray[np.float64]:
+        """The update law d(theta_hat)/dt of an adaptive law: shape (P,) or (m, P)."""
     def dynamics(
         self, x: _States, u: _Floats, t: Optional[_Floats] = 0.0
     ) -> npt.NDArray[np.float64]:
@@ -141,6 +182,7 @@ class Law:
     ) -> List[str]:
         """Write the files into ``out_dir`` (only those that changed); their paths."""
 
+@final
 class Simulation:
     """A simulated run."""
 
@@ -156,6 +198,9 @@ class Simulation:
     def V(self) -> npt.NDArray[np.float64]: ...
     @property
     def reference(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def theta_hat(self) -> Optional[npt.NDArray[np.float64]]:
+        """The estimates of an adaptive law, shape (m, P) (the last columns of x)."""
     @property
     def states(self) -> List[str]: ...
     @property
@@ -194,6 +239,7 @@ def simulate(
     rtol: Optional[float] = None,
     atol: Optional[float] = None,
     initial_state: Optional[Sequence[float]] = None,
+    initial_estimate: Optional[Sequence[float]] = None,
     sample_period: Optional[float] = None,
     output_every: Optional[int] = None,
     plant_parameters: Optional[Dict[str, float]] = None,

@@ -11,18 +11,22 @@ def plot(sim):
             "(or pip install 'baclns-codegen[plot]')"
         ) from e
     t = sim.t
+    # An adaptive law's estimates are the last columns of x and z.
+    p = 0 if sim.theta_hat is None else sim.theta_hat.shape[1]
+    n = len(sim.states) - p
     fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex=True, constrained_layout=True)
     ax = axes[0][0]
     for i, name in enumerate(sim.states):
-        ax.plot(t, sim.x[:, i], label=name)
-    ax.set_title("states")
+        ax.plot(t, sim.x[:, i], label=name, linestyle="--" if i >= n else "-")
+    ax.set_title("states" if p == 0 else "states and estimates")
     ax.legend()
     ax = axes[0][1]
     ax.plot(t, sim.u)
     ax.set_title(f"control {sim.input}")
     ax = axes[1][0]
-    for i in range(len(sim.states)):
-        ax.plot(t, sim.z[:, i], label=f"z{i + 1}")
+    for i in range(n + p):
+        label = f"z{i + 1}" if i < n else f"{sim.states[i]} error (scaled)"
+        ax.plot(t, sim.z[:, i], label=label, linestyle="--" if i >= n else "-")
     ax.set_title("errors")
     ax.legend()
     ax = axes[1][1]

@@ -86,4 +86,6 @@ def to_sympy(law):
     for key in ("lyapunov", "lyapunov_derivative"):
         value = getattr(law, key)
         out[key] = None if value is None else parse(value, sympy)
+    if law.update_law is not None:
+        out["update_law"] = {name: parse(e, sympy) for name, e in law.update_law.items()}
     return out

@@ -31,6 +31,8 @@ enum Source {
     Time,
     State(usize),
     Reference(usize),
+    /// The estimate of the `j`-th unknown (adaptive laws).
+    Estimate(usize),
     Input,
 }
 
@@ -52,7 +54,8 @@ impl Col<'_> {
     }
 }
 
-/// The reference components y_r, y_r', ...: one vector for all rows, or one row per row.
+/// A vector argument (the reference components y_r, y_r', ..., the estimates): one
+/// vector for all rows, or one row per row.
 #[derive(Clone, Copy)]
 pub struct Refs<'a> {
     /// The values, row-major when `per_row`.
@@ -72,6 +75,33 @@ pub struct RowArgs<'a> {
     pub u: Col<'a>,
     /// The reference (external reference only).
     pub yr: Option<Refs<'a>>,
+    /// The estimates (adaptive laws only).
+    pub theta_hat: Option<Refs<'a>>,
+}
+
+impl Refs<'_> {
+    /// Component `j` of the rows `start..start + dst.len()`.
+    fn fill(&self, j: usize, start: usize, dst: &mut [f64]) {
+        if self.per_row {
+            let w = self.width;
+            let rows = &self.values[start * w..(start + dst.len()) * w];
+            for (d, row) in dst.iter_mut().zip(rows.chunks_exact(w)) {
+                *d = row[j];
+            }
+        } else {
+            dst.fill(self.values[j]);
+        }
+    }
+}
+
+/// The values a kernel binds its constant slots to.
+pub struct Constants<'a> {
+    /// The parameters, in file order.
+    pub parameters: &'a [f64],
+    /// The gains k1..kn.
+    pub gains: &'a [f64],
+    /// The adaptation gains (adaptive laws).
+    pub adaptation_gains: &'a [f64],
 }
 
 /// An operand: a register (one value per row) or a value shared by every row.
@@ -104,23 +134,24 @@ pub struct Kernel {
 }
 
 impl Kernel {
-    /// `program`, whose input slots are `slots`, with the parameters and gains bound to
-    /// `parameters` and `gains`; `limits` clamps the first output.
+    /// `program`, whose input slots are `slots`, with the parameters, gains and
+    /// adaptation gains bound to `constants`; `limits` clamps the first output.
     pub fn new(
         program: &Program,
         slots: &[Slot],
         n: usize,
-        parameters: &[f64],
-        gains: &[f64],
+        constants: &Constants<'_>,
         limits: Option<(f64, f64)>,
     ) -> Kernel {
         let source = |slot: usize| match slots[slot] {
             Slot::Time => Source::Time,
             Slot::State(s) => Source::State(s),
             Slot::Reference(j) => Source::Reference(j),
+            Slot::Estimate(j) => Source::Estimate(j),
             Slot::Input => Source::Input,
-            Slot::Param(p) => Source::Value(parameters[p]),
-            Slot::Gain(g) => Source::Value(gains[g]),
+            Slot::Param(p) => Source::Value(constants.parameters[p]),
+            Slot::Gain(g) => Source::Value(constants.gains[g]),
+            Slot::AdaptationGain(g) => Source::Value(constants.adaptation_gains[g]),
         };
         // What each node is: a value shared by the rows, or a register.
         let mut args: Vec<Arg> = Vec::with_capacity(program.nodes().len());
@@ -299,19 +330,13 @@ impl Kernel {
                             *d = row[s];
                         }
                     }
-                    Source::Reference(j) => match args.yr {
-                        Some(Refs {
-                            values,
-                            width,
-                            per_row: true,
-                        }) => {
-                            let rows_yr = &values[start * width..(start + rows) * width];
-                            for (d, row) in dst.iter_mut().zip(rows_yr.chunks_exact(width)) {
-                                *d = row[j];
-                            }
-                        }
-                        Some(Refs { values, .. }) => dst.fill(values[j]),
-                        // Checked by the caller; a program never reads an absent reference.
+                    // The caller checks that the arguments the program reads are given.
+                    Source::Reference(j) => match &args.yr {
+                        Some(yr) => yr.fill(j, start, dst),
+                        None => dst.fill(f64::NAN),
+                    },
+                    Source::Estimate(j) => match &args.theta_hat {
+                        Some(theta_hat) => theta_hat.fill(j, start, dst),
                         None => dst.fill(f64::NAN),
                     },
                 },

@@ -13,10 +13,12 @@ use baclns_codegen::internal::codegen::{self, Options};
 use baclns_codegen::internal::design::{derive_with, report};
 use baclns_codegen::internal::program::{Construction, Lowered};
 use baclns_codegen::internal::sim::{
-    self as bsim, metrics_table, to_csv, LawLoop, Metrics, RunInfo, SimOptions, Trajectory,
+    self as bsim, metrics_table, to_csv, to_json, LawLoop, Metrics, RunInfo, SimOptions, Trajectory,
 };
 use baclns_codegen::internal::system::{Integrator, System as Sys};
-use baclns_codegen::internal::{check_f32, run_options, Derived};
+use baclns_codegen::internal::{
+    check_f32, linearization_line, loop_options, run_info, run_notes, Derived,
+};
 use baclns_codegen::{Error, Float, Method, Target};
 use numpy::{
     PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
@@ -30,7 +32,7 @@ use serde_json::Value;
 
 mod kernel;
 mod vmath;
-use kernel::{Col, Kernel, Refs, RowArgs};
+use kernel::{Col, Constants, Kernel, Refs, RowArgs};
 
 create_exception!(
     baclns_codegen,
@@ -265,7 +267,8 @@ impl System {
 impl System {
     /// Derives the control law and verifies its Lyapunov certificate.
     ///
-    /// `method` is "backstepping" or "baclns" (default: the file's `[controller] method`).
+    /// `method` is "backstepping", "baclns" or "adaptive" (default: the file's
+    /// `[controller] method`).
     /// Raises `SystemFileError` when the system has no backstepping law.
     #[pyo3(signature = (method=None))]
     fn derive(&self, py: Python<'_>, method: Option<&str>) -> PyResult<Law> {
@@ -314,7 +317,7 @@ impl System {
     fn gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         pairs(py, &self.gains)
     }
-    /// The file's design method ("backstepping" or "baclns").
+    /// The file's design method ("backstepping", "baclns" or "adaptive").
     #[getter]
     fn method(&self) -> &str {
         &self.method
@@ -382,29 +385,36 @@ struct Law {
     latex: String,
     control: Kernel,
     dynamics: Kernel,
+    /// The update law of an adaptive law.
+    adapt: Option<Kernel>,
 }
 
 impl Law {
     fn new(derived: Derived, lowered: Lowered, source: String) -> Law {
         let n = lowered.n();
-        let nominal: Vec<f64> = lowered.parameters.iter().map(|p| p.value).collect();
+        let parameters: Vec<f64> = lowered.parameters.iter().map(|p| p.value).collect();
         let gains: Vec<f64> = lowered.gains.iter().map(|g| g.value).collect();
-        let control = Kernel::new(
+        let adaptation_gains: Vec<f64> = lowered
+            .adaptation
+            .iter()
+            .flat_map(|a| a.gains.iter().map(|g| g.value))
+            .collect();
+        let constants = Constants {
+            parameters: &parameters,
+            gains: &gains,
+            adaptation_gains: &adaptation_gains,
+        };
+        let kernel = |program, slots, limits| Kernel::new(program, slots, n, &constants, limits);
+        let control = kernel(
             &lowered.control,
             &lowered.control_slots,
-            n,
-            &nominal,
-            &gains,
             lowered.input_limits,
         );
-        let dynamics = Kernel::new(
-            &lowered.dynamics,
-            &lowered.dynamics_slots,
-            n,
-            &nominal,
-            &[],
-            None,
-        );
+        let dynamics = kernel(&lowered.dynamics, &lowered.dynamics_slots, None);
+        let adapt = lowered
+            .adaptation
+            .as_ref()
+            .map(|a| kernel(&a.adapt, &a.adapt_slots, None));
         Law {
             json: report::law_json(&derived.sys, &derived.law),
             text: report::law_text(&derived.sys, &derived.law),
@@ -414,6 +424,7 @@ impl Law {
             source,
             control,
             dynamics,
+            adapt,
         }
     }
 
@@ -425,6 +436,99 @@ impl Law {
         } else {
             0
         }
+    }
+
+    /// The number of estimates `control` takes: one per unknown of an adaptive law.
+    fn n_estimates(&self) -> usize {
+        self.lowered
+            .adaptation
+            .as_ref()
+            .map_or(0, |a| a.estimates.len())
+    }
+
+    /// The per-row arguments of `control` and `adapt` (`m` rows), checked against the law.
+    fn row_args<'py>(
+        &self,
+        py: Python<'py>,
+        m: usize,
+        t: Option<&Bound<'py, PyAny>>,
+        yr: Option<&Bound<'py, PyAny>>,
+        theta_hat: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(Column<'py>, Option<VectorArg<'py>>, Option<VectorArg<'py>>)> {
+        let t = column(py, t, m, "t")?;
+        let n = self.lowered.n();
+        let yr = vector_arg(
+            py,
+            yr,
+            m,
+            self.n_ref(),
+            "yr",
+            &format!("the law has an external reference: pass y_r and its first {n} derivatives"),
+            "the law's reference is not external (it is given in the system file)",
+        )?;
+        let theta_hat = vector_arg(
+            py,
+            theta_hat,
+            m,
+            self.n_estimates(),
+            "theta_hat",
+            &format!(
+                "the law is adaptive: pass the estimates of {}",
+                self.lowered
+                    .adaptation
+                    .as_ref()
+                    .map(|a| a.estimates.join(", "))
+                    .unwrap_or_default()
+            ),
+            &format!(
+                "the law is not adaptive (method \"{}\"): it takes no estimates",
+                self.lowered.method
+            ),
+        )?;
+        Ok((t, yr, theta_hat))
+    }
+
+    /// Evaluates `kernel` at the rows of `x` with the checked arguments: a float per row
+    /// (`outputs == 1`) or a row of values, as one value/row for a single state.
+    #[allow(clippy::too_many_arguments)]
+    fn eval<'py>(
+        &self,
+        py: Python<'py>,
+        kernel: &Kernel,
+        x: &Arr<'py>,
+        single: bool,
+        t: &Column<'py>,
+        u: Option<&Column<'py>>,
+        yr: &Option<VectorArg<'py>>,
+        theta_hat: &Option<VectorArg<'py>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let m = x.shape().first().copied().unwrap_or(1);
+        let m = if single { 1 } else { m };
+        let args = RowArgs {
+            t: t.col(),
+            u: u.map_or(Col::Scalar(0.0), Column::col),
+            yr: yr.as_ref().map(VectorArg::refs),
+            theta_hat: theta_hat.as_ref().map(VectorArg::refs),
+        };
+        let k = kernel.n_outputs();
+        let xs = x.values();
+        if single && k == 1 {
+            let mut out = [0.0];
+            kernel.eval_rows(xs, &args, &mut out);
+            return Ok(out[0].into_pyobject(py)?.into_any());
+        }
+        let out = match (single, k) {
+            (true, _) => PyArray1::<f64>::zeros(py, k, false).into_any(),
+            (false, 1) => PyArray1::<f64>::zeros(py, m, false).into_any(),
+            (false, _) => PyArray2::<f64>::zeros(py, [m, k], false).into_any(),
+        };
+        {
+            let out = out.downcast::<PyArrayDyn<f64>>()?;
+            let mut w = out.readwrite();
+            let o = w.as_slice_mut()?;
+            py.allow_threads(|| kernel.eval_rows(xs, &args, o));
+        }
+        Ok(out)
     }
 
     fn field<'py>(&self, py: Python<'py>, key: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -515,7 +619,7 @@ impl Law {
     fn name<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         self.field(py, "name")
     }
-    /// The design method of this law ("backstepping" or "baclns").
+    /// The design method of this law ("backstepping", "baclns" or "adaptive").
     #[getter]
     fn method<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         self.field(py, "method")
@@ -565,6 +669,33 @@ impl Law {
     #[getter]
     fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         self.field(py, "warnings")
+    }
+    /// The reference y_r(t) the law tracks (`"0"` for regulation, `"external"` for an
+    /// external reference).
+    #[getter]
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "reference")
+    }
+    /// The unknown parameters of an adaptive law, or None.
+    #[getter]
+    fn unknown<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "unknown")
+    }
+    /// The names of the estimates of an adaptive law (`a_hat`, ...: the order of
+    /// `theta_hat`), or None.
+    #[getter]
+    fn estimates<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "estimates")
+    }
+    /// The adaptation gains of an adaptive law (`gamma_a` -> value), or None.
+    #[getter]
+    fn adaptation_gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "adaptation_gains")
+    }
+    /// The update law of an adaptive law (estimate -> its time derivative), or None.
+    #[getter]
+    fn update_law<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "update_law")
     }
     /// The nominal parameters.
     #[getter]
@@ -617,8 +748,10 @@ impl Law {
     ///
     /// `t` is a float or an array of m times (ignored unless the law depends on time).
     /// `yr` (external reference only) holds y_r and its first n derivatives: shape (n+1,)
-    /// for every row, or (m, n+1). With `input_limits` the value is clamped, as in the
-    /// generated code. The rows are evaluated in native code with the GIL released.
+    /// for every row, or (m, n+1). `theta_hat` (adaptive laws only, and required there)
+    /// holds the estimates, in the order of `estimates`: shape (P,) or (m, P). With
+    /// `input_limits` the value is clamped, as in the generated code. The rows are
+    /// evaluated in native code with the GIL released.
     #[pyo3(signature = (x, t=None, yr=None, theta_hat=None), text_signature = "($self, x, t=0.0, yr=None, theta_hat=None)")]
     fn control<'py>(
         &self,
@@ -628,64 +761,37 @@ impl Law {
         yr: Option<&Bound<'py, PyAny>>,
         theta_hat: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        if theta_hat.is_some_and(|v| !v.is_none()) {
-            return Err(PyTypeError::new_err(
-                "theta_hat: this law has no parameter estimates (adaptive laws, method = \"adaptive\", are not available yet)",
-            ));
-        }
-        let n = self.lowered.n();
         let x = Arr::new(py, x)?;
-        let (m, single) = rows(&x, n, "x")?;
-        let t = column(py, t, m, "t")?;
-        let yr = match yr {
-            Some(v) if !v.is_none() => Some(Arr::new(py, v)?),
-            _ => None,
+        let (m, single) = rows(&x, self.lowered.n(), "x")?;
+        let (t, yr, theta_hat) = self.row_args(py, m, t, yr, theta_hat)?;
+        self.eval(py, &self.control, &x, single, &t, None, &yr, &theta_hat)
+    }
+
+    /// The update law of an adaptive law, d(theta_hat)/dt at the states `x` and estimates
+    /// `theta_hat`: shape (n,) gives an array (P,), shape (m, n) an array (m, P).
+    ///
+    /// The arguments are those of `control` (`theta_hat` required). This is the `adapt`
+    /// function of the generated code; a controller integrates it at the control rate.
+    /// Raises `ValueError` for a law that is not adaptive.
+    #[pyo3(signature = (x, theta_hat, t=None, yr=None), text_signature = "($self, x, theta_hat, t=0.0, yr=None)")]
+    fn adapt<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        theta_hat: &Bound<'py, PyAny>,
+        t: Option<&Bound<'py, PyAny>>,
+        yr: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let Some(kernel) = &self.adapt else {
+            return Err(PyValueError::new_err(format!(
+                "adapt: the law is not adaptive (method \"{}\"): it has no update law",
+                self.lowered.method
+            )));
         };
-        let refs = match (&yr, self.n_ref()) {
-            (None, 0) => None,
-            (None, w) => {
-                return Err(PyValueError::new_err(format!(
-                    "yr: the law has an external reference: pass y_r and its first {} derivatives ({w} values, or an ({m}, {w}) array)",
-                    w - 1
-                )))
-            }
-            (Some(_), 0) => {
-                return Err(PyValueError::new_err(
-                    "yr: the law's reference is not external (it is given in the system file)",
-                ))
-            }
-            (Some(a), w) => Some(Refs {
-                values: a.values(),
-                width: w,
-                per_row: match a.shape() {
-                    [k] if *k == w => false,
-                    [r, k] if *r == m && *k == w => true,
-                    s => {
-                        return Err(PyValueError::new_err(format!(
-                            "yr: expected shape ({w},) or ({m}, {w}), got {s:?}"
-                        )))
-                    }
-                },
-            }),
-        };
-        let args = RowArgs {
-            t: t.col(),
-            u: Col::Scalar(0.0),
-            yr: refs,
-        };
-        let xs = x.values();
-        if single {
-            let mut out = [0.0];
-            self.control.eval_rows(xs, &args, &mut out);
-            return Ok(out[0].into_pyobject(py)?.into_any());
-        }
-        let out = PyArray1::<f64>::zeros(py, m, false);
-        {
-            let mut w = out.readwrite();
-            let o = w.as_slice_mut()?;
-            py.allow_threads(|| self.control.eval_rows(xs, &args, o));
-        }
-        Ok(out.into_any())
+        let x = Arr::new(py, x)?;
+        let (m, single) = rows(&x, self.lowered.n(), "x")?;
+        let (t, yr, theta_hat) = self.row_args(py, m, t, yr, Some(theta_hat))?;
+        self.eval(py, kernel, &x, single, &t, None, &yr, &theta_hat)
     }
 
     /// The plant model dx/dt = f(t, x, u) with the nominal parameters: shape (n,) gives an
@@ -701,29 +807,11 @@ impl Law {
         u: &Bound<'py, PyAny>,
         t: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let n = self.lowered.n();
         let x = Arr::new(py, x)?;
-        let (m, single) = rows(&x, n, "x")?;
+        let (m, single) = rows(&x, self.lowered.n(), "x")?;
         let t = column(py, t, m, "t")?;
         let u = column(py, Some(u), m, "u")?;
-        let args = RowArgs {
-            t: t.col(),
-            u: u.col(),
-            yr: None,
-        };
-        let xs = x.values();
-        let out = if single {
-            PyArray1::<f64>::zeros(py, n, false).into_any()
-        } else {
-            PyArray2::<f64>::zeros(py, [m, n], false).into_any()
-        };
-        {
-            let out = out.downcast::<PyArrayDyn<f64>>()?;
-            let mut w = out.readwrite();
-            let o = w.as_slice_mut()?;
-            py.allow_threads(|| self.dynamics.eval_rows(xs, &args, o));
-        }
-        Ok(out)
+        self.eval(py, &self.dynamics, &x, single, &t, Some(&u), &None, &None)
     }
 
     /// The generated source files of `target` ("c", "rust", "python", "matlab", "ros2"), as
@@ -777,7 +865,8 @@ impl Law {
     }
 
     /// The law's expressions as SymPy objects (needs SymPy): a dict with `law` (an
-    /// `Eq(u, ...)`), `errors`, `virtual_controls`, `lyapunov` and `lyapunov_derivative`.
+    /// `Eq(u, ...)`), `errors`, `virtual_controls`, `lyapunov` and `lyapunov_derivative`,
+    /// and for an adaptive law `update_law` (estimate name -> expression).
     fn to_sympy<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
         let py = slf.py();
         let helper = py.import("baclns_codegen._sympy")?;
@@ -841,6 +930,61 @@ fn column<'py>(
     }
 }
 
+/// A vector argument (`yr`, `theta_hat`): the array and whether it has one row per state.
+struct VectorArg<'py> {
+    array: Arr<'py>,
+    width: usize,
+    per_row: bool,
+}
+
+impl VectorArg<'_> {
+    fn refs(&self) -> Refs<'_> {
+        Refs {
+            values: self.array.values(),
+            width: self.width,
+            per_row: self.per_row,
+        }
+    }
+}
+
+/// The vector argument `name` of `width` components for `m` rows: required when
+/// `width > 0` (`need` says why), refused otherwise (`refuse` says why).
+fn vector_arg<'py>(
+    py: Python<'py>,
+    v: Option<&Bound<'py, PyAny>>,
+    m: usize,
+    width: usize,
+    name: &str,
+    need: &str,
+    refuse: &str,
+) -> PyResult<Option<VectorArg<'py>>> {
+    let v = v.filter(|v| !v.is_none());
+    match (v, width) {
+        (None, 0) => Ok(None),
+        (None, w) => Err(PyValueError::new_err(format!(
+            "{name}: {need} ({w} values, or an ({m}, {w}) array)"
+        ))),
+        (Some(_), 0) => Err(PyValueError::new_err(format!("{name}: {refuse}"))),
+        (Some(v), w) => {
+            let array = Arr::new(py, v)?;
+            let per_row = match array.shape() {
+                [k] if *k == w => false,
+                [r, k] if *r == m && *k == w => true,
+                s => {
+                    return Err(PyValueError::new_err(format!(
+                        "{name}: expected shape ({w},) or ({m}, {w}), got {s:?}"
+                    )))
+                }
+            };
+            Ok(Some(VectorArg {
+                array,
+                width: w,
+                per_row,
+            }))
+        }
+    }
+}
+
 /// The number of rows of a state argument, and whether it was a single state.
 fn rows(x: &Arr<'_>, n: usize, what: &str) -> PyResult<(usize, bool)> {
     match x.shape() {
@@ -858,9 +1002,11 @@ fn rows(x: &Arr<'_>, n: usize, what: &str) -> PyResult<(usize, bool)> {
 struct Simulation {
     traj: Trajectory,
     info: RunInfo,
-    metrics: Value,
+    metrics: Metrics,
     table: String,
     notes: Vec<String>,
+    /// The number of estimates (the last states of `traj`), 0 unless the law is adaptive.
+    n_estimates: usize,
 }
 
 impl Simulation {
@@ -873,20 +1019,30 @@ impl Simulation {
         let mut metrics = Metrics::compute(&traj);
         metrics.saturation = plant.saturation(&traj);
         let table = metrics_table(&traj, &metrics, &info, linearization);
-        let mut value = serde_json::to_value(&metrics).unwrap_or(Value::Null);
-        // States keyed by name, as in `simulate --format json`.
-        if let Some(Value::Array(states)) = value.get("states").cloned() {
-            let named: serde_json::Map<String, Value> =
-                info.states.iter().cloned().zip(states).collect();
-            value["states"] = Value::Object(named);
-        }
         Simulation {
             traj,
             info,
-            metrics: value,
+            metrics,
             table,
             notes: Vec::new(),
+            n_estimates: 0,
         }
+    }
+
+    fn columns<'py>(
+        &self,
+        py: Python<'py>,
+        values: &[f64],
+        from: usize,
+        to: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.traj.n;
+        let rows: Vec<f64> = values
+            .chunks_exact(n.max(1))
+            .flat_map(|row| &row[from..to])
+            .copied()
+            .collect();
+        PyArray1::from_vec(py, rows).reshape([self.traj.len(), to - from])
     }
 }
 
@@ -897,17 +1053,29 @@ impl Simulation {
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.traj.t)
     }
-    /// The states, shape (m, n).
+    /// The states, shape (m, n); for an adaptive law (m, n + P), the P estimates after the
+    /// plant's states, as in the CSV (`states` names the columns).
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         PyArray1::from_slice(py, &self.traj.x).reshape([self.traj.len(), self.traj.n])
+    }
+    /// The estimates of an adaptive law, shape (m, P) (the last columns of `x`), or None.
+    #[getter]
+    fn theta_hat<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        if self.n_estimates == 0 {
+            return Ok(None);
+        }
+        let n = self.traj.n;
+        self.columns(py, &self.traj.x, n - self.n_estimates, n)
+            .map(Some)
     }
     /// The control applied at each sample, shape (m,) (0 in open loop).
     #[getter]
     fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.traj.u)
     }
-    /// The error coordinates z_1..z_n, shape (m, n).
+    /// The error coordinates z_1..z_n, shape (m, n); for an adaptive law also the P
+    /// estimation errors (theta_j - theta_hat_j)/sqrt(gamma_j), so that V = 1/2 |z|^2.
     #[getter]
     fn z<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         PyArray1::from_slice(py, &self.traj.z).reshape([self.traj.len(), self.traj.n])
@@ -943,12 +1111,18 @@ impl Simulation {
     fn law(&self) -> &str {
         &self.info.law
     }
-    /// The metrics of the run as a dict (as in `simulate --format json`): per state and
-    /// for z1 the final value, peak, IAE, ISE, ITAE, settling time and overshoot; the
-    /// control effort; whether V is non-increasing; the saturation with input limits.
+    /// The metrics of the run as a dict, the `metrics` of `simulate --format json`: per
+    /// state and for z1 the final value, peak, IAE, ISE, ITAE, settling time and
+    /// overshoot; the control effort; whether V is non-increasing; the saturation with
+    /// input limits.
     #[getter]
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_py(py, &self.metrics)
+        // The command's own JSON, so that the two cannot differ, read by Python's `json`
+        // (serde_json's default parser may round a number differently).
+        let json = to_json(&self.traj, &self.metrics, &self.info)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let run = py.import("json")?.call_method1("loads", (json,))?;
+        run.get_item("metrics")
     }
     /// The metrics table the command line prints.
     #[getter]
@@ -1027,9 +1201,15 @@ fn loads(text: String, file: Option<PathBuf>) -> PyResult<System> {
 }
 
 /// Runs the closed loop; the keyword arguments override the file's `[simulation]` table.
+///
+/// `system` is a `System`, a `Law` or the path of a system file. `initial_state` holds the
+/// n plant states; for an adaptive law the estimates start at `initial_estimate`
+/// (default: the file's `[simulation] initial_estimate`). `plant_parameters` maps
+/// parameter names to the plant's true values, as `[simulation.parameters]` does.
+/// Raises `SimulationError` when the run cannot be completed.
 #[pyfunction]
-#[pyo3(signature = (system, *, method=None, lowering=None, open_loop=false, t_final=None, dt=None, integrator=None, rtol=None, atol=None, initial_state=None, sample_period=None, output_every=None, plant_parameters=None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (system, *, method=None, lowering=None, open_loop=false, t_final=None, dt=None, integrator=None, rtol=None, atol=None, initial_state=None, initial_estimate=None, sample_period=None, output_every=None, plant_parameters=None))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
 fn simulate(
     py: Python<'_>,
     system: &Bound<'_, PyAny>,
@@ -1042,6 +1222,7 @@ fn simulate(
     rtol: Option<f64>,
     atol: Option<f64>,
     initial_state: Option<Vec<f64>>,
+    initial_estimate: Option<Vec<f64>>,
     sample_period: Option<f64>,
     output_every: Option<usize>,
     plant_parameters: Option<std::collections::BTreeMap<String, f64>>,
@@ -1058,6 +1239,7 @@ fn simulate(
         rtol,
         atol,
         initial_state,
+        initial_estimate,
         sample_period,
         output_every,
         plant_parameters,
@@ -1104,11 +1286,14 @@ struct Overrides {
     rtol: Option<f64>,
     atol: Option<f64>,
     initial_state: Option<Vec<f64>>,
+    initial_estimate: Option<Vec<f64>>,
     sample_period: Option<f64>,
     output_every: Option<usize>,
     plant_parameters: Option<std::collections::BTreeMap<String, f64>>,
 }
 
+/// The run of `lowered` with the file's settings and `ov`, as `baclns-codegen simulate`
+/// makes it (the options, notes, names and metrics come from the same functions).
 fn run_simulation(
     py: Python<'_>,
     derived: &Derived,
@@ -1123,12 +1308,13 @@ fn run_simulation(
         rtol,
         atol,
         initial_state,
+        initial_estimate,
         sample_period,
         output_every,
         plant_parameters,
     } = ov;
     let sys = &derived.sys;
-    let mut options: SimOptions = run_options(sys);
+    let mut options: SimOptions = loop_options(sys, lowered);
     options.open_loop = open_loop;
     if let Some(v) = t_final {
         options.t_final = v;
@@ -1145,14 +1331,38 @@ fn run_simulation(
     if let Some(v) = atol {
         options.atol = v;
     }
-    if let Some(v) = initial_state {
-        options.initial_state = v;
-    }
     if let Some(v) = sample_period {
         options.sample_period = Some(v);
     }
     if let Some(v) = output_every {
         options.output_every = v;
+    }
+    // The loop's initial state: the plant's, then (adaptive laws) the estimates'.
+    let n = lowered.n();
+    let p = lowered.adaptation.as_ref().map_or(0, |a| a.estimates.len());
+    if let Some(v) = initial_state {
+        if v.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "initial_state: expected {n} values (one per state), got {}",
+                v.len()
+            )));
+        }
+        options.initial_state.splice(..n, v);
+    }
+    if let Some(v) = initial_estimate {
+        if p == 0 {
+            return Err(PyValueError::new_err(
+                "initial_estimate: the law is not adaptive (it has no estimates)",
+            ));
+        }
+        if v.len() != p {
+            return Err(PyValueError::new_err(format!(
+                "initial_estimate: expected {p} values (one per unknown), got {}",
+                v.len()
+            )));
+        }
+        options.initial_state.truncate(n);
+        options.initial_state.extend(v);
     }
     let mut plant_values = sys.plant_param_values();
     if let Some(over) = plant_parameters {
@@ -1167,33 +1377,9 @@ fn run_simulation(
             plant_values[i] = value;
         }
     }
-    let linearization = derived.law.linearization.as_ref().map(|lin| {
-        format!(
-            "linearization at the origin (nominal parameters): eigenvalues {}, {}",
-            lin.eigenvalues_text(),
-            if lin.is_stable() {
-                "stable"
-            } else if lin.unstable_count() > 0 {
-                "unstable"
-            } else {
-                "marginal"
-            }
-        )
-    });
-    let info = RunInfo {
-        system: lowered.name.clone(),
-        method: lowered.method.clone(),
-        states: lowered.states.clone(),
-        input: lowered.input.clone(),
-        law: format!(
-            "{} = {}",
-            lowered.input,
-            lowered.law_text.clone().unwrap_or_else(|| format!(
-                "(too large to print: {} DAG nodes)",
-                lowered.law_nodes
-            ))
-        ),
-    };
+    let linearization = linearization_line(&derived.law);
+    let info = run_info(lowered);
+    let notes = run_notes(lowered, &options);
     let file = sys.file.clone();
     let hold = options.sample_period.unwrap_or(options.dt);
     let (result, plant) = py.allow_threads(|| {
@@ -1201,14 +1387,11 @@ fn run_simulation(
         let result = bsim::simulate_partial(&plant, &options);
         (result, plant)
     });
-    let mut notes = Vec::new();
-    if plant.external_reference() && !plant.drives_setpoint() {
-        notes.push("the reference is external: simulating with y_r(t) = 0 and all its derivatives 0 (regulation)".to_string());
-    }
     match result {
         Ok(traj) => {
             let mut s = Simulation::new(traj, &plant, info, linearization.as_deref());
             s.notes = notes;
+            s.n_estimates = p;
             Ok(s)
         }
         Err(stopped) => {
@@ -1219,9 +1402,12 @@ fn run_simulation(
                 },
                 None,
             );
-            let partial = stopped
-                .partial
-                .map(|traj| Simulation::new(*traj, &plant, info, linearization.as_deref()));
+            let partial = stopped.partial.map(|traj| {
+                let mut s = Simulation::new(*traj, &plant, info, linearization.as_deref());
+                s.notes = notes;
+                s.n_estimates = p;
+                s
+            });
             err.value(py)
                 .setattr("partial", partial.map(|p| Py::new(py, p)).transpose()?)?;
             Err(err)

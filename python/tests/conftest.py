@@ -19,6 +19,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 EXAMPLES = sorted(
     [p for p in (ROOT / "examples").glob("*.toml")]
     + [p for p in (ROOT / "examples" / "baclns_failures").glob("*.toml")]
+    + [p for p in (ROOT / "examples" / "adaptive").glob("*.toml")]
     + [ROOT / "examples" / "systems" / "template.toml"]
 )
 

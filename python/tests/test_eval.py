@@ -53,27 +53,45 @@ def test_control_and_dynamics_equal_generated_python(path, tmp_path):
     t = rng.uniform(0.0, 10.0, size=ROWS)
     u = rng.uniform(-5.0, 5.0, size=ROWS)
     yr = rng.uniform(-1.0, 1.0, size=(ROWS, n + 1)) if law.external_reference else None
-    got_u = law.control(x, t=t, yr=yr)
+    adaptive = law.estimates is not None
+    # Estimates around the nominal values of the unknowns.
+    theta_hat = None
+    if adaptive:
+        nominal = np.array([law.parameters[name] for name in law.unknown])
+        theta_hat = nominal * rng.uniform(0.5, 1.5, size=(ROWS, len(nominal)))
+    got_u = law.control(x, t=t, yr=yr, theta_hat=theta_hat)
     got_f = law.dynamics(x, u, t=t)
+    got_a = law.adapt(x, theta_hat, t=t, yr=yr) if adaptive else None
     assert got_u.shape == (ROWS,)
     assert got_f.shape == (ROWS, n)
+    assert hasattr(module, "adapt") == adaptive
     bad = []
     for k in range(ROWS):
         row = {"t": float(t[k]), "x": list(x[k]), "u": float(u[k])}
         if yr is not None:
             row["yr"] = list(yr[k])
+        if adaptive:
+            row["theta_hat"] = list(theta_hat[k])
         want_u = call(module.control, **row)
         if not close(got_u[k], want_u):
             bad.append(("control", k, got_u[k], want_u))
         want_f = call(module.dynamics, **row)
         if not close(got_f[k], want_f):
             bad.append(("dynamics", k, got_f[k], want_f))
+        if adaptive:
+            want_a = call(module.adapt, **row)
+            if not close(got_a[k], want_a):
+                bad.append(("adapt", k, got_a[k], want_a))
         # One row at a time gives the same values as the whole array.
         if k < 10:
-            single = law.control(x[k], t=t[k], yr=None if yr is None else yr[k])
+            one = {"t": t[k], "yr": None if yr is None else yr[k],
+                   "theta_hat": None if theta_hat is None else theta_hat[k]}
+            single = law.control(x[k], **one)
             assert isinstance(single, float)
             assert single == got_u[k] or (math.isnan(single) and math.isnan(got_u[k]))
             assert np.array_equal(law.dynamics(x[k], u[k], t=t[k]), got_f[k], equal_nan=True)
+            if adaptive:
+                assert np.array_equal(law.adapt(x[k], **one), got_a[k], equal_nan=True)
     assert not bad, bad[:5]
 
 
@@ -135,8 +153,10 @@ def test_argument_checks():
         law.control(np.zeros((4, 2)), t=np.zeros(3))
     with pytest.raises(ValueError, match="not external"):
         law.control([0.0, 0.0], yr=[0.0, 0.0, 0.0])
-    with pytest.raises(TypeError, match="theta_hat"):
+    with pytest.raises(ValueError, match=r'theta_hat: the law is not adaptive \(method "backstepping"\)'):
         law.control([0.0, 0.0], theta_hat=[1.0])
+    with pytest.raises(ValueError, match="adapt: the law is not adaptive"):
+        law.adapt([0.0, 0.0], [1.0])
     # Lists and integer arrays are accepted.
     assert law.control([[1, 0]])[0] == law.control(np.array([1.0, 0.0]))
     # t and u: a number (also a NumPy scalar or a 0-d array) for every row, or one per row.
@@ -150,6 +170,24 @@ def test_argument_checks():
     external = b.load(ROOT / "examples" / "jerk_external.toml").derive()
     with pytest.raises(ValueError, match="external reference"):
         external.control([0.0, 0.0, 0.0])
+
+
+def test_adaptive_arguments():
+    law = b.load(ROOT / "examples" / "adaptive" / "pendulum_adaptive.toml").derive()
+    x = np.random.default_rng(5).uniform(-1, 1, size=(6, 2))
+    with pytest.raises(ValueError, match=r"theta_hat: the law is adaptive: pass the estimates of a_hat, b_hat \(2 values, or an \(6, 2\) array\)"):
+        law.control(x, t=0.5)
+    with pytest.raises(ValueError, match=r"theta_hat: expected shape \(2,\) or \(6, 2\), got \[3\]"):
+        law.control(x, t=0.5, theta_hat=[1.0, 2.0, 3.0])
+    # One vector of estimates for every row, or one row of estimates per state.
+    th = [9.0, 0.2]
+    u = law.control(x, t=0.5, theta_hat=th)
+    assert np.array_equal(u, law.control(x, t=0.5, theta_hat=np.tile(th, (6, 1))))
+    a = law.adapt(x, th, t=0.5)
+    assert a.shape == (6, 2)
+    assert law.adapt(x[0], th, t=0.5).shape == (2,)
+    # The estimates enter the control.
+    assert not np.array_equal(u, law.control(x, t=0.5, theta_hat=[12.0, 0.05]))
 
 
 def test_input_limits_clamp():

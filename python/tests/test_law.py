@@ -3,6 +3,8 @@
 import json
 import sys
 
+import numpy as np
+
 import pytest
 
 import baclns_codegen as b
@@ -51,8 +53,23 @@ def test_method_override():
     path = ROOT / "examples" / "pendulum.toml"
     system = b.load(path)
     assert system.derive("baclns").method == "baclns"
-    with pytest.raises(ValueError, match="unknown method 'adaptive'"):
+    with pytest.raises(ValueError, match="unknown method 'fancy', expected one of backstepping, baclns, adaptive"):
+        system.derive("fancy")
+    # The pendulum names no unknown: it has no adaptive law.
+    with pytest.raises(b.SystemFileError) as info:
         system.derive("adaptive")
+    assert info.value.file == str(path)
+
+
+def test_adaptive_law_fields():
+    law = b.load(ROOT / "examples" / "adaptive" / "pendulum_adaptive.toml").derive()
+    assert law.method == "adaptive"
+    assert law.unknown == ["a", "b"]
+    assert law.estimates == ["a_hat", "b_hat"]
+    assert law.adaptation_gains == {"gamma_a": 20.0, "gamma_b": 2.0}
+    assert set(law.update_law) == {"a_hat", "b_hat"}
+    plain = b.load(ROOT / "examples" / "pendulum.toml").derive()
+    assert (plain.unknown, plain.estimates, plain.adaptation_gains, plain.update_law) == (None,) * 4
 
 
 def test_loads_and_system_attributes():
@@ -80,6 +97,21 @@ def test_to_sympy_evaluates_like_control():
     k1, k2 = sympy.symbols("k1 k2", real=True)
     assert sympy.simplify(exprs["lyapunov_derivative"] - (-k1 * z1**2 - k2 * z2**2)) == 0
     assert exprs["errors"][0] == sympy.Symbol("theta", real=True)
+    assert "update_law" not in exprs
+
+
+def test_to_sympy_update_law():
+    sympy = import_or_require("sympy")
+    law = b.load(ROOT / "examples" / "adaptive" / "pendulum_adaptive.toml").derive()
+    exprs = law.to_sympy()
+    assert set(exprs["update_law"]) == {"a_hat", "b_hat"}
+    # The update law evaluated by SymPy equals Law.adapt.
+    x, th, t = [0.3, -0.2], [9.0, 0.2], 0.7
+    values = {**law.parameters, **law.gains, **law.adaptation_gains,
+              "theta": x[0], "omega": x[1], "a_hat": th[0], "b_hat": th[1], "t": t}
+    subs = {sympy.Symbol(k, real=True): v for k, v in values.items()}
+    want = [float(exprs["update_law"][name].subs(subs)) for name in law.estimates]
+    np.testing.assert_allclose(law.adapt(x, th, t=t), want, rtol=1e-12)
 
 
 def test_to_sympy_without_sympy(monkeypatch):

@@ -1,5 +1,6 @@
 """simulate() against `baclns-codegen simulate`, and code generation."""
 
+import json
 import sys
 
 import numpy as np
@@ -9,6 +10,7 @@ import baclns_codegen as b
 from conftest import ROOT, import_or_require, run
 
 PENDULUM = ROOT / "examples" / "pendulum.toml"
+ADAPTIVE = ROOT / "examples" / "adaptive" / "pendulum_adaptive.toml"
 
 
 def test_simulation_equals_cli_csv(rust_cli, tmp_path):
@@ -20,6 +22,44 @@ def test_simulation_equals_cli_csv(rust_cli, tmp_path):
     assert (tmp_path / "again.csv").read_text() == (tmp_path / "pendulum.csv").read_text()
     # The metrics table is the one the command prints (before its `files:` line).
     assert out.stdout.startswith(sim.table)
+
+
+@pytest.mark.parametrize("path", [PENDULUM, ADAPTIVE], ids=lambda p: p.name)
+def test_metrics_equal_cli_json(path, rust_cli, tmp_path):
+    out = run([rust_cli, "simulate", str(path), "--format", "json", "-o", str(tmp_path)])
+    assert out.returncode == 0, out.stderr
+    want = json.loads((tmp_path / f"{path.stem}.json").read_text())
+    sim = b.simulate(path)
+    assert sim.metrics == want["metrics"]
+    assert sim.states == want["states"]
+
+
+def test_adaptive_simulation(rust_cli, tmp_path):
+    out = run([rust_cli, "simulate", str(ADAPTIVE), "-o", str(tmp_path)])
+    assert out.returncode == 0, out.stderr
+    law = b.load(ADAPTIVE).derive()
+    sim = b.simulate(law)
+    assert sim.csv() == (tmp_path / "pendulum_adaptive.csv").read_text()
+    assert out.stdout.startswith(sim.table)
+    # The estimates are the last columns of x, from [simulation] initial_estimate.
+    m = len(sim)
+    assert sim.states == ["theta", "omega", "a_hat", "b_hat"]
+    assert sim.x.shape == (m, 4) and sim.z.shape == (m, 4)
+    np.testing.assert_array_equal(sim.theta_hat, sim.x[:, 2:])
+    np.testing.assert_array_equal(sim.theta_hat[0], [8.0, 0.3])
+    # u is the law at the stored states and estimates.
+    np.testing.assert_allclose(
+        sim.u, law.control(sim.x[:, :2], t=sim.t, theta_hat=sim.theta_hat), rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(sim.V, 0.5 * (sim.z**2).sum(axis=1), rtol=1e-12, atol=1e-15)
+    other = b.simulate(law, t_final=1.0, initial_estimate=[9.81, 0.1], initial_state=[0.2, 0.0])
+    np.testing.assert_array_equal(other.x[0], [0.2, 0.0, 9.81, 0.1])
+    with pytest.raises(ValueError, match="initial_estimate: expected 2 values"):
+        b.simulate(law, initial_estimate=[1.0])
+    with pytest.raises(ValueError, match="initial_estimate: the law is not adaptive"):
+        b.simulate(PENDULUM, initial_estimate=[1.0])
+    with pytest.raises(ValueError, match=r"initial_state: expected 2 values \(one per state\), got 4"):
+        b.simulate(law, initial_state=[0.2, 0.0, 9.81, 0.1])
+    assert b.simulate(PENDULUM, t_final=0.1).theta_hat is None
 
 
 def test_arrays_and_metrics():
@@ -84,6 +124,17 @@ def test_plot():
     assert theta.get_label() == "theta"
     np.testing.assert_array_equal(theta.get_ydata(), sim.x[:, 0])
     np.testing.assert_array_equal(fig.axes[3].get_lines()[0].get_ydata(), sim.V)
+
+
+def test_plot_adaptive():
+    matplotlib = import_or_require("matplotlib")
+    matplotlib.use("Agg")
+    sim = b.simulate(ADAPTIVE, t_final=1.0)
+    fig = sim.plot()
+    assert fig.axes[0].get_title() == "states and estimates"
+    assert [line.get_label() for line in fig.axes[2].get_lines()] == [
+        "z1", "z2", "a_hat error (scaled)", "b_hat error (scaled)"]
+    np.testing.assert_array_equal(fig.axes[0].get_lines()[2].get_ydata(), sim.theta_hat[:, 0])
 
 
 def test_plot_without_matplotlib(monkeypatch):
