@@ -169,7 +169,9 @@ pub mod internal {
     pub mod system {
         pub use crate::system::*;
     }
-    pub use crate::config::{spec, Derived};
+    pub use crate::config::{check_f32, spec, Derived};
     #[cfg(feature = "sim")]
-    pub use crate::simulate::{law_loop, run_options};
+    pub use crate::simulate::{
+        law_loop, linearization_line, loop_options, run_info, run_notes, run_options,
+    };
 }
