@@ -26,9 +26,9 @@
 mod file;
 pub mod text;
 mod validate;
-pub(crate) use validate::{ident_columns, short_text};
 #[cfg(feature = "dataset")]
 pub(crate) use validate::{deserialize_toml, key_position, sha256_hex};
+pub(crate) use validate::{ident_columns, short_text};
 
 use std::path::{Path, PathBuf};
 
