@@ -488,8 +488,9 @@ impl Law {
         Ok((t, yr, theta_hat))
     }
 
-    /// Evaluates `kernel` at the rows of `x` with the checked arguments: a float per row
-    /// (`outputs == 1`) or a row of values, as one value/row for a single state.
+    /// Evaluates `kernel` at the rows of `x` with the checked arguments. With one output
+    /// (the control law): a float for a single state, an array (m,) for m rows; with k
+    /// outputs: an array (k,) or (m, k).
     #[allow(clippy::too_many_arguments)]
     fn eval<'py>(
         &self,
