@@ -1075,33 +1075,14 @@ fn control_doc(m: &Model, x: &str, yr: Option<&str>) -> Vec<String> {
         "The {} control law: the input {} at state {}.",
         i.method, i.input, x
     )];
-    doc.push(String::new());
-    doc.push(format!("{x} = [{}]", m.state_list()));
-    if m.has_time() {
-        doc.push("t: time".into());
-    }
-    if let Some(yr) = yr {
-        doc.push(format!(
-            "{yr}: the reference and its first {} time derivatives",
-            m.n()
-        ));
-    }
-    if let Some(a) = &i.adaptation {
-        doc.push(format!(
-            "theta_hat = [{}]: the estimates of the unknowns",
-            a.estimates.join(", ")
-        ));
-    }
+    doc.extend(law_arguments_doc(m, x, yr));
     doc
 }
 
-/// The doc lines of the update-law function, shared by the targets.
-fn adapt_doc(m: &Model, x: &str, yr: Option<&str>) -> Vec<String> {
-    let mut doc = vec![format!(
-        "The update law: the time derivative of the estimates at state {x}."
-    )];
-    doc.push(String::new());
-    doc.push(format!("{x} = [{}]", m.state_list()));
+/// The argument lines that the control law and the update law share (both take the state,
+/// `t`, the reference and the estimates), after a blank line.
+fn law_arguments_doc(m: &Model, x: &str, yr: Option<&str>) -> Vec<String> {
+    let mut doc = vec![String::new(), format!("{x} = [{}]", m.state_list())];
     if m.has_time() {
         doc.push("t: time".into());
     }
@@ -1117,6 +1098,15 @@ fn adapt_doc(m: &Model, x: &str, yr: Option<&str>) -> Vec<String> {
             a.estimates.join(", ")
         ));
     }
+    doc
+}
+
+/// The doc lines of the update-law function, shared by the targets.
+fn adapt_doc(m: &Model, x: &str, yr: Option<&str>) -> Vec<String> {
+    let mut doc = vec![format!(
+        "The update law: the time derivative of the estimates at state {x}."
+    )];
+    doc.extend(law_arguments_doc(m, x, yr));
     doc
 }
 
