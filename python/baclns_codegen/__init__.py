@@ -28,6 +28,8 @@ Contents:
 - ``Law.generate(target, ...)``, ``Law.write(target, out_dir, ...)``: code generation.
 - ``simulate(system, **overrides)`` -> ``Simulation`` (``SimulationError`` when a run
   cannot complete).
+- ``dataset(family, count, seed, output, shard=None, shards=None)`` ->
+  ``DatasetReport``: certified rows in Parquet, as the ``dataset`` command writes them.
 
 The ``baclns-codegen`` command installed with this package is the Rust command line.
 See docs/python.md in the repository for a walkthrough.
@@ -35,12 +37,14 @@ See docs/python.md in the repository for a walkthrough.
 
 from ._native import (
     TARGETS,
+    DatasetReport,
     Law,
     Simulation,
     SimulationError,
     System,
     SystemFileError,
     __version__,
+    dataset,
     load,
     loads,
     simulate,
@@ -48,12 +52,14 @@ from ._native import (
 
 __all__ = [
     "TARGETS",
+    "DatasetReport",
     "Law",
     "Simulation",
     "SimulationError",
     "System",
     "SystemFileError",
     "__version__",
+    "dataset",
     "load",
     "loads",
     "simulate",

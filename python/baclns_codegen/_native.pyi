@@ -12,6 +12,7 @@ _States = Union[Sequence[float], Sequence[Sequence[float]], npt.NDArray[np.float
 _Vectors = Union[Sequence[float], Sequence[Sequence[float]], npt.NDArray[np.float64]]
 
 __all__ = [
+    "DatasetReport",
     "Law",
     "Simulation",
     "SimulationError",
@@ -19,6 +20,7 @@ __all__ = [
     "SystemFileError",
     "TARGETS",
     "__version__",
+    "dataset",
     "load",
     "loads",
     "run_cli",
@@ -221,6 +223,24 @@ class Simulation:
         """A matplotlib figure of the run (needs matplotlib)."""
     def __len__(self) -> int: ...
 
+@final
+class DatasetReport:
+    """What ``dataset`` wrote; ``str(report)`` is what the ``dataset`` command prints."""
+
+    @property
+    def parts(self) -> List[Dict[str, Any]]:
+        """One dict per part: ``file``, ``ids`` (start, end), ``rows``, ``rejected``
+        (kind -> count) and ``examples`` (``id``, ``kind``, ``message``)."""
+    @property
+    def manifest(self) -> Optional[str]:
+        """``output/manifest.json``, or None while parts of other shards are missing."""
+    @property
+    def missing(self) -> List[int]: ...
+    @property
+    def rows(self) -> int: ...
+    @property
+    def rejected(self) -> Dict[str, int]: ...
+
 def load(path: _Path) -> System:
     """Read and validate a system file."""
 
@@ -245,5 +265,17 @@ def simulate(
     plant_parameters: Optional[Dict[str, float]] = None,
 ) -> Simulation:
     """Run the closed loop; keywords override the file's ``[simulation]`` table."""
+
+def dataset(
+    family: _Path,
+    count: int,
+    seed: int,
+    output: _Path,
+    *,
+    shard: Optional[Tuple[int, int]] = None,
+    shards: Optional[int] = None,
+    timings: bool = False,
+) -> DatasetReport:
+    """Write certified rows drawn from a family file as Parquet parts and a manifest."""
 
 def run_cli(argv: List[str]) -> int: ...

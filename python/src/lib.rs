@@ -19,7 +19,7 @@ use baclns_codegen::internal::system::{Integrator, System as Sys};
 use baclns_codegen::internal::{
     check_f32, linearization_line, loop_options, run_info, run_notes, Derived,
 };
-use baclns_codegen::{Error, Float, Method, Target};
+use baclns_codegen::{Dataset, Error, Family, Float, Method, Rejection, Target};
 use numpy::{
     PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray,
     PyUntypedArrayMethods,
@@ -1278,6 +1278,174 @@ fn simulate(
     }
 }
 
+/// Writes a dataset of certified system–law rows drawn from a family file, as the
+/// `dataset` command does: `output/part-IIIII-of-KKKKK.parquet` and, once every part is
+/// in the folder, `output/manifest.json` (docs/dataset.md).
+///
+/// Row `i` is a function of (family, seed, i) only, so any shard gives the same rows in
+/// any process. `shard=(I, K)` writes only shard I of K (the ids floor(I·N/K) ..
+/// floor((I+1)·N/K)); `shards=K` writes all K. Rows are derived on every core with the
+/// GIL released. A bad family file raises `SystemFileError` (with `file`, `key`, `line`,
+/// `column`); a bad count, seed or shard `ValueError`; a folder that cannot be written
+/// `OSError`.
+#[pyfunction]
+#[pyo3(signature = (family, count, seed, output, *, shard=None, shards=None, timings=false))]
+#[allow(clippy::too_many_arguments)] // the keyword arguments of the Python function
+fn dataset(
+    py: Python<'_>,
+    family: PathBuf,
+    count: u64,
+    seed: u64,
+    output: PathBuf,
+    shard: Option<(u32, u32)>,
+    shards: Option<u32>,
+    timings: bool,
+) -> PyResult<DatasetReport> {
+    let source = std::fs::read_to_string(&family).ok();
+    let fam = Family::from_file(&family).map_err(|e| py_err(e, source.as_deref()))?;
+    let k = match (shard, shards) {
+        (Some(_), Some(_)) => {
+            return Err(PyValueError::new_err(
+                "shard and shards: give one of them (shard=(I, K) writes shard I of K, shards=K all K)",
+            ))
+        }
+        (Some((_, k)), None) => k,
+        (None, Some(k)) => k,
+        (None, None) => 1,
+    };
+    let mut set = Dataset::new(fam, count, seed).map_err(|e| py_err(e, None))?;
+    set.shards(k).map_err(|e| py_err(e, None))?.timings(timings);
+    let only = shard.map(|(i, _)| i);
+    let report = py
+        .allow_threads(|| set.write(&output, only, None))
+        .map_err(|e| py_err(e, None))?;
+    Ok(DatasetReport::new(report))
+}
+
+/// What `dataset` wrote. `str(report)` is what the `dataset` command prints.
+#[pyclass(module = "baclns_codegen", frozen)]
+struct DatasetReport {
+    /// One dict per part written: `file`, `ids` (start, end), `rows`, `rejected` (kind →
+    /// count) and `examples` (the first rejected row of each kind: `id`, `kind`, `message`).
+    parts: Vec<PartInfo>,
+    /// `output/manifest.json`, or None while parts of other shards are missing.
+    #[pyo3(get)]
+    manifest: Option<String>,
+    /// The shards whose parts are not in the folder yet.
+    #[pyo3(get)]
+    missing: Vec<u32>,
+    summary: String,
+}
+
+/// One part of a `DatasetReport`.
+struct PartInfo {
+    file: String,
+    ids: (u64, u64),
+    rows: u64,
+    rejected: Vec<(&'static str, u64)>,
+    examples: Vec<(u64, &'static str, String)>,
+}
+
+impl DatasetReport {
+    fn new(report: baclns_codegen::DatasetReport) -> DatasetReport {
+        let parts = report
+            .parts
+            .iter()
+            .map(|p| PartInfo {
+                file: p.file.display().to_string(),
+                ids: (p.ids.start, p.ids.end),
+                rows: p.rows,
+                rejected: Rejection::ALL
+                    .iter()
+                    .zip(p.rejected)
+                    .map(|(k, c)| (k.name(), c))
+                    .collect(),
+                examples: p
+                    .examples
+                    .iter()
+                    .map(|r| (r.id, r.kind.name(), r.message.clone()))
+                    .collect(),
+            })
+            .collect();
+        DatasetReport {
+            parts,
+            summary: report.summary(),
+            manifest: report.manifest.map(|m| m.display().to_string()),
+            missing: report.missing,
+        }
+    }
+}
+
+#[pymethods]
+impl DatasetReport {
+    /// The parts written, one dict each (see the class).
+    #[getter]
+    fn parts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for p in &self.parts {
+            let d = PyDict::new(py);
+            d.set_item("file", &p.file)?;
+            d.set_item("ids", p.ids)?;
+            d.set_item("rows", p.rows)?;
+            let rejected = PyDict::new(py);
+            for (k, c) in &p.rejected {
+                rejected.set_item(k, c)?;
+            }
+            d.set_item("rejected", rejected)?;
+            let examples = PyList::empty(py);
+            for (id, kind, message) in &p.examples {
+                let e = PyDict::new(py);
+                e.set_item("id", id)?;
+                e.set_item("kind", kind)?;
+                e.set_item("message", message)?;
+                examples.append(e)?;
+            }
+            d.set_item("examples", examples)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// The rows written by this call, over its parts.
+    #[getter]
+    fn rows(&self) -> u64 {
+        self.parts.iter().map(|p| p.rows).sum()
+    }
+
+    /// The rows rejected by this call, per kind (`refused`, `uncertified`, `too_large`,
+    /// `simulation`), over its parts.
+    #[getter]
+    fn rejected(&self) -> std::collections::BTreeMap<&'static str, u64> {
+        let mut out = std::collections::BTreeMap::new();
+        for k in Rejection::ALL {
+            out.insert(k.name(), 0);
+        }
+        for p in &self.parts {
+            for (k, c) in &p.rejected {
+                *out.entry(k).or_insert(0) += c;
+            }
+        }
+        out
+    }
+
+    fn __str__(&self) -> &str {
+        &self.summary
+    }
+
+    fn __repr__(&self) -> String {
+        let rejected: u64 = self.rejected().values().sum();
+        format!(
+            "<DatasetReport: {} parts, {} rows, {rejected} rejected, manifest {}>",
+            self.parts.len(),
+            self.rows(),
+            match &self.manifest {
+                Some(m) => m.clone(),
+                None => "not written yet".to_string(),
+            }
+        )
+    }
+}
+
 /// The `[simulation]` settings `simulate` overrides.
 struct Overrides {
     open_loop: bool,
@@ -1456,9 +1624,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<System>()?;
     m.add_class::<Law>()?;
     m.add_class::<Simulation>()?;
+    m.add_class::<DatasetReport>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(loads, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset, m)?)?;
     m.add_function(wrap_pyfunction!(run_cli, m)?)?;
     m.add("SystemFileError", py.get_type::<SystemFileError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
