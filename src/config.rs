@@ -282,6 +282,18 @@ impl Config {
         let mut warnings = Vec::new();
         // Output path → the system file that generates it.
         let mut owners: BTreeMap<PathBuf, PathBuf> = BTreeMap::new();
+        // The embedded templates are parsed on a second thread while the first law is
+        // derived (on a small system parsing takes longer than deriving); without a thread
+        // (or with `--templates`), `codegen::generate` parses them itself.
+        let target = self.target;
+        let mut preload = if self.options.templates_dir.is_none() {
+            std::thread::Builder::new()
+                .name("baclns-templates".into())
+                .spawn(move || codegen::preload_templates(target))
+                .ok()
+        } else {
+            None
+        };
         for path in paths {
             let path = path.as_ref();
             let derived = Derived::load(path, self.method)?;
@@ -291,6 +303,10 @@ impl Config {
                 .map_err(|e| e.in_file(path))?;
             if self.options.float == Float::F32 {
                 check_f32(&lowered, path)?;
+            }
+            if let Some(thread) = preload.take() {
+                // A panic there would repeat in `generate`, which reports it.
+                let _ = thread.join();
             }
             let generated = codegen::generate(&lowered, self.target, &self.options)
                 .map_err(|e| Error::from(e).in_file(path))?;
@@ -676,12 +692,26 @@ pub fn check(path: impl AsRef<Path>) -> Result<Report> {
 /// gives the spectral radius and `Ts*`).
 pub fn check_sampled(path: impl AsRef<Path>, sample_period: Option<f64>) -> Result<Report> {
     let d = Derived::load(path.as_ref(), None)?;
-    // A law is certified only if its code can be generated: every constant finite.
-    d.lower(Construction::default())
-        .map_err(|e| e.in_file(path.as_ref()))?;
     let period = sample_period.or(d.sys.sample_period);
+    // A law is certified only if its code can be generated (every constant finite): the
+    // lowering that shows it runs on a second thread beside the sampled-data analysis,
+    // which needs only the law.
+    let (lowered, analysis) = std::thread::scope(|scope| {
+        let lowering = std::thread::Builder::new()
+            .name("baclns-lower".into())
+            .spawn_scoped(scope, || d.lower(Construction::default()));
+        let analysis = sampled::analyse(&d.sys, &d.law, period);
+        let lowered = match lowering {
+            Ok(thread) => thread
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+            Err(_) => d.lower(Construction::default()),
+        };
+        (lowered, analysis)
+    });
+    lowered.map_err(|e| e.in_file(path.as_ref()))?;
     let mut text = report::check_summary(&d.sys, &d.law);
-    match sampled::analyse(&d.sys, &d.law, period) {
+    match analysis {
         Analysis::Done(sampled) => {
             if let Some((ts, rho)) = sampled.at.filter(|_| !sampled.is_stable()) {
                 let from = if sample_period.is_some() {

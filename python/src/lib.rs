@@ -1304,11 +1304,9 @@ fn dataset(
     let source = std::fs::read_to_string(&family).ok();
     let fam = Family::from_file(&family).map_err(|e| py_err(e, source.as_deref()))?;
     let k = match (shard, shards) {
-        (Some(_), Some(_)) => {
-            return Err(PyValueError::new_err(
-                "shard and shards: give one of them (shard=(I, K) writes shard I of K, shards=K all K)",
-            ))
-        }
+        (Some(_), Some(_)) => return Err(PyValueError::new_err(
+            "shard and shards: give one of them (shard=(I, K) writes shard I of K, shards=K all K)",
+        )),
         (Some((_, k)), None) => k,
         (None, Some(k)) => k,
         (None, None) => 1,

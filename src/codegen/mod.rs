@@ -219,6 +219,15 @@ fn printable(law: &Lowered, program: &Program, slots: &[Slot]) -> Program {
     program.split_wide(MAX_STATEMENT_WIDTH, &widths)
 }
 
+/// Parses the embedded templates of `target` now, for this process, so that the first
+/// [`generate`] for `target` does not: [`Config`](crate::Config) runs it on a second thread
+/// while the law is derived, since parsing the templates (Tera's parser: about 2 ms for the
+/// C templates) takes longer than deriving a small system. A parse error (impossible for
+/// the embedded templates, which the tests render) is left for [`generate`] to report.
+pub fn preload_templates(target: Target) {
+    let _ = templates::engine(target.backend(), None);
+}
+
 /// Generates the sources of `target` for `law`.
 ///
 /// # Errors

@@ -94,9 +94,84 @@ fn build(backend: &Backend, dir: Option<&Path>) -> Result<tera::Tera, CodegenErr
     }
     let mut tera = tera::Tera::default();
     tera.autoescape_on(vec![]);
-    tera.add_raw_templates(sources)
+    // What `Tera::add_raw_templates` does, with the parsing split over two threads: Tera's
+    // parser takes about 0.3 µs per byte, so the 7 kB of C templates cost ~2 ms, more than
+    // deriving a small system. Errors are those of `add_raw_templates`, first in list order.
+    for ((name, _), template) in sources.iter().zip(parse_all(&sources)) {
+        let template = template.map_err(|e| {
+            template_error(
+                "(parsing)",
+                &tera::Error::chain(format!("Failed to parse '{name}'"), e),
+            )
+        })?;
+        tera.templates.insert(name.to_string(), template);
+    }
+    tera.build_inheritance_chains()
+        .and_then(|()| tera.check_macro_files())
         .map_err(|e| template_error("(parsing)", &e))?;
     Ok(tera)
+}
+
+/// Below this many bytes of templates one thread parses them all: a thread costs more
+/// than it saves.
+const PARALLEL_PARSE_BYTES: usize = 2048;
+
+/// Each template parsed, in the order of `sources`: the larger half (by bytes, greedily) on
+/// a second thread, the rest on this one.
+fn parse_all(sources: &[(&str, String)]) -> Vec<tera::Result<tera::Template>> {
+    let parse = |(name, text): &(&str, String)| tera::Template::new(name, None, text);
+    let total: usize = sources.iter().map(|(_, t)| t.len()).sum();
+    if total < PARALLEL_PARSE_BYTES || sources.len() < 2 {
+        return sources.iter().map(parse).collect();
+    }
+    // Largest first, each to the thread with fewer bytes so far.
+    let mut order: Vec<usize> = (0..sources.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(sources[i].1.len()));
+    let (mut mine, mut theirs) = (Vec::new(), Vec::new());
+    let (mut mine_bytes, mut their_bytes) = (0, 0);
+    for i in order {
+        if their_bytes <= mine_bytes {
+            their_bytes += sources[i].1.len();
+            theirs.push(i);
+        } else {
+            mine_bytes += sources[i].1.len();
+            mine.push(i);
+        }
+    }
+    let mut out: Vec<Option<tera::Result<tera::Template>>> =
+        (0..sources.len()).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let other = std::thread::Builder::new()
+            .name("baclns-templates".into())
+            .spawn_scoped(scope, || {
+                theirs
+                    .iter()
+                    .map(|&i| (i, parse(&sources[i])))
+                    .collect::<Vec<_>>()
+            });
+        let theirs_done = match other {
+            Ok(handle) => {
+                for &i in &mine {
+                    out[i] = Some(parse(&sources[i]));
+                }
+                handle
+                    .join()
+                    .expect("parsing a template does not panic (Tera returns errors)")
+            }
+            // No second thread: parse everything here.
+            Err(_) => (0..sources.len())
+                .filter(|i| !mine.contains(i))
+                .map(|i| (i, parse(&sources[i])))
+                .chain(mine.iter().map(|&i| (i, parse(&sources[i]))))
+                .collect(),
+        };
+        for (i, t) in theirs_done {
+            out[i] = Some(t);
+        }
+    });
+    out.into_iter()
+        .map(|t| t.expect("every template is parsed by one of the two threads"))
+        .collect()
 }
 
 /// The tags (`{% … %}`) and expressions (`{{ … }}`) of a template, in order.
@@ -242,5 +317,63 @@ fn template_error(name: &str, e: &tera::Error) -> CodegenError {
     CodegenError::Template {
         template: name.to_string(),
         message,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sources of every target's templates with the common ones, as `build` reads them.
+    fn sources(backend: &Backend) -> Vec<(&'static str, String)> {
+        COMMON_TEMPLATES
+            .iter()
+            .chain(backend.templates)
+            .map(|(name, text)| (*name, (*text).to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn parsing_on_two_threads_gives_the_templates_of_one() {
+        for backend in BACKENDS.iter() {
+            let sources = sources(backend);
+            let parallel = parse_all(&sources);
+            assert_eq!(parallel.len(), sources.len());
+            for ((name, text), template) in sources.iter().zip(parallel) {
+                let one = tera::Template::new(name, None, text).expect("embedded templates parse");
+                let two = template.expect("embedded templates parse");
+                assert_eq!(two.name, *name);
+                assert!(two.ast == one.ast, "{name}: another syntax tree");
+                assert_eq!(two.imported_macro_files, one.imported_macro_files);
+            }
+        }
+    }
+
+    #[test]
+    fn a_parse_error_reads_as_add_raw_templates_reports_it() {
+        let mut sources = sources(&BACKENDS[0]);
+        let (name, text) = sources.last_mut().expect("templates");
+        text.push_str("{% if %}");
+        let name = name.to_string();
+        let mut tera = tera::Tera::default();
+        let expected = template_error(
+            "(parsing)",
+            &tera
+                .add_raw_templates(sources.iter().map(|(n, t)| (*n, t.as_str())))
+                .expect_err("the template does not parse"),
+        );
+        let got = parse_all(&sources)
+            .into_iter()
+            .zip(&sources)
+            .find_map(|(t, (n, _))| t.err().map(|e| (n.to_string(), e)))
+            .map(|(n, e)| {
+                template_error(
+                    "(parsing)",
+                    &tera::Error::chain(format!("Failed to parse '{n}'"), e),
+                )
+            })
+            .expect("the parse error");
+        assert_eq!(got.to_string(), expected.to_string());
+        assert!(got.to_string().contains(&name), "{got}");
     }
 }
