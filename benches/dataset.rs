@@ -4,7 +4,8 @@
 //! fixed at 2, 4 and 8, without and with its `[simulation]` table, written by
 //! `Dataset::write` (derive, certify, lower, simulate, Parquet) on a rayon pool of one
 //! thread. `BENCH_SECONDS` (default 10) bounds the time per case: the row count of a case
-//! is chosen from a first short run.
+//! is chosen from a first short run. `BENCH_CASES` (say `2:no,4:no`) runs only the listed
+//! cases (`n:no` without trajectories, `n:yes` with them), e.g. to profile one of them.
 
 use std::path::Path;
 use std::time::Instant;
@@ -64,6 +65,13 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(10.0);
     let dir = std::env::temp_dir().join(format!("baclns-bench-dataset-{}", std::process::id()));
+    let cases = std::env::var("BENCH_CASES").ok();
+    let wanted = |n: u32, trajectories: bool| {
+        cases.as_deref().is_none_or(|c| {
+            let case = format!("{n}:{}", if trajectories { "yes" } else { "no" });
+            c.split(',').any(|w| w.trim() == case)
+        })
+    };
     println!("CPU: {}", cpu());
     println!(
         "| n | trajectories | rows | rejected | seconds | certified rows/s/core | ms per row |"
@@ -71,6 +79,9 @@ fn main() {
     println!("|---|---|---:|---:|---:|---:|---:|");
     for n in [2u32, 4, 8] {
         for trajectories in [false, true] {
+            if !wanted(n, trajectories) {
+                continue;
+            }
             let family = family(n, trajectories);
             let _ = std::fs::remove_dir_all(&dir);
             let (rows, rejected, seconds) = run(&family, 20, &dir);

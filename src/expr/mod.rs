@@ -38,23 +38,107 @@ use num_traits::{One, Signed, ToPrimitive, Zero};
 /// Exact, arbitrary-precision rational numbers: every constant in an expression is one.
 pub type Rational = num_rational::BigRational;
 
+/// `(numerator, denominator)` of `r` when both fit in an `i64` (the denominator of a
+/// reduced rational is positive): the common case, computed with machine integers below.
+fn small_parts(r: &Rational) -> Option<(i64, i64)> {
+    Some((r.numer().to_i64()?, r.denom().to_i64()?))
+}
+
+/// The greatest common divisor of two `u128`s (Stein's algorithm); `gcd(0, b) = b`.
+fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
+    loop {
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        b -= a;
+        if b == 0 {
+            return a << shift;
+        }
+    }
+}
+
+/// The reduced rational `n / d` for `d > 0`, or `None` when a part does not fit in `i128`
+/// after reduction (the caller then uses the arbitrary-precision path). The value and its
+/// representation are exactly those `num-rational` gives (sign on the numerator, parts
+/// coprime, `0` as `0/1`).
+fn reduced_from_i128(n: i128, d: i128) -> Option<Rational> {
+    debug_assert!(d > 0);
+    if n == 0 {
+        return Some(Rational::zero());
+    }
+    let g = gcd_u128(n.unsigned_abs(), d.unsigned_abs());
+    let g = i128::try_from(g).ok()?;
+    Some(Rational::new_raw(BigInt::from(n / g), BigInt::from(d / g)))
+}
+
+/// `a + b` with machine integers when every part fits in an `i64`.
+fn add_small(a: &Rational, b: &Rational) -> Option<Rational> {
+    let (an, ad) = small_parts(a)?;
+    let (bn, bd) = small_parts(b)?;
+    let (an, ad, bn, bd) = (
+        i128::from(an),
+        i128::from(ad),
+        i128::from(bn),
+        i128::from(bd),
+    );
+    if ad == bd {
+        return reduced_from_i128(an.checked_add(bn)?, ad);
+    }
+    let n = an.checked_mul(bd)?.checked_add(bn.checked_mul(ad)?)?;
+    reduced_from_i128(n, ad.checked_mul(bd)?)
+}
+
+/// `a * b` with machine integers when every part fits in an `i64`.
+fn mul_small(a: &Rational, b: &Rational) -> Option<Rational> {
+    let (an, ad) = small_parts(a)?;
+    let (bn, bd) = small_parts(b)?;
+    let n = i128::from(an).checked_mul(i128::from(bn))?;
+    reduced_from_i128(n, i128::from(ad).checked_mul(i128::from(bd))?)
+}
+
 /// `acc += r`. Integers skip the reduction `num-rational` runs after every operation: its
 /// binary gcd takes time quadratic in the bits even against a denominator of 1, which was
-/// 90 % of expanding a power of a sum with a 10-digit coefficient.
+/// 90 % of expanding a power of a sum with a 10-digit coefficient. Parts that fit in an
+/// `i64` are added with machine integers (the same reduced result).
 fn add_assign_exact(acc: &mut Rational, r: &Rational) {
-    if acc.is_integer() && r.is_integer() {
+    if let Some(v) = add_small(acc, r) {
+        *acc = v;
+    } else if acc.is_integer() && r.is_integer() {
         *acc = Rational::from_integer(acc.numer() + r.numer());
     } else {
         *acc += r;
     }
 }
 
-/// `acc *= r`, with the same integer shortcut as [`add_assign_exact`].
+/// `acc *= r`, with the same shortcuts as [`add_assign_exact`].
 fn mul_assign_exact(acc: &mut Rational, r: &Rational) {
-    if acc.is_integer() && r.is_integer() {
+    if let Some(v) = mul_small(acc, r) {
+        *acc = v;
+    } else if acc.is_integer() && r.is_integer() {
         *acc = Rational::from_integer(acc.numer() * r.numer());
     } else {
         *acc *= r;
+    }
+}
+
+/// The order of two rationals: `num-rational`'s `cmp` (a continued-fraction walk with
+/// divisions), with a cross-multiplication in `i128` when every part fits in an `i64`.
+pub(crate) fn cmp_rational(a: &Rational, b: &Rational) -> Ordering {
+    match (small_parts(a), small_parts(b)) {
+        (Some((an, ad)), Some((bn, bd))) => {
+            // Denominators are positive, so the cross products compare like the values.
+            (i128::from(an) * i128::from(bd)).cmp(&(i128::from(bn) * i128::from(ad)))
+        }
+        _ => a.cmp(b),
     }
 }
 
@@ -189,7 +273,12 @@ impl Func {
 
 /// One node of the arena. Operands of [`Node::Add`] and [`Node::Mul`] are sorted and, for
 /// products, a numeric coefficient (never 0 or 1) comes first.
-#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+///
+/// Equality and hashing read a constant by its numerator and denominator: every rational
+/// in a pool is reduced with a positive denominator (as `num-rational` builds them), so
+/// this is equality of values, without `num-rational`'s value-based `Eq` and `Hash`
+/// (which walk the continued fraction with big-integer divisions).
+#[derive(Clone, Debug)]
 pub enum Node {
     /// An exact rational constant.
     Num(Rational),
@@ -205,6 +294,45 @@ pub enum Node {
     Pow(ExprId, ExprId),
     /// A function call with its arguments.
     Call(Func, Box<[ExprId]>),
+}
+
+impl PartialEq for Node {
+    fn eq(&self, other: &Node) -> bool {
+        match (self, other) {
+            (Node::Num(a), Node::Num(b)) => a.numer() == b.numer() && a.denom() == b.denom(),
+            (Node::Pi, Node::Pi) => true,
+            (Node::Sym(a), Node::Sym(b)) => a == b,
+            (Node::Add(a), Node::Add(b)) | (Node::Mul(a), Node::Mul(b)) => a == b,
+            (Node::Pow(a, x), Node::Pow(b, y)) => a == b && x == y,
+            (Node::Call(f, a), Node::Call(g, b)) => f == g && a == b,
+            _ => false,
+        }
+    }
+}
+
+impl Eq for Node {}
+
+impl std::hash::Hash for Node {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        std::mem::discriminant(self).hash(state);
+        match self {
+            Node::Num(r) => {
+                r.numer().hash(state);
+                r.denom().hash(state);
+            }
+            Node::Pi => {}
+            Node::Sym(s) => s.hash(state),
+            Node::Add(xs) | Node::Mul(xs) => xs.hash(state),
+            Node::Pow(b, e) => {
+                b.hash(state);
+                e.hash(state);
+            }
+            Node::Call(f, xs) => {
+                f.hash(state);
+                xs.hash(state);
+            }
+        }
+    }
 }
 
 /// The arena of canonical expressions.
@@ -790,7 +918,7 @@ impl Pool {
             return ra.cmp(&rb);
         }
         match (&self[a], &self[b]) {
-            (Node::Num(x), Node::Num(y)) => x.cmp(y),
+            (Node::Num(x), Node::Num(y)) => cmp_rational(x, y),
             (Node::Sym(x), Node::Sym(y)) => natural_cmp(self.name(*x), self.name(*y)),
             (Node::Call(f, xs), Node::Call(g, ys)) => f.cmp(g).then_with(|| self.cmp_lists(xs, ys)),
             (Node::Pow(b1, e1), Node::Pow(b2, e2)) => self
