@@ -4,8 +4,6 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use serde_json::Value;
-
 use super::family::Family;
 use super::sample;
 use crate::config::Derived;
@@ -141,24 +139,24 @@ pub fn build(family: &Family, seed: u64, id: u64, timings: bool) -> Result<Row, 
     if cert.exact() != Some(true) || !cert.holds() {
         return Err(reject(Rejection::Uncertified, cert.summary()));
     }
-    let json = report::law_json(&derived.sys, &derived.law);
-    let text = |key: &str| -> Result<String, Rejected> {
-        match json.get(key) {
-            Some(Value::String(s)) => Ok(s.clone()),
-            _ => Err(reject(
-                Rejection::TooLarge,
-                format!("{key} is too large to print as one expression"),
-            )),
-        }
+    // The fields of `law --format json` ([`report::law_json`]) that the row holds, printed by
+    // the functions that print them there (the rest of that object is not needed here).
+    let too_large = |key: &str| {
+        reject(
+            Rejection::TooLarge,
+            format!("{key} is too large to print as one expression"),
+        )
     };
-    let law = text("law")?;
-    let errors = match json.get("errors") {
-        Some(Value::Array(items)) => items
-            .iter()
-            .map(|v| v.as_str().map(str::to_string))
-            .collect::<Option<Vec<_>>>(),
-        _ => None,
-    }
+    let text = |key: &str, id| report::expr_text(&derived.sys, id).ok_or_else(|| too_large(key));
+    // The law as `law` prints it: the lowering printed it already (`Lowered::law_text` is
+    // `report::control_text`, which `law_json` prints as `u = ...`).
+    let law = match &lowered.law_text {
+        Some(t) => format!("{} = {t}", derived.sys.input.name),
+        None => return Err(too_large("law")),
+    };
+    let errors = report::error_texts(&derived.sys, &derived.law)
+        .into_iter()
+        .collect::<Option<Vec<_>>>()
     .ok_or_else(|| {
         reject(
             Rejection::TooLarge,
@@ -201,8 +199,8 @@ pub fn build(family: &Family, seed: u64, id: u64, timings: bool) -> Result<Row, 
         system_toml: drawn.system_toml,
         law,
         errors,
-        lyapunov: text("lyapunov")?,
-        lyapunov_derivative: text("lyapunov_derivative")?,
+        lyapunov: text("lyapunov", derived.law.lyapunov)?,
+        lyapunov_derivative: text("lyapunov_derivative", derived.law.lyapunov_derivative)?,
         certificate,
         ops: lowered.control.op_count().total() as u32,
         derive_ms: timings.then_some(elapsed),

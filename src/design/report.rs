@@ -31,7 +31,8 @@ pub fn control_text(sys: &System, law: &Law) -> Option<String> {
     expr_text(sys, law.control_expanded.unwrap_or(law.control))
 }
 
-fn expr_text(sys: &System, id: ExprId) -> Option<String> {
+/// `id` printed in the system-file grammar, unless it is too large ([`PRINT_MAX_TREE`]).
+pub(crate) fn expr_text(sys: &System, id: ExprId) -> Option<String> {
     printed(sys, id, to_string)
 }
 
@@ -77,8 +78,9 @@ fn omitted(sys: &System, law: &Law) -> String {
     )
 }
 
-/// The error coordinates as `x_i - (α_{i-1})` (or `x_1 - (y_r)`), keeping the recursion visible.
-fn error_texts(sys: &System, law: &Law) -> Vec<Option<String>> {
+/// The error coordinates as `x_i - (α_{i-1})` (or `x_1 - (y_r)`), keeping the recursion visible
+/// (the `errors` field of [`law_json`]).
+pub(crate) fn error_texts(sys: &System, law: &Law) -> Vec<Option<String>> {
     let n = sys.n();
     let names = state_names(sys, &law.chain.order);
     (0..n)

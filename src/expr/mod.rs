@@ -26,7 +26,6 @@ mod predict;
 pub mod print;
 
 use std::cmp::Ordering;
-use std::collections::HashMap;
 
 use rustc_hash::FxHashMap;
 use std::fmt;
@@ -987,7 +986,7 @@ impl Pool {
     /// expression from costing the whole pool's size.
     pub(crate) fn pending(&self, root: ExprId, done: impl Fn(ExprId) -> bool) -> Vec<ExprId> {
         let mut todo = Vec::new();
-        let mut seen: std::collections::HashSet<ExprId> = std::collections::HashSet::new();
+        let mut seen: rustc_hash::FxHashSet<ExprId> = rustc_hash::FxHashSet::default();
         let mut stack = vec![root];
         while let Some(id) = stack.pop() {
             if done(id) || !seen.insert(id) {
@@ -1035,7 +1034,8 @@ impl Pool {
     /// [`Pool::substitute`] for several roots at once, sharing the work on common nodes.
     pub fn substitute_many(&mut self, roots: &[ExprId], map: &[(SymId, ExprId)]) -> Vec<ExprId> {
         let order = self.reachable(roots);
-        let mut new: HashMap<ExprId, ExprId> = HashMap::with_capacity(order.len());
+        let mut new: FxHashMap<ExprId, ExprId> =
+            FxHashMap::with_capacity_and_hasher(order.len(), Default::default());
         for id in order {
             let node = self[id].clone();
             let r = match node {

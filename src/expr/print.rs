@@ -27,7 +27,7 @@
 //! buffer in time linear in its length.
 
 use std::cmp::Ordering;
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use std::fmt;
 
 use num_bigint::BigInt;
@@ -183,7 +183,7 @@ impl<'a> Printer<'a> {
         // shared subexpressions); its text is rendered once and copied after that, so the
         // work is linear in the output rather than in the output times the depth.
         let shared = self.shared_nodes(root);
-        let mut done: HashMap<ExprId, (usize, usize)> = HashMap::new();
+        let mut done: HashMap<ExprId, (usize, usize)> = HashMap::default();
         let mut starts: Vec<usize> = Vec::new();
         let mut out = String::new();
         let mut stack: Vec<Piece<'a>> = vec![Sub(Item::Expr(root), Prec::Sum)];
@@ -240,8 +240,8 @@ impl<'a> Printer<'a> {
 
     /// The composite nodes below `root` that more than one node (or `root` twice) refers to.
     fn shared_nodes(&self, root: ExprId) -> HashSet<ExprId> {
-        let mut seen: HashSet<ExprId> = HashSet::new();
-        let mut shared: HashSet<ExprId> = HashSet::new();
+        let mut seen: HashSet<ExprId> = HashSet::default();
+        let mut shared: HashSet<ExprId> = HashSet::default();
         let mut stack = vec![root];
         seen.insert(root);
         while let Some(id) = stack.pop() {

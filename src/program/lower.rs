@@ -44,7 +44,7 @@
 //! alternative that adds fewer operations to the program built so far wins (the
 //! factored form on a tie), so sharing between outputs is taken into account.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use num_traits::{Signed, ToPrimitive};
 
@@ -170,7 +170,7 @@ struct Builder<'p> {
 
 impl<'p> Builder<'p> {
     fn new(pool: &'p Pool, inputs: &[SymId]) -> Builder<'p> {
-        let mut slots = HashMap::with_capacity(inputs.len());
+        let mut slots = HashMap::with_capacity_and_hasher(inputs.len(), Default::default());
         for (i, s) in inputs.iter().enumerate() {
             slots.entry(*s).or_insert(i);
         }
@@ -179,10 +179,10 @@ impl<'p> Builder<'p> {
             slots,
             ops: Vec::new(),
             ready: Vec::new(),
-            memo: HashMap::new(),
-            value: HashMap::new(),
-            konst: HashMap::new(),
-            powers: HashMap::new(),
+            memo: HashMap::default(),
+            value: HashMap::default(),
+            konst: HashMap::default(),
+            powers: HashMap::default(),
             underflow: None,
         }
     }
