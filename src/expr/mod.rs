@@ -129,6 +129,64 @@ fn mul_assign_exact(acc: &mut Rational, r: &Rational) {
     }
 }
 
+/// A product's rational coefficient while [`Pool::mul`] folds it: machine integers while
+/// the reduced parts fit in an `i64` (no allocation), else a [`Rational`]; the value is
+/// exactly the one `num-rational` computes.
+#[derive(Clone)]
+enum Coeff {
+    /// `numerator / denominator`, reduced, denominator positive.
+    Small(i64, i64),
+    /// Any other value.
+    Big(Rational),
+}
+
+impl Coeff {
+    const ONE: Coeff = Coeff::Small(1, 1);
+
+    fn mul_assign(&mut self, r: &Rational) {
+        if let Coeff::Small(n, d) = *self {
+            if let Some((rn, rd)) = small_parts(r) {
+                let num = i128::from(n) * i128::from(rn);
+                let den = i128::from(d) * i128::from(rd);
+                if num == 0 {
+                    *self = Coeff::Small(0, 1);
+                    return;
+                }
+                let g = gcd_u128(num.unsigned_abs(), den.unsigned_abs()) as i128;
+                let (num, den) = (num / g, den / g);
+                if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
+                    *self = Coeff::Small(num, den);
+                    return;
+                }
+            }
+        }
+        let mut acc = std::mem::replace(self, Coeff::ONE).into_rational();
+        mul_assign_exact(&mut acc, r);
+        *self = Coeff::Big(acc);
+    }
+
+    fn is_zero(&self) -> bool {
+        match self {
+            Coeff::Small(n, _) => *n == 0,
+            Coeff::Big(r) => r.is_zero(),
+        }
+    }
+
+    fn is_one(&self) -> bool {
+        match self {
+            Coeff::Small(n, d) => *n == 1 && *d == 1,
+            Coeff::Big(r) => r.is_one(),
+        }
+    }
+
+    fn into_rational(self) -> Rational {
+        match self {
+            Coeff::Small(n, d) => Rational::new_raw(BigInt::from(n), BigInt::from(d)),
+            Coeff::Big(r) => r,
+        }
+    }
+}
+
 /// The order of two rationals: `num-rational`'s `cmp` (a continued-fraction walk with
 /// divisions), with a cross-multiplication in `i128` when every part fits in an `i64`.
 pub(crate) fn cmp_rational(a: &Rational, b: &Rational) -> Ordering {
@@ -665,7 +723,7 @@ impl Pool {
 
     /// The canonical product of `factors`.
     pub fn mul(&mut self, factors: &[ExprId]) -> ExprId {
-        let mut coeff = Rational::one();
+        let mut coeff = Coeff::ONE;
         let mut parts: Vec<(ExprId, ExprId)> = Vec::with_capacity(factors.len());
         let mut exp_args: Vec<ExprId> = Vec::new();
         let mut stack: Vec<ExprId> = factors.iter().rev().copied().collect();
@@ -675,7 +733,7 @@ impl Pool {
                     if r.is_zero() {
                         return self.zero();
                     }
-                    mul_assign_exact(&mut coeff, r);
+                    coeff.mul_assign(r);
                 }
                 Node::Mul(xs) => stack.extend(xs.iter().rev()),
                 // exp(a)*exp(b) = exp(a + b): merged so that `exp(a)*exp(-a)` and `e*(1/e)`
@@ -700,24 +758,28 @@ impl Pool {
             }
         }
         parts.sort_by_key(|p| p.0);
-        let mut merged: Vec<(ExprId, Vec<ExprId>)> = Vec::with_capacity(parts.len());
-        for (b, e) in parts {
-            match merged.last_mut() {
-                Some((mb, es)) if *mb == b => es.push(e),
-                _ => merged.push((b, vec![e])),
-            }
-        }
-        let mut out: Vec<ExprId> = Vec::with_capacity(merged.len());
+        let mut out: Vec<ExprId> = Vec::with_capacity(parts.len());
         let mut needs_refold = false;
-        for (b, es) in merged {
-            let f = if es.len() == 1 {
+        // Runs of equal bases (the parts are sorted by base) merge their exponents.
+        let mut start = 0;
+        while start < parts.len() {
+            let b = parts[start].0;
+            let mut end = start + 1;
+            while end < parts.len() && parts[end].0 == b {
+                end += 1;
+            }
+            let run = start..end;
+            start = end;
+            let f = if run.len() == 1 {
+                let e = parts[run.start].1;
                 // The factor was canonical already; rebuild it only if it was a bare base.
-                if self.is_one(es[0]) {
+                if self.is_one(e) {
                     b
                 } else {
-                    self.add_node(Node::Pow(b, es[0]))
+                    self.add_node(Node::Pow(b, e))
                 }
             } else {
+                let es: Vec<ExprId> = parts[run].iter().map(|p| p.1).collect();
                 let e = self.add(&es);
                 let f = self.pow(b, e);
                 // A merge can also change the base ((x^2)^(1/2) * (x^2)^(1/2) = x^2, and
@@ -733,7 +795,7 @@ impl Pool {
         }
         if needs_refold {
             // A merge produced a constant or a product (e.g. sqrt(2)*sqrt(2) = 2): fold again.
-            let c = self.num(coeff);
+            let c = self.coeff_num(coeff);
             out.push(c);
             return self.mul(&out);
         }
@@ -742,12 +804,24 @@ impl Pool {
         }
         out.sort_by(|a, b| self.cmp_factor(*a, *b));
         if !coeff.is_one() {
-            out.insert(0, self.num(coeff));
+            let c = self.coeff_num(coeff);
+            out.insert(0, c);
         }
         match out.len() {
             0 => self.one(),
             1 => out[0],
             _ => self.add_node(Node::Mul(out.into_boxed_slice())),
+        }
+    }
+
+    /// The constant node of a product's coefficient (the fixed ids of 0, 1 and -1 without
+    /// building a rational).
+    fn coeff_num(&mut self, c: Coeff) -> ExprId {
+        match c {
+            Coeff::Small(0, _) => ZERO,
+            Coeff::Small(1, 1) => ONE,
+            Coeff::Small(-1, 1) => MINUS_ONE,
+            c => self.num(c.into_rational()),
         }
     }
 
