@@ -142,6 +142,35 @@ enum Coeff {
 
 impl Coeff {
     const ONE: Coeff = Coeff::Small(1, 1);
+    const ZERO: Coeff = Coeff::Small(0, 1);
+
+    fn add_assign(&mut self, r: &Rational) {
+        if let Coeff::Small(n, d) = *self {
+            if let Some((rn, rd)) = small_parts(r) {
+                let (num, den) = if d == rd {
+                    (i128::from(n) + i128::from(rn), i128::from(d))
+                } else {
+                    (
+                        i128::from(n) * i128::from(rd) + i128::from(rn) * i128::from(d),
+                        i128::from(d) * i128::from(rd),
+                    )
+                };
+                if num == 0 {
+                    *self = Coeff::ZERO;
+                    return;
+                }
+                let g = gcd_u128(num.unsigned_abs(), den.unsigned_abs()) as i128;
+                let (num, den) = (num / g, den / g);
+                if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
+                    *self = Coeff::Small(num, den);
+                    return;
+                }
+            }
+        }
+        let mut acc = std::mem::replace(self, Coeff::ONE).into_rational();
+        add_assign_exact(&mut acc, r);
+        *self = Coeff::Big(acc);
+    }
 
     fn mul_assign(&mut self, r: &Rational) {
         if let Coeff::Small(n, d) = *self {
@@ -673,38 +702,65 @@ impl Pool {
 
     /// The canonical sum of `terms`.
     pub fn add(&mut self, terms: &[ExprId]) -> ExprId {
-        // Flatten and split every term into (coefficient, rest).
-        let mut constant = Rational::zero();
-        let mut parts: Vec<(ExprId, Rational)> = Vec::with_capacity(terms.len());
+        // Flatten and split every term into (rest, coefficient node, term): the same split
+        // as `split_coeff`, without copying the coefficient.
+        let mut constant = Coeff::ZERO;
+        let mut parts: Vec<(ExprId, ExprId, ExprId)> = Vec::with_capacity(terms.len());
         let mut stack: Vec<ExprId> = terms.iter().rev().copied().collect();
         while let Some(t) = stack.pop() {
             match &self[t] {
-                Node::Num(r) => add_assign_exact(&mut constant, r),
+                Node::Num(r) => constant.add_assign(r),
                 Node::Add(xs) => stack.extend(xs.iter().rev()),
-                _ => {
-                    let (c, rest) = self.split_coeff(t);
-                    parts.push((rest, c));
+                Node::Mul(fs) if matches!(self[fs[0]], Node::Num(_)) => {
+                    let c = fs[0];
+                    let rest = if fs.len() == 2 {
+                        fs[1]
+                    } else {
+                        let rest: Box<[ExprId]> = fs[1..].into();
+                        self.add_node(Node::Mul(rest))
+                    };
+                    parts.push((rest, c, t));
                 }
+                _ => parts.push((t, ONE, t)),
             }
         }
         // Collect like terms: sorting by id groups equal rests; the final order is structural.
+        // A rest that occurs once keeps its term as it was (`with_coeff` would rebuild that
+        // very node).
         parts.sort_by_key(|p| p.0);
-        let mut merged: Vec<(ExprId, Rational)> = Vec::with_capacity(parts.len());
-        for (rest, c) in parts {
-            match merged.last_mut() {
-                Some((r, acc)) if *r == rest => add_assign_exact(acc, &c),
-                _ => merged.push((rest, c)),
+        let mut out: Vec<ExprId> = Vec::with_capacity(parts.len() + 1);
+        let mut start = 0;
+        while start < parts.len() {
+            let rest = parts[start].0;
+            let mut end = start + 1;
+            while end < parts.len() && parts[end].0 == rest {
+                end += 1;
             }
-        }
-        let mut out: Vec<ExprId> = Vec::with_capacity(merged.len() + 1);
-        for (rest, c) in merged {
-            if !c.is_zero() {
-                out.push(self.with_coeff(c, rest));
+            if end == start + 1 {
+                out.push(parts[start].2);
+            } else {
+                let mut c = Coeff::ZERO;
+                for p in &parts[start..end] {
+                    match &self[p.1] {
+                        Node::Num(r) => c.add_assign(r),
+                        _ => unreachable!("a coefficient is a number"),
+                    }
+                }
+                if !c.is_zero() {
+                    let term = if c.is_one() {
+                        rest
+                    } else {
+                        self.with_coeff(c.into_rational(), rest)
+                    };
+                    out.push(term);
+                }
             }
+            start = end;
         }
         out.sort_by(|a, b| self.cmp_structural(*a, *b));
         if !constant.is_zero() {
-            out.insert(0, self.num(constant));
+            let c = self.coeff_num(constant);
+            out.insert(0, c);
         }
         match out.len() {
             0 => self.zero(),
