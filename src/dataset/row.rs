@@ -157,12 +157,12 @@ pub fn build(family: &Family, seed: u64, id: u64, timings: bool) -> Result<Row, 
     let errors = report::error_texts(&derived.sys, &derived.law)
         .into_iter()
         .collect::<Option<Vec<_>>>()
-    .ok_or_else(|| {
-        reject(
-            Rejection::TooLarge,
-            "an error coordinate is too large to print as one expression".into(),
-        )
-    })?;
+        .ok_or_else(|| {
+            reject(
+                Rejection::TooLarge,
+                "an error coordinate is too large to print as one expression".into(),
+            )
+        })?;
     let certificate = RowCertificate {
         statement: cert.statement.clone(),
         exact_method: match cert.decision {

@@ -13,7 +13,9 @@
 //! here never need them, because every law and certificate is built from the same
 //! differentiation rules.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
+
+use rustc_hash::FxHashMap as HashMap;
 
 use num_traits::{One, Signed, ToPrimitive, Zero};
 
@@ -329,7 +331,7 @@ impl Pool {
             }
             return if all_nonzero { Some(false) } else { None };
         }
-        let mut memo = HashMap::new();
+        let mut memo = HashMap::default();
         let f = self.fraction(e, max_terms, &mut memo).ok()?;
         let n = self.expand_bounded(f.num, max_terms).ok()?;
         Some(self.is_zero(n))

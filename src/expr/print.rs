@@ -26,8 +26,8 @@
 //! deeply nested expressions cannot overflow the call stack; the output is built in one
 //! buffer in time linear in its length.
 
-use std::cmp::Ordering;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use std::cmp::Ordering;
 use std::fmt;
 
 use num_bigint::BigInt;

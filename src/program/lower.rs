@@ -46,7 +46,7 @@
 
 use rustc_hash::FxHashMap as HashMap;
 
-use num_traits::{Signed, ToPrimitive};
+use num_traits::{One, Signed, ToPrimitive};
 
 use super::latency::{latency, Latency};
 use super::{BinOp, Choice, Form, Fun, Op, OpCount, Output, Program, ProgramError};
@@ -413,11 +413,15 @@ impl<'p> Builder<'p> {
     /// `base^r` for a positive rational `r` that is an integer or half-integer of magnitude
     /// at most [`MAX_POWER`], as multiplications and at most one `sqrt`.
     fn small_power(&mut self, base: usize, r: &Rational) -> Option<usize> {
-        let doubled = r * Rational::from_integer(2.into());
-        if !doubled.is_integer() {
+        // `2r` is an integer exactly when the (reduced) denominator is 1 or 2; read it
+        // without rational arithmetic.
+        let twice = if r.denom().is_one() {
+            r.numer().to_u32()?.checked_mul(2)?
+        } else if *r.denom() == num_bigint::BigInt::from(2) {
+            r.numer().to_u32()?
+        } else {
             return None;
-        }
-        let twice = doubled.to_integer().to_u32()?;
+        };
         if twice == 0 || twice > 2 * MAX_POWER + 1 {
             return None;
         }
