@@ -43,6 +43,28 @@ fn small_parts(r: &Rational) -> Option<(i64, i64)> {
     Some((r.numer().to_i64()?, r.denom().to_i64()?))
 }
 
+/// The greatest common divisor of two `u64`s (Stein's algorithm); `gcd(0, b) = b`.
+fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
+    loop {
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        b -= a;
+        if b == 0 {
+            return a << shift;
+        }
+    }
+}
+
 /// The greatest common divisor of two `u128`s (Stein's algorithm); `gcd(0, b) = b`.
 fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
     if a == 0 {
@@ -65,6 +87,17 @@ fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
     }
 }
 
+/// `n / d` (`d > 0`, `n != 0`) divided by their gcd: in 64-bit arithmetic when both fit
+/// (128-bit division is a slow library call), else in 128-bit.
+fn reduce_i128(n: i128, d: i128) -> (i128, i128) {
+    if let (Ok(n64), Ok(d64)) = (i64::try_from(n), i64::try_from(d)) {
+        let g = gcd_u64(n64.unsigned_abs(), d64.unsigned_abs()) as i64;
+        return (i128::from(n64 / g), i128::from(d64 / g));
+    }
+    let g = gcd_u128(n.unsigned_abs(), d.unsigned_abs()) as i128;
+    (n / g, d / g)
+}
+
 /// The reduced rational `n / d` for `d > 0`, or `None` when a part does not fit in `i128`
 /// after reduction (the caller then uses the arbitrary-precision path). The value and its
 /// representation are exactly those `num-rational` gives (sign on the numerator, parts
@@ -74,9 +107,8 @@ fn reduced_from_i128(n: i128, d: i128) -> Option<Rational> {
     if n == 0 {
         return Some(Rational::zero());
     }
-    let g = gcd_u128(n.unsigned_abs(), d.unsigned_abs());
-    let g = i128::try_from(g).ok()?;
-    Some(Rational::new_raw(BigInt::from(n / g), BigInt::from(d / g)))
+    let (n, d) = reduce_i128(n, d);
+    Some(Rational::new_raw(BigInt::from(n), BigInt::from(d)))
 }
 
 /// `a + b` with machine integers when every part fits in an `i64`.
@@ -159,8 +191,7 @@ impl Coeff {
                     *self = Coeff::ZERO;
                     return;
                 }
-                let g = gcd_u128(num.unsigned_abs(), den.unsigned_abs()) as i128;
-                let (num, den) = (num / g, den / g);
+                let (num, den) = reduce_i128(num, den);
                 if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
                     *self = Coeff::Small(num, den);
                     return;
@@ -181,8 +212,7 @@ impl Coeff {
                     *self = Coeff::Small(0, 1);
                     return;
                 }
-                let g = gcd_u128(num.unsigned_abs(), den.unsigned_abs()) as i128;
-                let (num, den) = (num / g, den / g);
+                let (num, den) = reduce_i128(num, den);
                 if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
                     *self = Coeff::Small(num, den);
                     return;
