@@ -1408,3 +1408,81 @@ impl Pool {
         self.memo.get(&Node::Sym(s)).copied()
     }
 }
+
+#[cfg(test)]
+mod rational_fast_path_tests {
+    use super::*;
+
+    /// Reduced rationals whose parts span the 64-bit boundary the fast paths test against.
+    fn samples() -> Vec<Rational> {
+        let ints: Vec<i64> = vec![
+            0,
+            1,
+            -1,
+            2,
+            -3,
+            7,
+            10,
+            -100,
+            1 << 31,
+            -(1 << 40),
+            1 << 62,
+            i64::MAX,
+            i64::MIN + 1,
+            i64::MIN,
+        ];
+        let mut out = Vec::new();
+        for &n in &ints {
+            for &d in ints.iter().filter(|&&d| d > 0) {
+                out.push(Rational::new(BigInt::from(n), BigInt::from(d)));
+            }
+        }
+        out.push(Rational::new(BigInt::from(u64::MAX) * 3, BigInt::from(7)));
+        out
+    }
+
+    fn same(a: &Rational, b: &Rational) -> bool {
+        a.numer() == b.numer() && a.denom() == b.denom()
+    }
+
+    #[test]
+    fn machine_integer_arithmetic_gives_num_rationals_values_and_parts() {
+        let xs = samples();
+        for a in &xs {
+            for b in &xs {
+                if let Some(s) = add_small(a, b) {
+                    assert!(same(&s, &(a + b)), "{a} + {b}");
+                }
+                if let Some(p) = mul_small(a, b) {
+                    assert!(same(&p, &(a * b)), "{a} * {b}");
+                }
+                let (mut s, mut p) = (a.clone(), a.clone());
+                add_assign_exact(&mut s, b);
+                mul_assign_exact(&mut p, b);
+                assert!(same(&s, &(a + b)) && same(&p, &(a * b)), "{a}, {b}");
+                assert_eq!(cmp_rational(a, b), a.cmp(b), "{a} <=> {b}");
+                let mut c = Coeff::ONE;
+                c.mul_assign(a);
+                c.mul_assign(b);
+                assert!(same(&c.into_rational(), &(a * b)), "coeff {a} * {b}");
+                let mut c = Coeff::ZERO;
+                c.add_assign(a);
+                c.add_assign(b);
+                let sum = a + b;
+                assert_eq!(c.is_zero(), sum.is_zero());
+                assert_eq!(c.is_one(), sum.is_one());
+                assert!(same(&c.into_rational(), &sum), "coeff {a} + {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn constants_are_hash_consed_by_value() {
+        let mut p = Pool::new();
+        let half = p.num(Rational::new(BigInt::from(2), BigInt::from(4)));
+        assert_eq!(half, p.frac(1, 2));
+        assert_eq!(p.frac(-3, -6), half);
+        assert_eq!(p.int(1), p.one());
+        assert_eq!(p.frac(-4, 4), p.int(-1));
+    }
+}
