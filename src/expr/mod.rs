@@ -730,13 +730,28 @@ impl Pool {
         self.add_node(Node::Mul(fs.into_boxed_slice()))
     }
 
+    /// How many operands `items` has once the ones where `nested` holds are flattened
+    /// one level (canonical sums and products are flat, so one level is all).
+    fn flat_len(&self, items: &[ExprId], nested: impl Fn(&Node) -> bool) -> usize {
+        items
+            .iter()
+            .map(|&i| match &self[i] {
+                Node::Add(xs) | Node::Mul(xs) if nested(&self[i]) => xs.len(),
+                _ => 1,
+            })
+            .sum()
+    }
+
     /// The canonical sum of `terms`.
     pub fn add(&mut self, terms: &[ExprId]) -> ExprId {
         // Flatten and split every term into (rest, coefficient node, term): the same split
         // as `split_coeff`, without copying the coefficient.
         let mut constant = Coeff::ZERO;
-        let mut parts: Vec<(ExprId, ExprId, ExprId)> = Vec::with_capacity(terms.len());
-        let mut stack: Vec<ExprId> = terms.iter().rev().copied().collect();
+        // Sized for the flattened terms (operands are flat already), so nothing regrows.
+        let flat = self.flat_len(terms, |n| matches!(n, Node::Add(_)));
+        let mut parts: Vec<(ExprId, ExprId, ExprId)> = Vec::with_capacity(flat);
+        let mut stack: Vec<ExprId> = Vec::with_capacity(flat);
+        stack.extend(terms.iter().rev());
         while let Some(t) = stack.pop() {
             match &self[t] {
                 Node::Num(r) => constant.add_assign(r),
@@ -810,9 +825,12 @@ impl Pool {
     /// The canonical product of `factors`.
     pub fn mul(&mut self, factors: &[ExprId]) -> ExprId {
         let mut coeff = Coeff::ONE;
-        let mut parts: Vec<(ExprId, ExprId)> = Vec::with_capacity(factors.len());
+        // Sized for the flattened factors (operands are flat already), so nothing regrows.
+        let flat = self.flat_len(factors, |n| matches!(n, Node::Mul(_)));
+        let mut parts: Vec<(ExprId, ExprId)> = Vec::with_capacity(flat);
         let mut exp_args: Vec<ExprId> = Vec::new();
-        let mut stack: Vec<ExprId> = factors.iter().rev().copied().collect();
+        let mut stack: Vec<ExprId> = Vec::with_capacity(flat);
+        stack.extend(factors.iter().rev());
         while let Some(f) = stack.pop() {
             match &self[f] {
                 Node::Num(r) => {
@@ -844,7 +862,8 @@ impl Pool {
             }
         }
         parts.sort_by_key(|p| p.0);
-        let mut out: Vec<ExprId> = Vec::with_capacity(parts.len());
+        // One more for the coefficient, inserted first below.
+        let mut out: Vec<ExprId> = Vec::with_capacity(parts.len() + 1);
         let mut needs_refold = false;
         // Runs of equal bases (the parts are sorted by base) merge their exponents.
         let mut start = 0;
