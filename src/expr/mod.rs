@@ -26,7 +26,6 @@ mod predict;
 pub mod print;
 
 use std::cmp::Ordering;
-use std::collections::HashMap;
 
 use rustc_hash::FxHashMap;
 use std::fmt;
@@ -38,23 +37,224 @@ use num_traits::{One, Signed, ToPrimitive, Zero};
 /// Exact, arbitrary-precision rational numbers: every constant in an expression is one.
 pub type Rational = num_rational::BigRational;
 
+/// `(numerator, denominator)` of `r` when both fit in an `i64` (the denominator of a
+/// reduced rational is positive): the common case, computed with machine integers below.
+fn small_parts(r: &Rational) -> Option<(i64, i64)> {
+    Some((r.numer().to_i64()?, r.denom().to_i64()?))
+}
+
+/// The greatest common divisor of two `u64`s (Stein's algorithm); `gcd(0, b) = b`.
+fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
+    loop {
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        b -= a;
+        if b == 0 {
+            return a << shift;
+        }
+    }
+}
+
+/// The greatest common divisor of two `u128`s (Stein's algorithm); `gcd(0, b) = b`.
+fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
+    loop {
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        b -= a;
+        if b == 0 {
+            return a << shift;
+        }
+    }
+}
+
+/// `n / d` (`d > 0`, `n != 0`) divided by their gcd: in 64-bit arithmetic when both fit
+/// (128-bit division is a slow library call), else in 128-bit.
+fn reduce_i128(n: i128, d: i128) -> (i128, i128) {
+    if let (Ok(n64), Ok(d64)) = (i64::try_from(n), i64::try_from(d)) {
+        let g = gcd_u64(n64.unsigned_abs(), d64.unsigned_abs()) as i64;
+        return (i128::from(n64 / g), i128::from(d64 / g));
+    }
+    let g = gcd_u128(n.unsigned_abs(), d.unsigned_abs()) as i128;
+    (n / g, d / g)
+}
+
+/// The reduced rational `n / d` for `d > 0`, or `None` when a part does not fit in `i128`
+/// after reduction (the caller then uses the arbitrary-precision path). The value and its
+/// representation are exactly those `num-rational` gives (sign on the numerator, parts
+/// coprime, `0` as `0/1`).
+fn reduced_from_i128(n: i128, d: i128) -> Option<Rational> {
+    debug_assert!(d > 0);
+    if n == 0 {
+        return Some(Rational::zero());
+    }
+    let (n, d) = reduce_i128(n, d);
+    Some(Rational::new_raw(BigInt::from(n), BigInt::from(d)))
+}
+
+/// `a + b` with machine integers when every part fits in an `i64`.
+fn add_small(a: &Rational, b: &Rational) -> Option<Rational> {
+    let (an, ad) = small_parts(a)?;
+    let (bn, bd) = small_parts(b)?;
+    let (an, ad, bn, bd) = (
+        i128::from(an),
+        i128::from(ad),
+        i128::from(bn),
+        i128::from(bd),
+    );
+    if ad == bd {
+        return reduced_from_i128(an.checked_add(bn)?, ad);
+    }
+    let n = an.checked_mul(bd)?.checked_add(bn.checked_mul(ad)?)?;
+    reduced_from_i128(n, ad.checked_mul(bd)?)
+}
+
+/// `a * b` with machine integers when every part fits in an `i64`.
+fn mul_small(a: &Rational, b: &Rational) -> Option<Rational> {
+    let (an, ad) = small_parts(a)?;
+    let (bn, bd) = small_parts(b)?;
+    let n = i128::from(an).checked_mul(i128::from(bn))?;
+    reduced_from_i128(n, i128::from(ad).checked_mul(i128::from(bd))?)
+}
+
 /// `acc += r`. Integers skip the reduction `num-rational` runs after every operation: its
 /// binary gcd takes time quadratic in the bits even against a denominator of 1, which was
-/// 90 % of expanding a power of a sum with a 10-digit coefficient.
+/// 90 % of expanding a power of a sum with a 10-digit coefficient. Parts that fit in an
+/// `i64` are added with machine integers (the same reduced result).
 fn add_assign_exact(acc: &mut Rational, r: &Rational) {
-    if acc.is_integer() && r.is_integer() {
+    if let Some(v) = add_small(acc, r) {
+        *acc = v;
+    } else if acc.is_integer() && r.is_integer() {
         *acc = Rational::from_integer(acc.numer() + r.numer());
     } else {
         *acc += r;
     }
 }
 
-/// `acc *= r`, with the same integer shortcut as [`add_assign_exact`].
+/// `acc *= r`, with the same shortcuts as [`add_assign_exact`].
 fn mul_assign_exact(acc: &mut Rational, r: &Rational) {
-    if acc.is_integer() && r.is_integer() {
+    if let Some(v) = mul_small(acc, r) {
+        *acc = v;
+    } else if acc.is_integer() && r.is_integer() {
         *acc = Rational::from_integer(acc.numer() * r.numer());
     } else {
         *acc *= r;
+    }
+}
+
+/// A product's rational coefficient while [`Pool::mul`] folds it: machine integers while
+/// the reduced parts fit in an `i64` (no allocation), else a [`Rational`]; the value is
+/// exactly the one `num-rational` computes.
+#[derive(Clone)]
+enum Coeff {
+    /// `numerator / denominator`, reduced, denominator positive.
+    Small(i64, i64),
+    /// Any other value.
+    Big(Rational),
+}
+
+impl Coeff {
+    const ONE: Coeff = Coeff::Small(1, 1);
+    const ZERO: Coeff = Coeff::Small(0, 1);
+
+    fn add_assign(&mut self, r: &Rational) {
+        if let Coeff::Small(n, d) = *self {
+            if let Some((rn, rd)) = small_parts(r) {
+                let (num, den) = if d == rd {
+                    (i128::from(n) + i128::from(rn), i128::from(d))
+                } else {
+                    (
+                        i128::from(n) * i128::from(rd) + i128::from(rn) * i128::from(d),
+                        i128::from(d) * i128::from(rd),
+                    )
+                };
+                if num == 0 {
+                    *self = Coeff::ZERO;
+                    return;
+                }
+                let (num, den) = reduce_i128(num, den);
+                if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
+                    *self = Coeff::Small(num, den);
+                    return;
+                }
+            }
+        }
+        let mut acc = std::mem::replace(self, Coeff::ONE).into_rational();
+        add_assign_exact(&mut acc, r);
+        *self = Coeff::Big(acc);
+    }
+
+    fn mul_assign(&mut self, r: &Rational) {
+        if let Coeff::Small(n, d) = *self {
+            if let Some((rn, rd)) = small_parts(r) {
+                let num = i128::from(n) * i128::from(rn);
+                let den = i128::from(d) * i128::from(rd);
+                if num == 0 {
+                    *self = Coeff::Small(0, 1);
+                    return;
+                }
+                let (num, den) = reduce_i128(num, den);
+                if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
+                    *self = Coeff::Small(num, den);
+                    return;
+                }
+            }
+        }
+        let mut acc = std::mem::replace(self, Coeff::ONE).into_rational();
+        mul_assign_exact(&mut acc, r);
+        *self = Coeff::Big(acc);
+    }
+
+    fn is_zero(&self) -> bool {
+        match self {
+            Coeff::Small(n, _) => *n == 0,
+            Coeff::Big(r) => r.is_zero(),
+        }
+    }
+
+    fn is_one(&self) -> bool {
+        match self {
+            Coeff::Small(n, d) => *n == 1 && *d == 1,
+            Coeff::Big(r) => r.is_one(),
+        }
+    }
+
+    fn into_rational(self) -> Rational {
+        match self {
+            Coeff::Small(n, d) => Rational::new_raw(BigInt::from(n), BigInt::from(d)),
+            Coeff::Big(r) => r,
+        }
+    }
+}
+
+/// The order of two rationals: `num-rational`'s `cmp` (a continued-fraction walk with
+/// divisions), with a cross-multiplication in `i128` when every part fits in an `i64`.
+pub(crate) fn cmp_rational(a: &Rational, b: &Rational) -> Ordering {
+    match (small_parts(a), small_parts(b)) {
+        (Some((an, ad)), Some((bn, bd))) => {
+            // Denominators are positive, so the cross products compare like the values.
+            (i128::from(an) * i128::from(bd)).cmp(&(i128::from(bn) * i128::from(ad)))
+        }
+        _ => a.cmp(b),
     }
 }
 
@@ -189,7 +389,12 @@ impl Func {
 
 /// One node of the arena. Operands of [`Node::Add`] and [`Node::Mul`] are sorted and, for
 /// products, a numeric coefficient (never 0 or 1) comes first.
-#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+///
+/// Equality and hashing read a constant by its numerator and denominator: every rational
+/// in a pool is reduced with a positive denominator (as `num-rational` builds them), so
+/// this is equality of values, without `num-rational`'s value-based `Eq` and `Hash`
+/// (which walk the continued fraction with big-integer divisions).
+#[derive(Clone, Debug)]
 pub enum Node {
     /// An exact rational constant.
     Num(Rational),
@@ -205,6 +410,45 @@ pub enum Node {
     Pow(ExprId, ExprId),
     /// A function call with its arguments.
     Call(Func, Box<[ExprId]>),
+}
+
+impl PartialEq for Node {
+    fn eq(&self, other: &Node) -> bool {
+        match (self, other) {
+            (Node::Num(a), Node::Num(b)) => a.numer() == b.numer() && a.denom() == b.denom(),
+            (Node::Pi, Node::Pi) => true,
+            (Node::Sym(a), Node::Sym(b)) => a == b,
+            (Node::Add(a), Node::Add(b)) | (Node::Mul(a), Node::Mul(b)) => a == b,
+            (Node::Pow(a, x), Node::Pow(b, y)) => a == b && x == y,
+            (Node::Call(f, a), Node::Call(g, b)) => f == g && a == b,
+            _ => false,
+        }
+    }
+}
+
+impl Eq for Node {}
+
+impl std::hash::Hash for Node {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        std::mem::discriminant(self).hash(state);
+        match self {
+            Node::Num(r) => {
+                r.numer().hash(state);
+                r.denom().hash(state);
+            }
+            Node::Pi => {}
+            Node::Sym(s) => s.hash(state),
+            Node::Add(xs) | Node::Mul(xs) => xs.hash(state),
+            Node::Pow(b, e) => {
+                b.hash(state);
+                e.hash(state);
+            }
+            Node::Call(f, xs) => {
+                f.hash(state);
+                xs.hash(state);
+            }
+        }
+    }
 }
 
 /// The arena of canonical expressions.
@@ -486,40 +730,82 @@ impl Pool {
         self.add_node(Node::Mul(fs.into_boxed_slice()))
     }
 
+    /// How many operands `items` has once the ones where `nested` holds are flattened
+    /// one level (canonical sums and products are flat, so one level is all).
+    fn flat_len(&self, items: &[ExprId], nested: impl Fn(&Node) -> bool) -> usize {
+        items
+            .iter()
+            .map(|&i| match &self[i] {
+                Node::Add(xs) | Node::Mul(xs) if nested(&self[i]) => xs.len(),
+                _ => 1,
+            })
+            .sum()
+    }
+
     /// The canonical sum of `terms`.
     pub fn add(&mut self, terms: &[ExprId]) -> ExprId {
-        // Flatten and split every term into (coefficient, rest).
-        let mut constant = Rational::zero();
-        let mut parts: Vec<(ExprId, Rational)> = Vec::with_capacity(terms.len());
-        let mut stack: Vec<ExprId> = terms.iter().rev().copied().collect();
+        // Flatten and split every term into (rest, coefficient node, term): the same split
+        // as `split_coeff`, without copying the coefficient.
+        let mut constant = Coeff::ZERO;
+        // Sized for the flattened terms (operands are flat already), so nothing regrows.
+        let flat = self.flat_len(terms, |n| matches!(n, Node::Add(_)));
+        let mut parts: Vec<(ExprId, ExprId, ExprId)> = Vec::with_capacity(flat);
+        let mut stack: Vec<ExprId> = Vec::with_capacity(flat);
+        stack.extend(terms.iter().rev());
         while let Some(t) = stack.pop() {
             match &self[t] {
-                Node::Num(r) => add_assign_exact(&mut constant, r),
+                Node::Num(r) => constant.add_assign(r),
                 Node::Add(xs) => stack.extend(xs.iter().rev()),
-                _ => {
-                    let (c, rest) = self.split_coeff(t);
-                    parts.push((rest, c));
+                Node::Mul(fs) if matches!(self[fs[0]], Node::Num(_)) => {
+                    let c = fs[0];
+                    let rest = if fs.len() == 2 {
+                        fs[1]
+                    } else {
+                        let rest: Box<[ExprId]> = fs[1..].into();
+                        self.add_node(Node::Mul(rest))
+                    };
+                    parts.push((rest, c, t));
                 }
+                _ => parts.push((t, ONE, t)),
             }
         }
         // Collect like terms: sorting by id groups equal rests; the final order is structural.
+        // A rest that occurs once keeps its term as it was (`with_coeff` would rebuild that
+        // very node).
         parts.sort_by_key(|p| p.0);
-        let mut merged: Vec<(ExprId, Rational)> = Vec::with_capacity(parts.len());
-        for (rest, c) in parts {
-            match merged.last_mut() {
-                Some((r, acc)) if *r == rest => add_assign_exact(acc, &c),
-                _ => merged.push((rest, c)),
+        let mut out: Vec<ExprId> = Vec::with_capacity(parts.len() + 1);
+        let mut start = 0;
+        while start < parts.len() {
+            let rest = parts[start].0;
+            let mut end = start + 1;
+            while end < parts.len() && parts[end].0 == rest {
+                end += 1;
             }
-        }
-        let mut out: Vec<ExprId> = Vec::with_capacity(merged.len() + 1);
-        for (rest, c) in merged {
-            if !c.is_zero() {
-                out.push(self.with_coeff(c, rest));
+            if end == start + 1 {
+                out.push(parts[start].2);
+            } else {
+                let mut c = Coeff::ZERO;
+                for p in &parts[start..end] {
+                    match &self[p.1] {
+                        Node::Num(r) => c.add_assign(r),
+                        _ => unreachable!("a coefficient is a number"),
+                    }
+                }
+                if !c.is_zero() {
+                    let term = if c.is_one() {
+                        rest
+                    } else {
+                        self.with_coeff(c.into_rational(), rest)
+                    };
+                    out.push(term);
+                }
             }
+            start = end;
         }
         out.sort_by(|a, b| self.cmp_structural(*a, *b));
         if !constant.is_zero() {
-            out.insert(0, self.num(constant));
+            let c = self.coeff_num(constant);
+            out.insert(0, c);
         }
         match out.len() {
             0 => self.zero(),
@@ -538,17 +824,20 @@ impl Pool {
 
     /// The canonical product of `factors`.
     pub fn mul(&mut self, factors: &[ExprId]) -> ExprId {
-        let mut coeff = Rational::one();
-        let mut parts: Vec<(ExprId, ExprId)> = Vec::with_capacity(factors.len());
+        let mut coeff = Coeff::ONE;
+        // Sized for the flattened factors (operands are flat already), so nothing regrows.
+        let flat = self.flat_len(factors, |n| matches!(n, Node::Mul(_)));
+        let mut parts: Vec<(ExprId, ExprId)> = Vec::with_capacity(flat);
         let mut exp_args: Vec<ExprId> = Vec::new();
-        let mut stack: Vec<ExprId> = factors.iter().rev().copied().collect();
+        let mut stack: Vec<ExprId> = Vec::with_capacity(flat);
+        stack.extend(factors.iter().rev());
         while let Some(f) = stack.pop() {
             match &self[f] {
                 Node::Num(r) => {
                     if r.is_zero() {
                         return self.zero();
                     }
-                    mul_assign_exact(&mut coeff, r);
+                    coeff.mul_assign(r);
                 }
                 Node::Mul(xs) => stack.extend(xs.iter().rev()),
                 // exp(a)*exp(b) = exp(a + b): merged so that `exp(a)*exp(-a)` and `e*(1/e)`
@@ -573,24 +862,29 @@ impl Pool {
             }
         }
         parts.sort_by_key(|p| p.0);
-        let mut merged: Vec<(ExprId, Vec<ExprId>)> = Vec::with_capacity(parts.len());
-        for (b, e) in parts {
-            match merged.last_mut() {
-                Some((mb, es)) if *mb == b => es.push(e),
-                _ => merged.push((b, vec![e])),
-            }
-        }
-        let mut out: Vec<ExprId> = Vec::with_capacity(merged.len());
+        // One more for the coefficient, inserted first below.
+        let mut out: Vec<ExprId> = Vec::with_capacity(parts.len() + 1);
         let mut needs_refold = false;
-        for (b, es) in merged {
-            let f = if es.len() == 1 {
+        // Runs of equal bases (the parts are sorted by base) merge their exponents.
+        let mut start = 0;
+        while start < parts.len() {
+            let b = parts[start].0;
+            let mut end = start + 1;
+            while end < parts.len() && parts[end].0 == b {
+                end += 1;
+            }
+            let run = start..end;
+            start = end;
+            let f = if run.len() == 1 {
+                let e = parts[run.start].1;
                 // The factor was canonical already; rebuild it only if it was a bare base.
-                if self.is_one(es[0]) {
+                if self.is_one(e) {
                     b
                 } else {
-                    self.add_node(Node::Pow(b, es[0]))
+                    self.add_node(Node::Pow(b, e))
                 }
             } else {
+                let es: Vec<ExprId> = parts[run].iter().map(|p| p.1).collect();
                 let e = self.add(&es);
                 let f = self.pow(b, e);
                 // A merge can also change the base ((x^2)^(1/2) * (x^2)^(1/2) = x^2, and
@@ -606,7 +900,7 @@ impl Pool {
         }
         if needs_refold {
             // A merge produced a constant or a product (e.g. sqrt(2)*sqrt(2) = 2): fold again.
-            let c = self.num(coeff);
+            let c = self.coeff_num(coeff);
             out.push(c);
             return self.mul(&out);
         }
@@ -615,12 +909,24 @@ impl Pool {
         }
         out.sort_by(|a, b| self.cmp_factor(*a, *b));
         if !coeff.is_one() {
-            out.insert(0, self.num(coeff));
+            let c = self.coeff_num(coeff);
+            out.insert(0, c);
         }
         match out.len() {
             0 => self.one(),
             1 => out[0],
             _ => self.add_node(Node::Mul(out.into_boxed_slice())),
+        }
+    }
+
+    /// The constant node of a product's coefficient (the fixed ids of 0, 1 and -1 without
+    /// building a rational).
+    fn coeff_num(&mut self, c: Coeff) -> ExprId {
+        match c {
+            Coeff::Small(0, _) => ZERO,
+            Coeff::Small(1, 1) => ONE,
+            Coeff::Small(-1, 1) => MINUS_ONE,
+            c => self.num(c.into_rational()),
         }
     }
 
@@ -790,7 +1096,7 @@ impl Pool {
             return ra.cmp(&rb);
         }
         match (&self[a], &self[b]) {
-            (Node::Num(x), Node::Num(y)) => x.cmp(y),
+            (Node::Num(x), Node::Num(y)) => cmp_rational(x, y),
             (Node::Sym(x), Node::Sym(y)) => natural_cmp(self.name(*x), self.name(*y)),
             (Node::Call(f, xs), Node::Call(g, ys)) => f.cmp(g).then_with(|| self.cmp_lists(xs, ys)),
             (Node::Pow(b1, e1), Node::Pow(b2, e2)) => self
@@ -859,7 +1165,7 @@ impl Pool {
     /// expression from costing the whole pool's size.
     pub(crate) fn pending(&self, root: ExprId, done: impl Fn(ExprId) -> bool) -> Vec<ExprId> {
         let mut todo = Vec::new();
-        let mut seen: std::collections::HashSet<ExprId> = std::collections::HashSet::new();
+        let mut seen: rustc_hash::FxHashSet<ExprId> = rustc_hash::FxHashSet::default();
         let mut stack = vec![root];
         while let Some(id) = stack.pop() {
             if done(id) || !seen.insert(id) {
@@ -907,7 +1213,8 @@ impl Pool {
     /// [`Pool::substitute`] for several roots at once, sharing the work on common nodes.
     pub fn substitute_many(&mut self, roots: &[ExprId], map: &[(SymId, ExprId)]) -> Vec<ExprId> {
         let order = self.reachable(roots);
-        let mut new: HashMap<ExprId, ExprId> = HashMap::with_capacity(order.len());
+        let mut new: FxHashMap<ExprId, ExprId> =
+            FxHashMap::with_capacity_and_hasher(order.len(), Default::default());
         for id in order {
             let node = self[id].clone();
             let r = match node {
@@ -1118,5 +1425,83 @@ impl Pool {
     /// The id of the expression `Sym(s)` if it was ever built.
     pub fn lookup_sym_expr(&self, s: SymId) -> Option<ExprId> {
         self.memo.get(&Node::Sym(s)).copied()
+    }
+}
+
+#[cfg(test)]
+mod rational_fast_path_tests {
+    use super::*;
+
+    /// Reduced rationals whose parts span the 64-bit boundary the fast paths test against.
+    fn samples() -> Vec<Rational> {
+        let ints: Vec<i64> = vec![
+            0,
+            1,
+            -1,
+            2,
+            -3,
+            7,
+            10,
+            -100,
+            1 << 31,
+            -(1 << 40),
+            1 << 62,
+            i64::MAX,
+            i64::MIN + 1,
+            i64::MIN,
+        ];
+        let mut out = Vec::new();
+        for &n in &ints {
+            for &d in ints.iter().filter(|&&d| d > 0) {
+                out.push(Rational::new(BigInt::from(n), BigInt::from(d)));
+            }
+        }
+        out.push(Rational::new(BigInt::from(u64::MAX) * 3, BigInt::from(7)));
+        out
+    }
+
+    fn same(a: &Rational, b: &Rational) -> bool {
+        a.numer() == b.numer() && a.denom() == b.denom()
+    }
+
+    #[test]
+    fn machine_integer_arithmetic_gives_num_rationals_values_and_parts() {
+        let xs = samples();
+        for a in &xs {
+            for b in &xs {
+                if let Some(s) = add_small(a, b) {
+                    assert!(same(&s, &(a + b)), "{a} + {b}");
+                }
+                if let Some(p) = mul_small(a, b) {
+                    assert!(same(&p, &(a * b)), "{a} * {b}");
+                }
+                let (mut s, mut p) = (a.clone(), a.clone());
+                add_assign_exact(&mut s, b);
+                mul_assign_exact(&mut p, b);
+                assert!(same(&s, &(a + b)) && same(&p, &(a * b)), "{a}, {b}");
+                assert_eq!(cmp_rational(a, b), a.cmp(b), "{a} <=> {b}");
+                let mut c = Coeff::ONE;
+                c.mul_assign(a);
+                c.mul_assign(b);
+                assert!(same(&c.into_rational(), &(a * b)), "coeff {a} * {b}");
+                let mut c = Coeff::ZERO;
+                c.add_assign(a);
+                c.add_assign(b);
+                let sum = a + b;
+                assert_eq!(c.is_zero(), sum.is_zero());
+                assert_eq!(c.is_one(), sum.is_one());
+                assert!(same(&c.into_rational(), &sum), "coeff {a} + {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn constants_are_hash_consed_by_value() {
+        let mut p = Pool::new();
+        let half = p.num(Rational::new(BigInt::from(2), BigInt::from(4)));
+        assert_eq!(half, p.frac(1, 2));
+        assert_eq!(p.frac(-3, -6), half);
+        assert_eq!(p.int(1), p.one());
+        assert_eq!(p.frac(-4, 4), p.int(-1));
     }
 }

@@ -44,9 +44,9 @@
 //! alternative that adds fewer operations to the program built so far wins (the
 //! factored form on a tie), so sharing between outputs is taken into account.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
-use num_traits::{Signed, ToPrimitive};
+use num_traits::{One, Signed, ToPrimitive};
 
 use super::latency::{latency, Latency};
 use super::{BinOp, Choice, Form, Fun, Op, OpCount, Output, Program, ProgramError};
@@ -170,7 +170,7 @@ struct Builder<'p> {
 
 impl<'p> Builder<'p> {
     fn new(pool: &'p Pool, inputs: &[SymId]) -> Builder<'p> {
-        let mut slots = HashMap::with_capacity(inputs.len());
+        let mut slots = HashMap::with_capacity_and_hasher(inputs.len(), Default::default());
         for (i, s) in inputs.iter().enumerate() {
             slots.entry(*s).or_insert(i);
         }
@@ -179,10 +179,10 @@ impl<'p> Builder<'p> {
             slots,
             ops: Vec::new(),
             ready: Vec::new(),
-            memo: HashMap::new(),
-            value: HashMap::new(),
-            konst: HashMap::new(),
-            powers: HashMap::new(),
+            memo: HashMap::default(),
+            value: HashMap::default(),
+            konst: HashMap::default(),
+            powers: HashMap::default(),
             underflow: None,
         }
     }
@@ -413,11 +413,15 @@ impl<'p> Builder<'p> {
     /// `base^r` for a positive rational `r` that is an integer or half-integer of magnitude
     /// at most [`MAX_POWER`], as multiplications and at most one `sqrt`.
     fn small_power(&mut self, base: usize, r: &Rational) -> Option<usize> {
-        let doubled = r * Rational::from_integer(2.into());
-        if !doubled.is_integer() {
+        // `2r` is an integer exactly when the (reduced) denominator is 1 or 2; read it
+        // without rational arithmetic.
+        let twice = if r.denom().is_one() {
+            r.numer().to_u32()?.checked_mul(2)?
+        } else if *r.denom() == num_bigint::BigInt::from(2) {
+            r.numer().to_u32()?
+        } else {
             return None;
-        }
-        let twice = doubled.to_integer().to_u32()?;
+        };
         if twice == 0 || twice > 2 * MAX_POWER + 1 {
             return None;
         }
