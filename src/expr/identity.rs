@@ -182,7 +182,7 @@ impl Pool {
                     let mut v = 1;
                     for &t in terms {
                         let (c, m) = match &self[t] {
-                            Node::Num(r) => (r.clone(), 1),
+                            Node::Num(r) => ((**r).clone(), 1),
                             Node::Mul(fs) => match self.as_num(fs[0]) {
                                 Some(r) => (
                                     r.clone(),

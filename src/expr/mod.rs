@@ -397,7 +397,7 @@ impl Func {
 #[derive(Clone, Debug)]
 pub enum Node {
     /// An exact rational constant.
-    Num(Rational),
+    Num(Box<Rational>),
     /// The constant π.
     Pi,
     /// A named symbol.
@@ -461,7 +461,13 @@ impl std::hash::Hash for Node {
 #[derive(Clone)]
 pub struct Pool {
     nodes: Vec<Node>,
-    memo: FxHashMap<Node, ExprId>,
+    /// The hash-consing table: a node's hash → the newest node with that hash; the others
+    /// follow through `same_hash`. It holds ids, not nodes, so every node (and its list of
+    /// children) is stored once, in `nodes`: a table keyed by the nodes themselves doubled
+    /// the pool's memory, which is most of the peak memory of long chains.
+    memo: FxHashMap<u64, ExprId>,
+    /// For each node, the next older node with the same hash (`NO_NODE` at the end).
+    same_hash: Vec<ExprId>,
     names: Vec<String>,
     by_name: FxHashMap<String, SymId>,
     diff_memo: FxHashMap<(ExprId, SymId), ExprId>,
@@ -474,6 +480,15 @@ impl Default for Pool {
     fn default() -> Pool {
         Pool::new()
     }
+}
+
+/// The end of a `same_hash` chain (never a node's id: the pool stops below it).
+const NO_NODE: ExprId = ExprId(u32::MAX);
+
+/// The hash of a node in the hash-consing table.
+fn node_hash(node: &Node) -> u64 {
+    use std::hash::BuildHasher;
+    rustc_hash::FxBuildHasher.hash_one(node)
 }
 
 /// The id of the constant 0 in every pool.
@@ -500,6 +515,7 @@ impl Pool {
         let mut pool = Pool {
             nodes: Vec::new(),
             memo: FxHashMap::default(),
+            same_hash: Vec::new(),
             names: Vec::new(),
             by_name: FxHashMap::default(),
             diff_memo: FxHashMap::default(),
@@ -509,7 +525,7 @@ impl Pool {
         // The constants every construction step asks for get fixed ids, so `zero()`,
         // `one()` and `is_zero()` need no hashing.
         for (v, id) in [(0, ZERO), (1, ONE), (-1, MINUS_ONE)] {
-            let got = pool.add_node(Node::Num(rat(v)));
+            let got = pool.add_node(Node::Num(Box::new(rat(v))));
             debug_assert_eq!(got, id);
         }
         pool
@@ -528,18 +544,36 @@ impl Pool {
     /// Adds `node` as it is (it must already be canonical) and returns its id, or the id of
     /// the equal node already present.
     fn add_node(&mut self, node: Node) -> ExprId {
-        if let Some(&id) = self.memo.get(&node) {
+        let hash = node_hash(&node);
+        if let Some(id) = self.find(hash, &node) {
             return id;
         }
-        let id =
-            ExprId(u32::try_from(self.nodes.len()).expect("expression pool exceeds 2^32 nodes"));
+        let id = ExprId(
+            u32::try_from(self.nodes.len())
+                .ok()
+                .filter(|&i| i != NO_NODE.0)
+                .expect("expression pool exceeds 2^32 - 1 nodes"),
+        );
         debug_assert!(
             node_children(&node).iter().all(|c| *c < id),
             "children must be added before their parent"
         );
-        self.nodes.push(node.clone());
-        self.memo.insert(node, id);
+        self.nodes.push(node);
+        let older = self.memo.insert(hash, id).unwrap_or(NO_NODE);
+        self.same_hash.push(older);
         id
+    }
+
+    /// The id of the node equal to `node` (whose hash is `hash`), if the pool has one.
+    fn find(&self, hash: u64, node: &Node) -> Option<ExprId> {
+        let mut at = *self.memo.get(&hash)?;
+        while at != NO_NODE {
+            if self.nodes[at.index()] == *node {
+                return Some(at);
+            }
+            at = self.same_hash[at.index()];
+        }
+        None
     }
 
     // ----- leaves -------------------------------------------------------------------
@@ -583,7 +617,7 @@ impl Pool {
 
     /// An exact rational constant.
     pub fn num(&mut self, value: Rational) -> ExprId {
-        self.add_node(Node::Num(value))
+        self.add_node(Node::Num(Box::new(value)))
     }
 
     /// An integer constant.
@@ -689,12 +723,12 @@ impl Pool {
     pub fn split_coeff(&mut self, id: ExprId) -> (Rational, ExprId) {
         match &self[id] {
             Node::Num(r) => {
-                let r = r.clone();
+                let r = (**r).clone();
                 (r, self.one())
             }
             Node::Mul(fs) => match &self[fs[0]] {
                 Node::Num(c) => {
-                    let c = c.clone();
+                    let c = (**c).clone();
                     let rest: Vec<ExprId> = fs[1..].to_vec();
                     let rest = if rest.len() == 1 {
                         rest[0]
@@ -1405,7 +1439,8 @@ impl Pool {
 impl Pool {
     /// The id of the expression `Sym(s)` if it was ever built.
     pub fn lookup_sym_expr(&self, s: SymId) -> Option<ExprId> {
-        self.memo.get(&Node::Sym(s)).copied()
+        let node = Node::Sym(s);
+        self.find(node_hash(&node), &node)
     }
 }
 

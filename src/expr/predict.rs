@@ -67,11 +67,12 @@ fn rational_mod(r: &Rational) -> Option<u64> {
     Some(mul_mod(reduce(r.numer()), pow_mod(den, P - 2)))
 }
 
-/// An exponent `num/den`, reduced, `den > 0`.
+/// An exponent `num/den`, reduced, `den > 0`. 32-bit parts keep a monomial's factor at 12
+/// bytes; an exponent beyond them is not imaged (the prediction answers "not known").
 #[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Debug)]
 struct Exp {
-    num: i64,
-    den: i64,
+    num: i32,
+    den: i32,
 }
 
 impl Exp {
@@ -82,8 +83,8 @@ impl Exp {
         let g = gcd(num.unsigned_abs(), den.unsigned_abs()) as i64;
         let s = if den < 0 { -1 } else { 1 };
         Some(Exp {
-            num: s * num / g,
-            den: s * den / g,
+            num: i32::try_from(s * num / g).ok()?,
+            den: i32::try_from(s * den / g).ok()?,
         })
     }
 
@@ -92,11 +93,15 @@ impl Exp {
     }
 
     fn add(self, o: Exp) -> Option<Exp> {
+        let (a, b, c, d) = (
+            i64::from(self.num),
+            i64::from(self.den),
+            i64::from(o.num),
+            i64::from(o.den),
+        );
         Exp::new(
-            self.num
-                .checked_mul(o.den)?
-                .checked_add(o.num.checked_mul(self.den)?)?,
-            self.den.checked_mul(o.den)?,
+            a.checked_mul(d)?.checked_add(c.checked_mul(b)?)?,
+            b.checked_mul(d)?,
         )
     }
 
@@ -122,8 +127,23 @@ fn gcd(mut a: u64, mut b: u64) -> u64 {
 /// sorted by base.
 type Monomial = Vec<(ExprId, Exp)>;
 
-/// A polynomial image: monomial → non-zero coefficient modulo `P`.
+/// A polynomial image being built: monomial → non-zero coefficient modulo `P`.
 type Poly = HashMap<Monomial, u64>;
+
+/// A finished image, as the walk keeps it until its last parent has used it: its terms in
+/// a slice of exactly their size (a hash map's slack and a vector's capacity for each
+/// monomial would be most of the walk's peak memory on long chains; parents only iterate).
+type Terms = Box<[(Monomial, u64)]>;
+
+/// `p` as [`Terms`].
+fn finish(p: Poly) -> Terms {
+    p.into_iter()
+        .map(|(mut m, c)| {
+            m.shrink_to_fit();
+            (m, c)
+        })
+        .collect()
+}
 
 /// Why the image cannot continue: it would need something the pool does that the image
 /// does not model, or it already knows the answer.
@@ -153,11 +173,11 @@ impl Pool {
                 *uses.entry(c).or_default() += 1;
             }
         }
-        let mut images: HashMap<ExprId, Poly> = HashMap::new();
+        let mut images: HashMap<ExprId, Terms> = HashMap::new();
         for n in todo {
             match self.image(n, &images, max_terms) {
                 Ok(poly) => {
-                    images.insert(n, poly);
+                    images.insert(n, finish(poly));
                 }
                 Err(Stop::Exceeds) => return true,
                 Err(Stop::Unknown) => return false,
@@ -179,15 +199,16 @@ impl Pool {
     fn image(
         &self,
         n: ExprId,
-        images: &HashMap<ExprId, Poly>,
+        images: &HashMap<ExprId, Terms>,
         max_terms: usize,
     ) -> Result<Poly, Stop> {
-        let child = |c: ExprId| -> Result<Cow<'_, Poly>, Stop> {
+        let child = |c: ExprId| -> Result<Cow<'_, [(Monomial, u64)]>, Stop> {
             match images.get(&c) {
-                Some(p) => Ok(Cow::Borrowed(p)),
+                Some(p) => Ok(Cow::Borrowed(&p[..])),
                 None => {
                     let e = *self.expand_memo.get(&c).ok_or(Stop::Unknown)?;
-                    self.image_of_expanded(e).map(Cow::Owned)
+                    self.image_of_expanded(e)
+                        .map(|p| Cow::Owned(p.into_iter().collect::<Vec<_>>()))
                 }
             }
         };
@@ -229,7 +250,7 @@ impl Pool {
                         // products have at least as many terms.
                         return Err(Stop::Exceeds);
                     }
-                    acc = check(self.product(&acc, &g)?)?;
+                    acc = check(self.product(acc.iter(), &g)?)?;
                 }
                 Ok(acc)
             }
@@ -246,7 +267,7 @@ impl Pool {
                     }
                     let mut acc = constant(1)?;
                     for _ in 0..k {
-                        acc = check(self.product(&acc, &base)?)?;
+                        acc = check(self.product(acc.iter(), &base)?)?;
                     }
                     return Ok(acc);
                 }
@@ -381,7 +402,11 @@ fn accumulate(acc: &mut Poly, m: Monomial, c: u64) {
 impl Pool {
     /// The product of two images; `Unknown` when merging the exponents of a sum base gives
     /// one the pool would expand again (`sqrt(b)*sqrt(b) = b`).
-    fn product(&self, a: &Poly, b: &Poly) -> Result<Poly, Stop> {
+    fn product<'a>(
+        &self,
+        a: impl ExactSizeIterator<Item = (&'a Monomial, &'a u64)>,
+        b: &[(Monomial, u64)],
+    ) -> Result<Poly, Stop> {
         let mut out = Poly::with_capacity(a.len().saturating_mul(b.len()).min(1 << 16));
         for (ma, ca) in a {
             for (mb, cb) in b {

@@ -294,7 +294,7 @@ impl<'a> Printer<'a> {
     /// The negation of a [`negative`](Self::negative) node, as an item.
     fn negated(&self, id: ExprId) -> Item<'a> {
         match &self.pool[id] {
-            Node::Num(r) => Item::Num(-r),
+            Node::Num(r) => Item::Num(-&**r),
             Node::Mul(fs) => {
                 let (c, rest) = self.split_mul(fs);
                 Item::Product(-c, rest)
