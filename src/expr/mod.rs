@@ -469,6 +469,10 @@ pub struct Pool {
     /// For each node, the next older node with the same hash (`NO_NODE` at the end).
     same_hash: Vec<ExprId>,
     names: Vec<String>,
+    /// Each symbol's position among all names in their natural order ([`natural_cmp`]):
+    /// the canonical order compares symbols so often (a quarter of a long BaCLNS
+    /// derivation, comparing names digit run by digit run) that it compares these instead.
+    sym_rank: Vec<u32>,
     by_name: FxHashMap<String, SymId>,
     diff_memo: FxHashMap<(ExprId, SymId), ExprId>,
     /// Time derivatives along each flow seen so far (few flows per pool: one per design).
@@ -517,6 +521,7 @@ impl Pool {
             memo: FxHashMap::default(),
             same_hash: Vec::new(),
             names: Vec::new(),
+            sym_rank: Vec::new(),
             by_name: FxHashMap::default(),
             diff_memo: FxHashMap::default(),
             flow_memos: Vec::new(),
@@ -584,9 +589,26 @@ impl Pool {
             return s;
         }
         let s = SymId(u32::try_from(self.names.len()).expect("more than 2^32 symbols"));
+        // Names are distinct, and `natural_cmp` is a total order on distinct names.
+        let rank = self
+            .names
+            .iter()
+            .filter(|n| natural_cmp(n, name) == Ordering::Less)
+            .count() as u32;
+        for r in &mut self.sym_rank {
+            if *r >= rank {
+                *r += 1;
+            }
+        }
+        self.sym_rank.push(rank);
         self.names.push(name.to_string());
         self.by_name.insert(name.to_string(), s);
         s
+    }
+
+    /// [`natural_cmp`] of the names of two interned symbols.
+    fn cmp_symbols(&self, a: SymId, b: SymId) -> Ordering {
+        self.sym_rank[a.index()].cmp(&self.sym_rank[b.index()])
     }
 
     /// Looks up an already interned symbol.
@@ -1131,7 +1153,7 @@ impl Pool {
         }
         match (&self[a], &self[b]) {
             (Node::Num(x), Node::Num(y)) => cmp_rational(x, y),
-            (Node::Sym(x), Node::Sym(y)) => natural_cmp(self.name(*x), self.name(*y)),
+            (Node::Sym(x), Node::Sym(y)) => self.cmp_symbols(*x, *y),
             (Node::Call(f, xs), Node::Call(g, ys)) => f.cmp(g).then_with(|| self.cmp_lists(xs, ys)),
             (Node::Pow(b1, e1), Node::Pow(b2, e2)) => self
                 .cmp_structural(*b1, *b2)
@@ -1227,7 +1249,7 @@ impl Pool {
                 _ => None,
             })
             .collect();
-        syms.sort_by(|a, b| natural_cmp(self.name(*a), self.name(*b)));
+        syms.sort_by(|a, b| self.cmp_symbols(*a, *b));
         syms.dedup();
         syms
     }
@@ -1538,5 +1560,38 @@ mod rational_fast_path_tests {
         assert_eq!(p.frac(-3, -6), half);
         assert_eq!(p.int(1), p.one());
         assert_eq!(p.frac(-4, 4), p.int(-1));
+    }
+}
+
+#[cfg(test)]
+mod symbol_order_tests {
+    use super::*;
+
+    #[test]
+    fn symbol_ranks_follow_the_natural_order_of_names_in_any_interning_order() {
+        let names = [
+            "x10", "x2", "k1", "x1", "z", "x02", "theta", "k10", "k2", "a", "x", "yr1", "yr10",
+            "x1a", "x1b", "_t", "Z",
+        ];
+        // Several interning orders: as listed, reversed, and interleaved.
+        let orders: Vec<Vec<&str>> = vec![
+            names.to_vec(),
+            names.iter().rev().copied().collect(),
+            names
+                .iter()
+                .step_by(2)
+                .chain(names.iter().skip(1).step_by(2))
+                .copied()
+                .collect(),
+        ];
+        for order in orders {
+            let mut pool = Pool::new();
+            let ids: Vec<SymId> = order.iter().map(|n| pool.symbol(n)).collect();
+            for (&a, na) in ids.iter().zip(&order) {
+                for (&b, nb) in ids.iter().zip(&order) {
+                    assert_eq!(pool.cmp_symbols(a, b), natural_cmp(na, nb), "{na} vs {nb}");
+                }
+            }
+        }
     }
 }

@@ -17,8 +17,8 @@
 //! into an exponent of 1 or more), the prediction gives up and answers `false`, and the
 //! caller runs the real expansion.
 
+use rustc_hash::FxHashMap as HashMap;
 use std::borrow::Cow;
-use std::collections::HashMap;
 
 use num_bigint::BigInt;
 use num_traits::{One, Signed, ToPrimitive};
@@ -127,7 +127,9 @@ fn gcd(mut a: u64, mut b: u64) -> u64 {
 /// sorted by base.
 type Monomial = Vec<(ExprId, Exp)>;
 
-/// A polynomial image being built: monomial → non-zero coefficient modulo `P`.
+/// A polynomial image being built: monomial → non-zero coefficient modulo `P`. (FxHash:
+/// hashing monomials was a third of the prediction's time with SipHash; the answer does not
+/// depend on the maps' order.)
 type Poly = HashMap<Monomial, u64>;
 
 /// A finished image, as the walk keeps it until its last parent has used it: its terms in
@@ -167,13 +169,13 @@ impl Pool {
         let todo = self.pending(id, |n| self.expand_memo.contains_key(&n));
         // An image is dropped after its last parent has used it, so that memory follows the
         // frontier of the walk rather than the whole DAG.
-        let mut uses: HashMap<ExprId, usize> = HashMap::new();
+        let mut uses: HashMap<ExprId, usize> = HashMap::default();
         for &n in &todo {
             for &c in self.children(n).iter() {
                 *uses.entry(c).or_default() += 1;
             }
         }
-        let mut images: HashMap<ExprId, Terms> = HashMap::new();
+        let mut images: HashMap<ExprId, Terms> = HashMap::default();
         for n in todo {
             match self.image(n, &images, max_terms) {
                 Ok(poly) => {
@@ -230,7 +232,7 @@ impl Pool {
                 }
             }
             Node::Add(ts) => {
-                let mut acc = Poly::new();
+                let mut acc = Poly::default();
                 for &t in ts.iter() {
                     for (m, c) in child(t)?.iter() {
                         accumulate(&mut acc, m.clone(), *c);
@@ -293,7 +295,7 @@ impl Pool {
     /// The image of an expression already in expanded normal form.
     fn image_of_expanded(&self, e: ExprId) -> Result<Poly, Stop> {
         let terms = self.terms(e);
-        let mut acc = Poly::new();
+        let mut acc = Poly::default();
         for t in terms {
             let factors: Vec<ExprId> = match &self[t] {
                 Node::Mul(fs) => fs.to_vec(),
@@ -364,7 +366,7 @@ impl Pool {
 }
 
 fn constant(c: u64) -> Result<Poly, Stop> {
-    let mut p = Poly::new();
+    let mut p = Poly::default();
     if c != 0 {
         p.insert(Vec::new(), c);
     }
@@ -372,7 +374,7 @@ fn constant(c: u64) -> Result<Poly, Stop> {
 }
 
 fn atom(base: ExprId, exp: Exp) -> Poly {
-    let mut p = Poly::new();
+    let mut p = Poly::default();
     p.insert(vec![(base, exp)], 1);
     p
 }
@@ -407,7 +409,10 @@ impl Pool {
         a: impl ExactSizeIterator<Item = (&'a Monomial, &'a u64)>,
         b: &[(Monomial, u64)],
     ) -> Result<Poly, Stop> {
-        let mut out = Poly::with_capacity(a.len().saturating_mul(b.len()).min(1 << 16));
+        let mut out = Poly::with_capacity_and_hasher(
+            a.len().saturating_mul(b.len()).min(1 << 16),
+            Default::default(),
+        );
         for (ma, ca) in a {
             for (mb, cb) in b {
                 let m = self.merge(ma, mb)?;
