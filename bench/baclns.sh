@@ -5,7 +5,9 @@
 # Creates a virtual environment under target/bench-venv (once) with BaCLNS and SymPy from
 # PyPI, then runs `cargo bench --bench baclns`, which derives every case with both tools
 # (BaCLNS capped at BACLNS_BENCH_CAP seconds per case, default 120; chains up to
-# BENCH_MAX_N states, default 8) and simulates the paper's six systems with both.
+# BENCH_MAX_N states, default 8), times both whole processes as a user runs them (our
+# command line against BaCLNS's Python process), and simulates the paper's six systems
+# with both (BACLNS_BENCH_SIM=0 skips the simulations).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 

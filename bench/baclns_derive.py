@@ -9,9 +9,10 @@ Reads a problem from standard input as JSON:
 
 calls baclns.generic_backstepping_controller on it (states renamed to x1..xn and the input
 to u, which the package requires) and prints one JSON line:
-{"seconds", "timed_out", "cse_ops", "law_ops", "versions"}, where cse_ops is
-sympy.count_ops over the replacements and reduced expression of sympy.cse(law) and
-law_ops the count of the law as BaCLNS returns it. Run by benches/baclns.rs (see
+{"seconds", "timed_out", "cse_ops", "law_ops", "count_seconds", "versions"}, where cse_ops
+is sympy.count_ops over the replacements and reduced expression of sympy.cse(law), law_ops
+the count of the law as BaCLNS returns it, and count_seconds the time those counts took
+(the bench subtracts it from the process's time for BaCLNS's whole-process column). Run by benches/baclns.rs (see
 bench/baclns.sh), not by hand.
 """
 
@@ -54,17 +55,20 @@ def main():
     signal.alarm(0)
 
     cse_ops = law_ops = None
+    counting = time.perf_counter()
     if law is not None:
         replacements, reduced = sp.cse(law)
         cse_ops = sum(sp.count_ops(e) for _, e in replacements) + sum(
             sp.count_ops(e) for e in reduced
         )
         law_ops = sp.count_ops(law)
+    count_seconds = time.perf_counter() - counting
     print(json.dumps({
         "seconds": seconds,
         "timed_out": timed_out,
         "cse_ops": cse_ops,
         "law_ops": law_ops,
+        "count_seconds": count_seconds,
         "versions": {p: version(p) for p in ("baclns", "sympy")},
     }))
 

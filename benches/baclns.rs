@@ -12,8 +12,12 @@
 //! `sympy.cse` of its law. On the paper's six systems both tools also run the closed loop
 //! at the file's `[simulation]` settings with explicit Euler (BaCLNS's only integrator):
 //! ours through `LawLoop` (best of several runs), BaCLNS through `simulate_system` on the
-//! same law (one run). Prints one markdown table with the ratios, after a line naming the
-//! date, the machine and the BaCLNS side's versions.
+//! same law (one run). The whole-process columns time what a user runs: our command line
+//! (`baclns-codegen law --format json FILE`, mean of 50 runs) against BaCLNS's Python
+//! process (interpreter start-up, imports, parsing and the derivation, without the
+//! operation counts). `BACLNS_BENCH_SIM=0` leaves the simulations out. Prints one markdown
+//! table with the ratios, after a line naming the date, the machine and the BaCLNS side's
+//! versions.
 
 #[path = "../bench/chains.rs"]
 mod chains;
@@ -37,8 +41,12 @@ use sim_support::{baclns_python, rate, run_baclns, time_runs, Example};
 /// What BaCLNS did on one case.
 struct Theirs {
     seconds: f64,
+    /// The whole process as a user runs it: interpreter start-up, imports, parsing and
+    /// the derivation (the time of the CSE and operation counts taken out).
+    process_seconds: f64,
     timed_out: bool,
     cse_ops: Option<u64>,
+    versions: Option<String>,
 }
 
 /// Runs `bench/baclns_derive.py` on `sys` with `python`.
@@ -51,6 +59,7 @@ fn baclns(python: &Path, sys: &System, cap: u64) -> Result<Theirs, String> {
         "cap_seconds": cap,
     });
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/baclns_derive.py");
+    let start = Instant::now();
     let mut child = Command::new(python)
         .arg(script)
         .stdin(Stdio::piped())
@@ -65,16 +74,51 @@ fn baclns(python: &Path, sys: &System, cap: u64) -> Result<Theirs, String> {
         .write_all(spec.to_string().as_bytes())
         .map_err(|e| e.to_string())?;
     let out = child.wait_with_output().map_err(|e| e.to_string())?;
+    let wall = start.elapsed().as_secs_f64();
     if !out.status.success() {
         return Err(String::from_utf8_lossy(&out.stderr).into_owned());
     }
     let v: serde_json::Value =
         serde_json::from_slice(&out.stdout).map_err(|e| format!("{e}: {:?}", out.stdout))?;
+    let versions = v["versions"].as_object().map(|o| {
+        o.iter()
+            .map(|(k, v)| format!("{k} {}", v.as_str().unwrap_or("?")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    });
     Ok(Theirs {
         seconds: v["seconds"].as_f64().unwrap_or(f64::NAN),
+        process_seconds: wall - v["count_seconds"].as_f64().unwrap_or(0.0),
         timed_out: v["timed_out"].as_bool().unwrap_or(false),
         cse_ops: v["cse_ops"].as_u64(),
+        versions,
     })
+}
+
+/// Runs of the command line per case for the whole-process column.
+const CLI_RUNS: usize = 50;
+
+/// Our whole process as a user runs it: `baclns-codegen law --format json FILE`, the
+/// mean wall time of [`CLI_RUNS`] runs in ms (the bench profile's binary: release code).
+fn ours_cli(src: &str, dir: &Path, name: &str) -> f64 {
+    let file = dir.join(format!("{}.toml", name.replace([' ', '^', '='], "_")));
+    std::fs::write(&file, src).expect("the bench writes its system files");
+    let run = || {
+        let out = Command::new(env!("CARGO_BIN_EXE_baclns-codegen"))
+            .args(["law", "--format", "json"])
+            .arg(&file)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .expect("the command line runs");
+        assert!(out.success(), "{name}: law failed");
+    };
+    run();
+    let start = Instant::now();
+    for _ in 0..CLI_RUNS {
+        run();
+    }
+    start.elapsed().as_secs_f64() * 1e3 / CLI_RUNS as f64
 }
 
 /// Our derivation time (best of `reps`, ms) and the op count of the generated control law.
@@ -176,45 +220,70 @@ fn main() {
             chains::with_method(&chains::sin_chain(n), "baclns"),
         ));
     }
+    // `BACLNS_BENCH_SIM=0`: derivations only (the simulations are most of the run's time).
+    let simulate = std::env::var("BACLNS_BENCH_SIM").map_or(true, |v| v != "0");
+    let dir = std::env::temp_dir().join(format!("baclns-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
     let mut rows = Vec::new();
     let mut versions = None;
     for (k, (name, src)) in cases.into_iter().enumerate() {
         let (ms, our_ops) = ours(&src, 5);
+        let cli_ms = ours_cli(&src, &dir, &name);
         let sys = System::from_str(&src, Path::new("bench.toml")).expect("a valid system");
-        let (theirs, speedup, their_ops, ratio) = match &python {
-            None => ("not run".to_string(), "-".into(), "-".into(), "-".into()),
+        let dash = || "-".to_string();
+        let (theirs, speedup, their_ops, ratio, process, process_speedup) = match &python {
+            None => (
+                "not run".to_string(),
+                dash(),
+                dash(),
+                dash(),
+                dash(),
+                dash(),
+            ),
             Some(py) => match baclns(py, &sys, cap) {
                 Err(e) => (
                     format!("failed: {}", e.lines().last().unwrap_or("")),
-                    "-".into(),
-                    "-".into(),
-                    "-".into(),
+                    dash(),
+                    dash(),
+                    dash(),
+                    dash(),
+                    dash(),
                 ),
                 Ok(t) if t.timed_out => (
                     format!("> {cap} (capped)"),
                     format!("> {:.0}x", cap as f64 * 1e3 / ms),
-                    "-".into(),
-                    "-".into(),
+                    dash(),
+                    dash(),
+                    format!("> {cap}"),
+                    format!("> {:.0}x", cap as f64 * 1e3 / cli_ms),
                 ),
-                Ok(t) => (
-                    format!("{:.3}", t.seconds),
-                    format!("{:.0}x", t.seconds * 1e3 / ms),
-                    t.cse_ops.map_or("-".into(), |o| o.to_string()),
-                    t.cse_ops
-                        .map_or("-".into(), |o| format!("{:.2}", our_ops as f64 / o as f64)),
-                ),
+                Ok(t) => {
+                    if versions.is_none() {
+                        versions = t.versions.clone();
+                    }
+                    (
+                        format!("{:.3}", t.seconds),
+                        format!("{:.0}x", t.seconds * 1e3 / ms),
+                        t.cse_ops.map_or(dash(), |o| o.to_string()),
+                        t.cse_ops
+                            .map_or(dash(), |o| format!("{:.2}", our_ops as f64 / o as f64)),
+                        format!("{:.3}", t.process_seconds),
+                        format!("{:.0}x", t.process_seconds * 1e3 / cli_ms),
+                    )
+                }
             },
         };
-        let sim = if k < paper {
+        let sim = if k < paper && simulate {
             simulation(python.as_deref(), &name, &mut versions)
         } else {
             ["-".into(), "-".into(), "-".into(), "-".into()]
         };
         rows.push(format!(
-            "| {name} | {theirs} | {ms:.2} | {speedup} | {their_ops} | {our_ops} | {ratio} | {} | {} | {} | {} |",
+            "| {name} | {theirs} | {ms:.2} | {speedup} | {process} | {cli_ms:.2} | {process_speedup} | {their_ops} | {our_ops} | {ratio} | {} | {} | {} | {} |",
             sim[0], sim[1], sim[2], sim[3]
         ));
     }
+    let _ = std::fs::remove_dir_all(&dir);
     println!(
         "{}, {}; BaCLNS side: {}.",
         today(),
@@ -222,8 +291,8 @@ fn main() {
         versions.as_deref().unwrap_or("not run")
     );
     println!();
-    println!("| system | BaCLNS derive (s) | ours (ms) | speed-up | BaCLNS cse ops | our ops | ops ratio | BaCLNS sim, euler (steps/s) | ours, euler (steps/s) | sim speed-up | max final-state difference |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| system | BaCLNS derive (s) | ours (ms) | speed-up | BaCLNS whole process (s) | ours whole process (ms) | whole-process speed-up | BaCLNS cse ops | our ops | ops ratio | BaCLNS sim, euler (steps/s) | ours, euler (steps/s) | sim speed-up | max final-state difference |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for row in rows {
         println!("{row}");
     }
