@@ -430,25 +430,42 @@ impl Eq for Node {}
 
 impl std::hash::Hash for Node {
     fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
-        std::mem::discriminant(self).hash(state);
         match self {
-            Node::Num(r) => {
-                r.numer().hash(state);
-                r.denom().hash(state);
+            // [`Pool::num`] hashes a constant it has not boxed yet the same way.
+            Node::Num(r) => hash_num(r, state),
+            Node::Pi => 1u8.hash(state),
+            Node::Sym(s) => {
+                2u8.hash(state);
+                s.hash(state);
             }
-            Node::Pi => {}
-            Node::Sym(s) => s.hash(state),
-            Node::Add(xs) | Node::Mul(xs) => xs.hash(state),
+            Node::Add(xs) => {
+                3u8.hash(state);
+                xs.hash(state);
+            }
+            Node::Mul(xs) => {
+                4u8.hash(state);
+                xs.hash(state);
+            }
             Node::Pow(b, e) => {
+                5u8.hash(state);
                 b.hash(state);
                 e.hash(state);
             }
             Node::Call(f, xs) => {
+                6u8.hash(state);
                 f.hash(state);
                 xs.hash(state);
             }
         }
     }
+}
+
+/// The hash of `Node::Num(r)`, from the rational itself.
+fn hash_num<H: std::hash::Hasher>(r: &Rational, state: &mut H) {
+    use std::hash::Hash;
+    0u8.hash(state);
+    r.numer().hash(state);
+    r.denom().hash(state);
 }
 
 /// The arena of canonical expressions.
@@ -550,9 +567,14 @@ impl Pool {
     /// the equal node already present.
     fn add_node(&mut self, node: Node) -> ExprId {
         let hash = node_hash(&node);
-        if let Some(id) = self.find(hash, &node) {
-            return id;
+        match self.find(hash, |n| *n == node) {
+            Some(id) => id,
+            None => self.push_node(hash, node),
         }
+    }
+
+    /// Adds `node`, which is not in the pool yet and hashes to `hash`.
+    fn push_node(&mut self, hash: u64, node: Node) -> ExprId {
         let id = ExprId(
             u32::try_from(self.nodes.len())
                 .ok()
@@ -569,11 +591,11 @@ impl Pool {
         id
     }
 
-    /// The id of the node equal to `node` (whose hash is `hash`), if the pool has one.
-    fn find(&self, hash: u64, node: &Node) -> Option<ExprId> {
+    /// The id of the node with hash `hash` for which `equal` holds, if the pool has one.
+    fn find(&self, hash: u64, equal: impl Fn(&Node) -> bool) -> Option<ExprId> {
         let mut at = *self.memo.get(&hash)?;
         while at != NO_NODE {
-            if self.nodes[at.index()] == *node {
+            if equal(&self.nodes[at.index()]) {
                 return Some(at);
             }
             at = self.same_hash[at.index()];
@@ -639,7 +661,18 @@ impl Pool {
 
     /// An exact rational constant.
     pub fn num(&mut self, value: Rational) -> ExprId {
-        self.add_node(Node::Num(Box::new(value)))
+        // Looked up before it is boxed: most constants asked for are in the pool already.
+        let hash = {
+            use std::hash::{BuildHasher, Hasher};
+            let mut h = rustc_hash::FxBuildHasher.build_hasher();
+            hash_num(&value, &mut h);
+            h.finish()
+        };
+        let same = |n: &Node| matches!(n, Node::Num(r) if r.numer() == value.numer() && r.denom() == value.denom());
+        match self.find(hash, same) {
+            Some(id) => id,
+            None => self.push_node(hash, Node::Num(Box::new(value))),
+        }
     }
 
     /// An integer constant.
@@ -1481,7 +1514,7 @@ impl Pool {
     /// The id of the expression `Sym(s)` if it was ever built.
     pub fn lookup_sym_expr(&self, s: SymId) -> Option<ExprId> {
         let node = Node::Sym(s);
-        self.find(node_hash(&node), &node)
+        self.find(node_hash(&node), |n| *n == node)
     }
 }
 
@@ -1593,5 +1626,29 @@ mod symbol_order_tests {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod hash_consing_tests {
+    use super::*;
+
+    #[test]
+    fn a_constant_looked_up_unboxed_is_the_node_interned_boxed() {
+        let mut pool = Pool::new();
+        assert_eq!(pool.int(0), pool.zero());
+        assert_eq!(pool.int(1), pool.one());
+        assert_eq!(pool.int(-1), MINUS_ONE);
+        let half = pool.frac(1, 2);
+        assert_eq!(pool.frac(2, 4), half);
+        assert_eq!(
+            pool.add_node(Node::Num(Box::new(Rational::new(3.into(), 6.into())))),
+            half
+        );
+        let big = Rational::from_integer(BigInt::from(u64::MAX) * BigInt::from(u64::MAX));
+        let a = pool.num(big.clone());
+        assert_eq!(pool.num(big), a);
+        assert_ne!(a, half);
+        assert_eq!(pool.len(), 5);
     }
 }
