@@ -43,58 +43,14 @@ fn small_parts(r: &Rational) -> Option<(i64, i64)> {
     Some((r.numer().to_i64()?, r.denom().to_i64()?))
 }
 
-/// The greatest common divisor of two `u64`s (Stein's algorithm); `gcd(0, b) = b`.
-fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
-    if a == 0 {
-        return b;
-    }
-    if b == 0 {
-        return a;
-    }
-    let shift = (a | b).trailing_zeros();
-    a >>= a.trailing_zeros();
-    loop {
-        b >>= b.trailing_zeros();
-        if a > b {
-            std::mem::swap(&mut a, &mut b);
-        }
-        b -= a;
-        if b == 0 {
-            return a << shift;
-        }
-    }
-}
-
-/// The greatest common divisor of two `u128`s (Stein's algorithm); `gcd(0, b) = b`.
-fn gcd_u128(mut a: u128, mut b: u128) -> u128 {
-    if a == 0 {
-        return b;
-    }
-    if b == 0 {
-        return a;
-    }
-    let shift = (a | b).trailing_zeros();
-    a >>= a.trailing_zeros();
-    loop {
-        b >>= b.trailing_zeros();
-        if a > b {
-            std::mem::swap(&mut a, &mut b);
-        }
-        b -= a;
-        if b == 0 {
-            return a << shift;
-        }
-    }
-}
-
 /// `n / d` (`d > 0`, `n != 0`) divided by their gcd: in 64-bit arithmetic when both fit
 /// (128-bit division is a slow library call), else in 128-bit.
 fn reduce_i128(n: i128, d: i128) -> (i128, i128) {
     if let (Ok(n64), Ok(d64)) = (i64::try_from(n), i64::try_from(d)) {
-        let g = gcd_u64(n64.unsigned_abs(), d64.unsigned_abs()) as i64;
+        let g = num_integer::Integer::gcd(&n64.unsigned_abs(), &d64.unsigned_abs()) as i64;
         return (i128::from(n64 / g), i128::from(d64 / g));
     }
-    let g = gcd_u128(n.unsigned_abs(), d.unsigned_abs()) as i128;
+    let g = num_integer::Integer::gcd(&n.unsigned_abs(), &d.unsigned_abs()) as i128;
     (n / g, d / g)
 }
 

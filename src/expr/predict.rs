@@ -80,7 +80,7 @@ impl Exp {
         if den == 0 {
             return None;
         }
-        let g = gcd(num.unsigned_abs(), den.unsigned_abs()) as i64;
+        let g = num_integer::Integer::gcd(&num.unsigned_abs(), &den.unsigned_abs()).max(1) as i64;
         let s = if den < 0 { -1 } else { 1 };
         Some(Exp {
             num: i32::try_from(s * num / g).ok()?,
@@ -114,13 +114,6 @@ impl Exp {
     fn expands_a_sum(self) -> bool {
         self.num >= self.den
     }
-}
-
-fn gcd(mut a: u64, mut b: u64) -> u64 {
-    while b != 0 {
-        (a, b) = (b, a % b);
-    }
-    a.max(1)
 }
 
 /// A monomial: atom bases (pool ids of symbols, π, calls and sums) with their exponents,
