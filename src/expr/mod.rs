@@ -133,50 +133,51 @@ impl Coeff {
     const ZERO: Coeff = Coeff::Small(0, 1);
 
     fn add_assign(&mut self, r: &Rational) {
-        if let Coeff::Small(n, d) = *self {
-            if let Some((rn, rd)) = small_parts(r) {
-                let (num, den) = if d == rd {
-                    (i128::from(n) + i128::from(rn), i128::from(d))
+        self.combine(
+            r,
+            |n, d, rn, rd| {
+                if d == rd {
+                    (n + rn, d)
                 } else {
-                    (
-                        i128::from(n) * i128::from(rd) + i128::from(rn) * i128::from(d),
-                        i128::from(d) * i128::from(rd),
-                    )
-                };
-                if num == 0 {
-                    *self = Coeff::ZERO;
-                    return;
+                    (n * rd + rn * d, d * rd)
                 }
-                let (num, den) = reduce_i128(num, den);
-                if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
-                    *self = Coeff::Small(num, den);
-                    return;
-                }
-            }
-        }
-        let mut acc = std::mem::replace(self, Coeff::ONE).into_rational();
-        add_assign_exact(&mut acc, r);
-        *self = Coeff::Big(acc);
+            },
+            add_assign_exact,
+        );
     }
 
     fn mul_assign(&mut self, r: &Rational) {
-        if let Coeff::Small(n, d) = *self {
-            if let Some((rn, rd)) = small_parts(r) {
-                let num = i128::from(n) * i128::from(rn);
-                let den = i128::from(d) * i128::from(rd);
-                if num == 0 {
-                    *self = Coeff::Small(0, 1);
-                    return;
-                }
-                let (num, den) = reduce_i128(num, den);
-                if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
-                    *self = Coeff::Small(num, den);
-                    return;
-                }
+        self.combine(r, |n, d, rn, rd| (n * rn, d * rd), mul_assign_exact);
+    }
+
+    /// `self ∘ r`: `small` on the parts in 128 bits (they come from `i64`s, so it cannot
+    /// overflow) while both sides are small and the reduced result fits in `i64`s again,
+    /// else `exact` on rationals.
+    fn combine(
+        &mut self,
+        r: &Rational,
+        small: impl Fn(i128, i128, i128, i128) -> (i128, i128),
+        exact: fn(&mut Rational, &Rational),
+    ) {
+        if let (Coeff::Small(n, d), Some((rn, rd))) = (&*self, small_parts(r)) {
+            let (num, den) = small(
+                i128::from(*n),
+                i128::from(*d),
+                i128::from(rn),
+                i128::from(rd),
+            );
+            if num == 0 {
+                *self = Coeff::ZERO;
+                return;
+            }
+            let (num, den) = reduce_i128(num, den);
+            if let (Ok(num), Ok(den)) = (i64::try_from(num), i64::try_from(den)) {
+                *self = Coeff::Small(num, den);
+                return;
             }
         }
         let mut acc = std::mem::replace(self, Coeff::ONE).into_rational();
-        mul_assign_exact(&mut acc, r);
+        exact(&mut acc, r);
         *self = Coeff::Big(acc);
     }
 
