@@ -271,20 +271,7 @@ impl Family {
     /// key and the line and column for every rule of `docs/dataset.md` it breaks.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Family> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| Error::Read {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        let src = String::from_utf8(bytes).map_err(|e| {
-            Error::invalid(
-                Location::file(path),
-                format!(
-                    "the file is not valid UTF-8 (byte {})",
-                    e.utf8_error().valid_up_to()
-                ),
-            )
-        })?;
-        Family::from_str(&src, path)
+        Family::from_str(&system::read_text(path)?, path)
     }
 
     /// Validates the family file text `src`; `file` names it in messages.

@@ -328,6 +328,31 @@ pub struct System {
     pub simulation: Simulation,
 }
 
+/// The text of the file at `path` (a system or family file).
+///
+/// # Errors
+/// [`Error::Read`] when it cannot be read; [`Error::Invalid`] when it is not UTF-8 (the
+/// message gives the line, column and offset of the first bad byte).
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let valid = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
+        let (line, column) = validate::line_column(valid, offset);
+        Error::invalid(
+            Location::file(path),
+            format!(
+                "line {line}, column {column}: the file is not valid UTF-8 (byte 0x{:02x} at offset {offset})",
+                bytes.get(offset).copied().unwrap_or_default()
+            ),
+        )
+    })
+}
+
 impl System {
     /// Reads and validates the system file at `path`.
     ///
@@ -337,24 +362,7 @@ impl System {
     /// dotted key and, for expressions, the column).
     pub fn from_file(path: impl AsRef<Path>) -> Result<System> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| Error::Read {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        let src = String::from_utf8(bytes).map_err(|e| {
-            let offset = e.utf8_error().valid_up_to();
-            let bytes = e.as_bytes();
-            let valid = std::str::from_utf8(&bytes[..offset]).unwrap_or_default();
-            let (line, column) = validate::line_column(valid, offset);
-            Error::invalid(
-                Location::file(path),
-                format!(
-                    "line {line}, column {column}: the file is not valid UTF-8 (byte 0x{:02x} at offset {offset})",
-                    bytes.get(offset).copied().unwrap_or_default()
-                ),
-            )
-        })?;
-        System::from_str(&src, path)
+        System::from_str(&read_text(path)?, path)
     }
 
     /// Validates the system file contents `src`; `file` is only used to name the file in
