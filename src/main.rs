@@ -145,32 +145,7 @@ enum Command {
     /// Write a dataset of certified system–law pairs drawn from a family file, as Apache
     /// Parquet: DIR/part-IIIII-of-KKKKK.parquet and DIR/manifest.json.
     #[cfg(feature = "dataset")]
-    Dataset {
-        /// The family file (docs/dataset.md).
-        #[arg(long, value_name = "FAMILY.toml")]
-        family: PathBuf,
-        /// The number of rows N (ids 0..N; rejected systems are counted, not written).
-        #[arg(long, value_name = "N")]
-        count: u64,
-        /// The seed: row i is a function of (family, seed, i) only.
-        #[arg(long, value_name = "S")]
-        seed: u64,
-        /// Write only shard I of K (from 0): the contiguous ids floor(I*N/K)..floor((I+1)*N/K).
-        #[arg(long, value_name = "I/K", conflicts_with = "shards")]
-        shard: Option<baclns_codegen::Shard>,
-        /// Write all K shards (default 1).
-        #[arg(long, value_name = "K")]
-        shards: Option<u32>,
-        /// Write no part: only DIR/manifest.json, from the K parts already in DIR.
-        #[arg(long)]
-        manifest_only: bool,
-        /// Write each row's derive_ms (otherwise null, so that runs are byte-identical).
-        #[arg(long)]
-        timings: bool,
-        /// The output folder (created when missing).
-        #[arg(short = 'o', long = "output", value_name = "DIR")]
-        output: PathBuf,
-    },
+    Dataset(dataset::Args),
 }
 
 /// `--target`: derive the law, lower it and print or write the target's files.
@@ -293,25 +268,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             },
         )?,
         #[cfg(feature = "dataset")]
-        Command::Dataset {
-            family,
-            count,
-            seed,
-            shard,
-            shards,
-            manifest_only,
-            timings,
-            output,
-        } => dataset::run(&dataset::Args {
-            family,
-            count,
-            seed,
-            shard,
-            shards,
-            manifest_only,
-            timings,
-            output,
-        })?,
+        Command::Dataset(args) => dataset::run(&args)?,
     }
     Ok(())
 }
@@ -438,14 +395,32 @@ mod dataset {
     use baclns_codegen::{Dataset, Error, Family, Shard};
     use indicatif::{ProgressBar, ProgressStyle};
 
+    /// The options of `dataset`.
+    #[derive(clap::Args, Debug)]
     pub struct Args {
+        /// The family file (docs/dataset.md).
+        #[arg(long, value_name = "FAMILY.toml")]
         pub family: PathBuf,
+        /// The number of rows N (ids 0..N; rejected systems are counted, not written).
+        #[arg(long, value_name = "N")]
         pub count: u64,
+        /// The seed: row i is a function of (family, seed, i) only.
+        #[arg(long, value_name = "S")]
         pub seed: u64,
+        /// Write only shard I of K (from 0): the contiguous ids floor(I*N/K)..floor((I+1)*N/K).
+        #[arg(long, value_name = "I/K", conflicts_with = "shards")]
         pub shard: Option<Shard>,
+        /// Write all K shards (default 1).
+        #[arg(long, value_name = "K")]
         pub shards: Option<u32>,
+        /// Write no part: only DIR/manifest.json, from the K parts already in DIR.
+        #[arg(long)]
         pub manifest_only: bool,
+        /// Write each row's derive_ms (otherwise null, so that runs are byte-identical).
+        #[arg(long)]
         pub timings: bool,
+        /// The output folder (created when missing).
+        #[arg(short = 'o', long = "output", value_name = "DIR")]
         pub output: PathBuf,
     }
 
