@@ -125,7 +125,7 @@ pub fn build(family: &Family, seed: u64, id: u64, timings: bool) -> Result<Row, 
     let drawn = sample::draw(family, seed, id);
     let file = PathBuf::from(format!("{}_{id}.toml", family.name));
     let reject = |kind: Rejection, message: String| Rejected { id, kind, message };
-    let refused = |e: crate::Error| reject(Rejection::Refused, e.to_string().replace('\n', " "));
+    let refused = |e: crate::error::Error| reject(Rejection::Refused, e.to_string().replace('\n', " "));
 
     let start = Instant::now();
     let derived = Derived::from_source(&drawn.system_toml, &file, None).map_err(refused)?;

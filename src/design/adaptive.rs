@@ -28,7 +28,7 @@ use super::{not_smooth, reference_derivatives, Chain, Law};
 use crate::expr::parse::parse_spanned;
 use crate::expr::{ExprId, Pool, SymId};
 use crate::system::{ident_columns, Method, System};
-use crate::{Error, Location, Result};
+use crate::error::{Error, Location, Result};
 
 /// What adaptation adds to a [`Law`]: the unknowns, their estimates, the tuning functions
 /// and the update law. Vectors over unknowns follow `[controller] unknown`.

@@ -16,7 +16,7 @@
 use super::{not_smooth, open_loop_flow, reference_derivatives, Certificate, Chain, Law};
 use crate::expr::ExprId;
 use crate::system::{Method, System};
-use crate::Result;
+use crate::error::Result;
 
 /// The symbolic recursion stopped because a virtual control outgrew its node budget.
 #[derive(Debug, Clone, PartialEq, Eq)]

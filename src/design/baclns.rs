@@ -13,7 +13,7 @@
 use super::{not_smooth, open_loop_flow, Certificate, Chain, Law};
 use crate::expr::ExprId;
 use crate::system::{Method, Reference, System};
-use crate::{Error, Location, Result};
+use crate::error::{Error, Location, Result};
 
 /// Rejects a tracking reference, for both constructions of the paper's recursion (the
 /// symbolic one here and [`taylor`](super::taylor)'s), so they fail alike.

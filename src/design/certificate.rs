@@ -17,7 +17,7 @@ use super::{not_smooth, Law};
 use crate::expr::identity::{Decision, SplitMix64};
 use crate::expr::ExprId;
 use crate::system::{Method, Reference, System};
-use crate::Result;
+use crate::error::Result;
 
 /// Bound on the expanded numerator of the exact test.
 pub const EXACT_MAX_TERMS: usize = 20_000;

@@ -18,7 +18,7 @@ pub mod taylor;
 
 use crate::expr::{diff::NotSmooth, ExprId, Node, SymId};
 use crate::system::{Method, Reference, System};
-use crate::{Error, Location, Result};
+use crate::error::{Error, Location, Result};
 
 pub use certificate::Certificate;
 pub use structure::Chain;

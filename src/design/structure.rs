@@ -6,7 +6,7 @@
 
 use crate::expr::{ExprId, Node, Pool, SymId};
 use crate::system::{Assumption, Comparison, Reference, System};
-use crate::{Error, Location, Result};
+use crate::error::{Error, Location, Result};
 
 use super::interval::Interval;
 

@@ -54,7 +54,7 @@ use super::{not_smooth, Chain};
 use crate::expr::diff::NotSmooth;
 use crate::expr::{ExprId, Func, Node, Pool, Rational, SymId};
 use crate::system::{Reference, System};
-use crate::{Error, Result};
+use crate::error::{Error, Result};
 
 // ----- series ----------------------------------------------------------------------------
 

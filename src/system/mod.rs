@@ -24,7 +24,7 @@
 //! ```
 
 mod file;
-pub mod text;
+pub use crate::error::text;
 mod validate;
 #[cfg(feature = "dataset")]
 pub(crate) use validate::{deserialize_toml, key_position, sha256_hex};
