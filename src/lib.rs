@@ -105,6 +105,8 @@
 //! repository describes the stages.
 #![warn(missing_docs)]
 
+#[cfg(feature = "cli")]
+pub mod cli;
 mod codegen;
 mod config;
 #[cfg(feature = "dataset")]
@@ -112,7 +114,9 @@ mod dataset;
 mod design;
 mod error;
 mod expr;
+mod pipeline;
 mod program;
+mod report;
 #[cfg(feature = "sim")]
 mod sim;
 #[cfg(feature = "sim")]
@@ -121,14 +125,16 @@ mod system;
 mod write;
 
 pub use codegen::{Capability, Float, GeneratedFile, Target, UnknownTarget};
-pub use config::{check, check_sampled, compile, law, Config, LawFormat, Report, Warning};
+pub use config::{compile, Config};
 #[cfg(feature = "dataset")]
 pub use dataset::{
     Dataset, DatasetReport, Family, PartReport, Rejected, Rejection, Row, RowCertificate,
     RowTrajectory, Shard,
 };
 pub use error::{Error, Location, Result};
+pub use pipeline::{Derived, Warning};
 pub use program::{Construction, UnknownConstruction};
+pub use report::{check, check_sampled, law, LawFormat, Report};
 #[cfg(feature = "sim")]
 pub use sim::{ExportFormat, Integrator, Metrics, SimOptions};
 #[cfg(feature = "sim")]
@@ -156,9 +162,10 @@ pub mod internal {
     pub mod program {
         pub use crate::program::*;
     }
-    /// See [`crate::design::report`].
+    /// See [`crate::report`].
     pub mod report {
-        pub use crate::design::report::*;
+        pub use crate::design::text::*;
+        pub use crate::report::law::*;
     }
     /// See [`crate::sim`].
     #[cfg(feature = "sim")]
@@ -169,9 +176,9 @@ pub mod internal {
     pub mod system {
         pub use crate::system::*;
     }
-    pub use crate::config::{check_f32, spec, Derived};
     #[cfg(feature = "sim")]
-    pub use crate::simulate::{
-        law_loop, linearization_line, loop_options, run_info, run_notes, run_options,
-    };
+    pub use crate::pipeline::run_options;
+    pub use crate::pipeline::{check_f32, header, spec, Derived};
+    #[cfg(feature = "sim")]
+    pub use crate::simulate::{law_loop, linearization_line, loop_options, run_info, run_notes};
 }

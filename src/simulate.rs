@@ -4,12 +4,13 @@
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
-use crate::config::{Derived, Warning};
+use crate::codegen::GeneratedFile;
 use crate::design::Law;
+use crate::error::{Error, Result};
+use crate::pipeline::{run_options, Derived, Warning};
 use crate::program::{self, Construction, Lowered};
 use crate::sim::{self, ClosedLoop, ExportFormat, LawLoop, Metrics, RunInfo, SimOptions};
 use crate::system::{Method, System};
-use crate::{Error, GeneratedFile, Result};
 
 /// What to simulate and how to write it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -111,9 +112,7 @@ impl Simulation {
     pub fn load(path: impl AsRef<Path>, request: &SimRequest) -> Result<Simulation> {
         let path = path.as_ref();
         let derived = Derived::load(path, request.method)?;
-        let lowered = derived
-            .lower(request.construction)
-            .map_err(|e| e.in_file(path))?;
+        let lowered = derived.lower(request.construction)?;
         let sys = &derived.sys;
         let mut options = loop_options(sys, &lowered);
         options.open_loop = request.open_loop;
@@ -121,7 +120,7 @@ impl Simulation {
             file: sys.file.clone(),
             plant_parameters: sys.plant_param_values(),
             options,
-            info: run_info(&lowered),
+            info: run_info(&derived, &lowered),
             format: request.format,
             linearization: linearization_line(&derived.law),
             warnings: derived.warnings(),
@@ -229,24 +228,8 @@ impl Simulation {
 /// For an adaptive law the loop's state is the plant's followed by the estimates: give
 /// [`run_options`]' `initial_state` the initial estimates too.
 pub fn law_loop(sys: &System, law: &Law, construction: Construction) -> Result<LawLoop> {
-    let lowered = program::lower_law(&crate::config::spec(sys, law), construction)?;
+    let lowered = program::lower_law(&crate::pipeline::spec(sys, law), construction)?;
     Ok(LawLoop::new(&lowered, &sys.plant_param_values()))
-}
-
-/// The run options of the system file's `[simulation]` table (closed loop, every sample
-/// stored, the default divergence limit, the zero-order hold of its sample period).
-pub fn run_options(sys: &System) -> SimOptions {
-    let s = &sys.simulation;
-    SimOptions {
-        t_final: s.t_final,
-        dt: s.dt,
-        integrator: s.integrator,
-        rtol: s.rtol,
-        atol: s.atol,
-        initial_state: s.initial_state.clone(),
-        sample_period: s.sample_period,
-        ..SimOptions::default()
-    }
 }
 
 /// The run options of a lowered law: [`run_options`], and for an adaptive law (whose
@@ -297,16 +280,18 @@ pub fn linearization_line(law: &Law) -> Option<String> {
     })
 }
 
-/// The names that label the exports and plots of a run (internal: [`Simulation::load`]
-/// and the Python bindings).
-pub fn run_info(law: &Lowered) -> RunInfo {
-    let text = match &law.law_text {
-        Some(u) => u.clone(),
-        None => format!("(too large to print: {} DAG nodes)", law.law_nodes),
-    };
+/// The names that label the exports and plots of a run of `derived`, lowered as `law`
+/// (internal: [`Simulation::load`] and the Python bindings).
+pub fn run_info(derived: &Derived, law: &Lowered) -> RunInfo {
+    let text = derived.law_text().unwrap_or_else(|| {
+        format!(
+            "(too large to print: {} DAG nodes)",
+            derived.sys.pool.dag_size(&[derived.law.control])
+        )
+    });
     RunInfo {
-        system: law.name.clone(),
-        method: law.method.clone(),
+        system: derived.sys.name.clone(),
+        method: derived.law.method.name().to_string(),
         states: law
             .states
             .iter()

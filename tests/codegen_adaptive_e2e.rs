@@ -16,7 +16,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use baclns_codegen::internal::codegen::{generate, Float, Options, Target};
+use baclns_codegen::internal::codegen::{generate, Float, Header, Options, Target};
 use baclns_codegen::internal::program::{Construction, Lowered, Slot};
 use baclns_codegen::internal::Derived;
 use codegen_support::harness::no_compile;
@@ -156,8 +156,8 @@ fn run(dir: &Path, program: &str, args: &[&str]) -> String {
     String::from_utf8(out.stdout).expect("utf-8")
 }
 
-fn write_files(dir: &Path, law: &Lowered, target: Target, opts: &Options) {
-    for f in generate(law, target, opts).expect("generated") {
+fn write_files(dir: &Path, law: &Law, target: Target, opts: &Options) {
+    for f in generate(law, &law.header, target, opts).expect("generated") {
         let path = dir.join(&f.path);
         std::fs::create_dir_all(path.parent().expect("a parent")).expect("folder");
         std::fs::write(path, f.contents).expect("written");
@@ -166,11 +166,11 @@ fn write_files(dir: &Path, law: &Lowered, target: Target, opts: &Options) {
 
 /// A C program that reads the cases and prints `control` and `adapt` of each; with
 /// `cpp_namespace`, a C++ program for the ROS 2 law header of that namespace.
-fn c_harness(law: &Lowered, include: &str, ty: &str) -> String {
+fn c_harness(law: &Law, include: &str, ty: &str) -> String {
     c_harness_for(law, include, ty, None)
 }
 
-fn c_harness_for(law: &Lowered, include: &str, ty: &str, cpp_namespace: Option<&str>) -> String {
+fn c_harness_for(law: &Law, include: &str, ty: &str, cpp_namespace: Option<&str>) -> String {
     let (prefix, upper, params_t, pref) = match cpp_namespace {
         Some(ns) => (
             format!("{ns}::"),
@@ -179,9 +179,9 @@ fn c_harness_for(law: &Lowered, include: &str, ty: &str, cpp_namespace: Option<&
             "p",
         ),
         None => (
-            format!("{}_", law.name),
-            format!("{}_", law.name.to_uppercase()),
-            format!("{}_params_t", law.name),
+            format!("{}_", law.header.name),
+            format!("{}_", law.header.name.to_uppercase()),
+            format!("{}_params_t", law.header.name),
             "&p",
         ),
     };
@@ -237,10 +237,24 @@ fn c_harness_for(law: &Lowered, include: &str, ty: &str, cpp_namespace: Option<&
     s
 }
 
-fn lowered(path: &Path) -> (Derived, Lowered) {
+/// A lowered law with the header of its generated files (which names them).
+struct Law {
+    header: Header,
+    lowered: Lowered,
+}
+
+impl std::ops::Deref for Law {
+    type Target = Lowered;
+    fn deref(&self) -> &Lowered {
+        &self.lowered
+    }
+}
+
+fn lowered(path: &Path) -> (Derived, Law) {
     let d = Derived::load(path, None).unwrap_or_else(|e| panic!("{e}"));
-    let law = d.lower(Construction::Auto).expect("lowered");
-    (d, law)
+    let lowered = d.lower(Construction::Auto).expect("lowered");
+    let header = d.header();
+    (d, Law { header, lowered })
 }
 
 /// The tape agrees with direct evaluation of the derived expressions (so comparing the
@@ -291,7 +305,7 @@ fn c_control_and_adapt_agree_with_the_law() {
             ("f64_header", Float::F64, true),
             ("f32", Float::F32, false),
         ] {
-            let dir = workdir(&format!("{}-c-{variant}", law.name));
+            let dir = workdir(&format!("{}-c-{variant}", law.header.name));
             let opts = Options {
                 float,
                 single_file: single,
@@ -306,7 +320,7 @@ fn c_control_and_adapt_agree_with_the_law() {
             };
             std::fs::write(
                 dir.join("main.c"),
-                c_harness(&law, &format!("{}.h", law.name), ty),
+                c_harness(&law, &format!("{}.h", law.header.name), ty),
             )
             .expect("harness written");
             let mut args: Vec<String> = [
@@ -326,7 +340,7 @@ fn c_control_and_adapt_agree_with_the_law() {
                 args.push("-Wdouble-promotion".into());
             }
             if !single {
-                args.push(format!("{}.c", law.name));
+                args.push(format!("{}.c", law.header.name));
             }
             args.push("-lm".into());
             let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -345,7 +359,7 @@ fn c_control_and_adapt_agree_with_the_law() {
                 want.clone()
             };
             compare(
-                &format!("{} C {variant}", law.name),
+                &format!("{} C {variant}", law.header.name),
                 &parse(&out),
                 &want,
                 tol,
@@ -365,7 +379,7 @@ fn python_control_and_adapt_agree_with_the_law() {
         let (_, law) = lowered(&path);
         let cs = cases(&law);
         let want = expected(&law, &cs);
-        let dir = workdir(&format!("{}-python", law.name));
+        let dir = workdir(&format!("{}-python", law.header.name));
         write_files(&dir, &law, Target::Python, &Options::default());
         write_cases(&dir, &cs);
         let a = law.adaptation.as_ref().expect("adaptive");
@@ -398,13 +412,18 @@ fn python_control_and_adapt_agree_with_the_law() {
         let script = format!(
             "import {name}\nfor line in open('cases.txt'):\n    v = [float(s) for s in line.split()]\n    args = ({},)\n    u = {name}.control(*args)\n    d = {name}.adapt(*args)\n    print(' '.join(repr(float(w)) for w in [u] + list(d)))\n",
             args.join(", "),
-            name = law.name
+            name = law.header.name
         );
         std::fs::write(dir.join("harness.py"), script).expect("harness written");
         let out = run(&dir, "python3", &["harness.py"]);
-        compare(&format!("{} Python", law.name), &parse(&out), &want, 1e-12);
+        compare(
+            &format!("{} Python", law.header.name),
+            &parse(&out),
+            &want,
+            1e-12,
+        );
         if have_tool("pycodestyle", &["--version"], test) {
-            run(&dir, "pycodestyle", &[&format!("{}.py", law.name)]);
+            run(&dir, "pycodestyle", &[&format!("{}.py", law.header.name)]);
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -428,12 +447,12 @@ fn libm_rlib() -> Option<PathBuf> {
 }
 
 /// A Rust program that reads the cases and prints `control` and `adapt` of each.
-fn rust_harness(law: &Lowered, ty: &str) -> String {
+fn rust_harness(law: &Law, ty: &str) -> String {
     let a = law.adaptation.as_ref().expect("adaptive");
     let (n, p) = (law.n(), a.estimates.len());
     let mut s = format!(
         "#[path = \"generated.rs\"]\nmod generated;\nuse generated::{} as m;\n\nfn main() {{\n    for line in std::fs::read_to_string(\"cases.txt\").unwrap().lines() {{\n        let v: Vec<{ty}> = line.split_whitespace().map(|w| w.parse::<f64>().unwrap() as {ty}).collect();\n",
-        law.name
+        law.header.name
     );
     let mut k = 0;
     let mut args = Vec::new();
@@ -493,13 +512,13 @@ fn rust_control_and_adapt_agree_with_the_law() {
                 codegen_support::skip(test, "the libm rlib of the dev-dependency was not found");
                 continue;
             }
-            let dir = workdir(&format!("{}-rust-{float:?}-{no_std}", law.name));
+            let dir = workdir(&format!("{}-rust-{float:?}-{no_std}", law.header.name));
             let opts = Options {
                 float,
                 no_std,
                 ..Options::default()
             };
-            let files = generate(&law, Target::Rust, &opts).expect("generated");
+            let files = generate(&law, &law.header, Target::Rust, &opts).expect("generated");
             std::fs::write(dir.join("generated.rs"), &files[0].contents).expect("written");
             let ty = if float == Float::F32 { "f32" } else { "f64" };
             std::fs::write(dir.join("harness.rs"), rust_harness(&law, ty)).expect("written");
@@ -527,7 +546,7 @@ fn rust_control_and_adapt_agree_with_the_law() {
                 (expected(&law, &cs), 1e-12)
             };
             compare(
-                &format!("{} Rust {float:?} no_std={no_std}", law.name),
+                &format!("{} Rust {float:?} no_std={no_std}", law.header.name),
                 &parse(&out),
                 &want,
                 tol,
@@ -580,7 +599,7 @@ fn octave_control_and_adapt_agree_with_the_law() {
         let (_, law) = lowered(&path);
         let cs = cases(&law);
         let want = expected(&law, &cs);
-        let dir = workdir(&format!("{}-octave", law.name));
+        let dir = workdir(&format!("{}-octave", law.header.name));
         write_files(&dir, &law, Target::Matlab, &Options::default());
         write_cases(&dir, &cs);
         let a = law.adaptation.as_ref().expect("adaptive");
@@ -602,7 +621,7 @@ fn octave_control_and_adapt_agree_with_the_law() {
         args.push(take(p));
         let mut script = format!(
             "c = dlmread('cases.txt');\nfor r = 1:rows(c)\n  v = c(r, :);\n  q = {}_params();\n",
-            law.name
+            law.header.name
         );
         for (i, c) in law
             .parameters
@@ -616,11 +635,16 @@ fn octave_control_and_adapt_agree_with_the_law() {
         let args = args.join(", ");
         script.push_str(&format!(
             "  u = {name}_control({args}, q);\n  d = {name}_adapt({args}, q);\n  printf('%.17g', u);\n  printf(' %.17g', d);\n  printf('\\n');\nend\n",
-            name = law.name
+            name = law.header.name
         ));
         std::fs::write(dir.join("harness.m"), script).expect("harness written");
         let out = run(&dir, "octave-cli", &["--no-gui", "--quiet", "harness.m"]);
-        compare(&format!("{} Octave", law.name), &parse(&out), &want, 1e-12);
+        compare(
+            &format!("{} Octave", law.header.name),
+            &parse(&out),
+            &want,
+            1e-12,
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
@@ -628,8 +652,8 @@ fn octave_control_and_adapt_agree_with_the_law() {
 /// A driver for the generated ROS 2 node against `tests/ros2_mock`: the estimates start at
 /// the nominal values and are published with every control; the second state, 0.01 s
 /// later, integrates the update law over that interval before the control is computed.
-fn ros2_driver(law: &Lowered) -> String {
-    let base = law.name.to_lowercase();
+fn ros2_driver(law: &Law) -> String {
+    let base = law.header.name.to_lowercase();
     let pkg = format!("{base}_controller");
     let class: String = base
         .split('_')
@@ -705,13 +729,13 @@ fn ros2_node_keeps_integrates_and_publishes_the_estimates() {
     let mock = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros2_mock");
     for path in examples() {
         let (_, law) = lowered(&path);
-        let dir = workdir(&format!("{}-ros2", law.name));
+        let dir = workdir(&format!("{}-ros2", law.header.name));
         write_files(&dir, &law, Target::Ros2, &Options::default());
-        let pkg = format!("{}_controller", law.name.to_lowercase());
+        let pkg = format!("{}_controller", law.header.name.to_lowercase());
         // The law header alone, as C++, against the law at the random cases.
         let cs = cases(&law);
         write_cases(&dir, &cs);
-        let header = format!("{pkg}/{}.hpp", law.name.to_lowercase());
+        let header = format!("{pkg}/{}.hpp", law.header.name.to_lowercase());
         std::fs::write(
             dir.join("law.cpp"),
             c_harness_for(&law, &header, "double", Some(&pkg)),
@@ -736,7 +760,7 @@ fn ros2_node_keeps_integrates_and_publishes_the_estimates() {
         );
         let out = run(&dir, "./law", &[]);
         compare(
-            &format!("{} ROS 2 law header", law.name),
+            &format!("{} ROS 2 law header", law.header.name),
             &parse(&out),
             &expected(&law, &cs),
             1e-12,
@@ -765,7 +789,7 @@ fn ros2_node_keeps_integrates_and_publishes_the_estimates() {
             ],
         );
         let out = run(&dir, "./driver", &[]);
-        assert_eq!(out.trim(), "ok", "{}", law.name);
+        assert_eq!(out.trim(), "ok", "{}", law.header.name);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

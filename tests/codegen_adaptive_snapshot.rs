@@ -14,7 +14,7 @@ fn snapshot(stem: &str, target: Target, opts: &Options, variant: &str) {
         .join(format!("{stem}.toml"));
     let d = Derived::load(&path, None).unwrap_or_else(|e| panic!("{e}"));
     let law = d.lower(Construction::Auto).expect("lowered");
-    let files = generate(&law, target, opts).expect("generated");
+    let files = generate(&law, &d.header(), target, opts).expect("generated");
     let mut text = String::new();
     for f in &files {
         text.push_str(&format!("// ==== {} ====\n", f.path.display()));

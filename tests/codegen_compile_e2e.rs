@@ -76,10 +76,15 @@ fn systems_for(float: Float) -> Vec<System> {
     if float == Float::F64 {
         let sys = example(Path::new("tests/systems/sin_chain_6.toml"));
         assert!(
-            generate(&sys.lowered(), Target::C, &Options::default())
-                .unwrap()
-                .iter()
-                .any(|f| f.contents.contains("Lowering: taylor")),
+            generate(
+                &sys.lowered(),
+                &sys.header(),
+                Target::C,
+                &Options::default()
+            )
+            .unwrap()
+            .iter()
+            .any(|f| f.contents.contains("Lowering: taylor")),
             "sin_chain_6 is here for its Taylor-mode program"
         );
         all.push(sys);
@@ -521,7 +526,7 @@ fn rust_run_on(test: &str, float: Float, no_std: bool, systems: Vec<System>) {
             no_std,
             ..Default::default()
         };
-        let files = generate(&sys.lowered(), Target::Rust, &opts).unwrap();
+        let files = generate(&sys.lowered(), &sys.header(), Target::Rust, &opts).unwrap();
         assert_eq!(files.len(), 1);
         std::fs::write(dir.join("generated.rs"), &files[0].contents).unwrap();
         std::fs::write(dir.join("harness.rs"), rust_harness(&sys, ty)).unwrap();
@@ -592,7 +597,7 @@ fn rust_output_is_rustfmt_and_clippy_clean() {
         let mut lib = format!("{attr}//! Generated code under test.\n");
         let mut sources = Vec::new();
         for (i, sys) in systems.iter().enumerate() {
-            let files = generate(&sys.lowered(), Target::Rust, &opts).unwrap();
+            let files = generate(&sys.lowered(), &sys.header(), Target::Rust, &opts).unwrap();
             let file = format!("generated{i}.rs");
             std::fs::write(dir.join(&file), &files[0].contents).unwrap();
             lib.push_str(&format!(

@@ -14,7 +14,7 @@ use codegen_support::{coverage, example, example_files, pendulum, tracking, Syst
 /// Generates `sys` for `target` with `opts` and snapshots it as
 /// `codegen_snapshots__<name>@<target><variant>`.
 fn snapshot(name: &str, sys: &System, target: Target, opts: &Options, variant: &str) {
-    let files = generate(&sys.lowered(), target, opts).unwrap();
+    let files = generate(&sys.lowered(), &sys.header(), target, opts).unwrap();
     let mut text = String::new();
     for f in &files {
         text.push_str(&format!("// ==== {} ====\n", f.path.display()));

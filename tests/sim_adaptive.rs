@@ -210,7 +210,7 @@ fn a_c_firmware_loop_of_control_and_adapt_converges() {
     let dir = std::env::temp_dir().join(format!("baclns-adaptive-firmware-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("a work folder");
-    for f in generate(&law, Target::C, &Options::default()).expect("generated") {
+    for f in generate(&law, &d.header(), Target::C, &Options::default()).expect("generated") {
         std::fs::write(dir.join(&f.path), f.contents).expect("written");
     }
     let truth = d.sys.plant_param_values()[0];

@@ -10,8 +10,9 @@
 use std::path::{Path, PathBuf};
 
 use baclns_codegen::internal::codegen::{self, Options};
-use baclns_codegen::internal::design::{derive_with, report};
+use baclns_codegen::internal::design::derive_with;
 use baclns_codegen::internal::program::{Construction, Lowered};
+use baclns_codegen::internal::report;
 use baclns_codegen::internal::sim::{
     self as bsim, metrics_table, to_csv, to_json, LawLoop, Metrics, RunInfo, SimOptions, Trajectory,
 };
@@ -482,7 +483,7 @@ impl Law {
             ),
             &format!(
                 "the law is not adaptive (method \"{}\"): it takes no estimates",
-                self.lowered.method
+                self.derived.law.method.name()
             ),
         )?;
         Ok((t, yr, theta_hat))
@@ -587,7 +588,7 @@ impl Law {
         if options.float == Float::F32 {
             check_f32(lowered, file).map_err(|e| py_err(e, Some(&self.source)))?;
         }
-        codegen::generate(lowered, target, options).map_err(|e| {
+        codegen::generate(lowered, &self.derived.header(), target, options).map_err(|e| {
             let e = Error::from(e);
             let e = match e {
                 Error::Unsupported {
@@ -786,7 +787,7 @@ impl Law {
         let Some(kernel) = &self.adapt else {
             return Err(PyValueError::new_err(format!(
                 "adapt: the law is not adaptive (method \"{}\"): it has no update law",
-                self.lowered.method
+                self.derived.law.method.name()
             )));
         };
         let x = Arr::new(py, x)?;
@@ -877,10 +878,10 @@ impl Law {
     fn __repr__(&self) -> String {
         format!(
             "<baclns_codegen.Law {} ({}): {}>",
-            self.lowered.name,
-            self.lowered.method,
-            self.lowered
-                .law_text
+            self.derived.sys.name,
+            self.derived.law.method.name(),
+            self.derived
+                .law_text()
                 .as_deref()
                 .unwrap_or("(too large to print)")
         )
@@ -1545,7 +1546,7 @@ fn run_simulation(
         }
     }
     let linearization = linearization_line(&derived.law);
-    let info = run_info(lowered);
+    let info = run_info(derived, lowered);
     let notes = run_notes(lowered, &options);
     let file = sys.file.clone();
     let hold = options.sample_period.unwrap_or(options.dt);
@@ -1586,33 +1587,11 @@ fn run_simulation(
 /// returns its exit status.
 #[pyfunction]
 fn run_cli(py: Python<'_>, argv: Vec<std::ffi::OsString>) -> u8 {
-    py.allow_threads(|| cli::run_args(argv))
-}
-
-/// The command line of the main crate, compiled from its `src/main.rs` (see build.rs).
-#[allow(dead_code, clippy::all)]
-mod cli {
-    include!(concat!(env!("OUT_DIR"), "/cli.rs"));
-
-    /// Parses `argv` as the binary does and runs it; the exit status.
-    pub(super) fn run_args(argv: Vec<std::ffi::OsString>) -> u8 {
-        let cli = match Cli::try_parse_from(argv) {
-            Ok(cli) => cli,
-            Err(e) => {
-                // What `Cli::parse` does before exiting: help and version on stdout (0),
-                // usage errors on stderr (2).
-                let _ = e.print();
-                return u8::try_from(e.exit_code()).unwrap_or(2);
-            }
-        };
-        let code = main_with(cli);
-        // The binary's runtime flushes standard output when `main` returns; in a Python
-        // process nothing would flush what is left after the last line break.
-        let _ = std::io::Write::flush(&mut std::io::stdout());
-        (0..=u8::MAX)
-            .find(|&c| code == ExitCode::from(c))
-            .unwrap_or(1)
-    }
+    let code = py.allow_threads(|| baclns_codegen::cli::run(argv));
+    // `ExitCode` has no accessor: find the status it was made from.
+    (0..=u8::MAX)
+        .find(|&c| code == std::process::ExitCode::from(c))
+        .unwrap_or(1)
 }
 
 /// The native part of the `baclns_codegen` package (import `baclns_codegen` instead).

@@ -239,7 +239,7 @@ pub(super) fn uses_sign(p: &Program) -> bool {
 
 pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     let names = m.names();
-    let name = m.input.name.clone();
+    let name = m.header.name.clone();
     let upper = name.to_uppercase();
     let lang = CLang {
         names: &names,

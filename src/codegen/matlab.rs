@@ -110,7 +110,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     let lang = MatLang { names: &names };
     let (cb, db) = m.bodies(&lang, &names.states);
     let i = m.input;
-    let name = ident::sanitize(&i.name);
+    let name = ident::sanitize(&m.header.name);
     let upper = name.to_uppercase();
 
     let mut cargs = Vec::new();

@@ -174,7 +174,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     let mut cdoc = control_doc(m, "x", m.has_reference().then_some("yr"));
     cdoc[0] = format!(
         "Return the {} control law: the input {} at state x.",
-        i.method, i.input
+        m.header.method, i.input
     );
     cdoc.push("p: parameters and gains by name (default PARAMS)".into());
     let mut ddoc = dynamics_doc(m, "x");
@@ -216,7 +216,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         .collect();
     let mut doc = vec![format!(
         "The {} controller of {} and its plant model.",
-        i.method, i.name
+        m.header.method, m.header.name
     )];
     if let Some(d) = m.description() {
         doc.push(String::new());
@@ -270,7 +270,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         adapt,
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Python context serialises");
-    let module = ident::python_module(&i.name);
+    let module = ident::python_module(&m.header.name);
     vec![Job {
         template: "python/NAME.py.tera",
         path: format!("{module}.py"),

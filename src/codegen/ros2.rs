@@ -105,7 +105,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
     };
     let i = m.input;
     // ROS package names are lowercase.
-    let base = i.name.to_lowercase();
+    let base = m.header.name.to_lowercase();
     let package = format!("{base}_controller");
     let (control, dynamics, adapt) = functions(m, &lang, "N", "Params", "");
     let mut call_args = Vec::new();
@@ -133,8 +133,11 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         })
         .collect();
     let description = xml_escape(&match m.description() {
-        Some(d) => format!("{} controller for {}: {}", i.method, i.name, d),
-        None => format!("{} controller for {}", i.method, i.name),
+        Some(d) => format!(
+            "{} controller for {}: {}",
+            m.header.method, m.header.name, d
+        ),
+        None => format!("{} controller for {}", m.header.method, m.header.name),
     });
     let ctx = Context {
         preamble,
@@ -144,7 +147,12 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         guard: format!("{}__{}_HPP_", package.to_uppercase(), base.to_uppercase()),
         header: format!("{package}/{base}.hpp"),
         description,
-        license: xml_escape(i.license.as_deref().unwrap_or("TODO: License declaration")),
+        license: xml_escape(
+            m.header
+                .license
+                .as_deref()
+                .unwrap_or("TODO: License declaration"),
+        ),
         n: m.n(),
         states: m.state_list(),
         input: i.input.clone(),

@@ -220,16 +220,15 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         String::new()
     };
 
-    let i = m.input;
     let mut doc = vec![format!(
         "The {} controller of `{}` and its plant model.",
-        i.method, i.name
+        m.header.method, m.header.name
     )];
     if let Some(d) = m.description() {
         doc.push(String::new());
         doc.push(d);
     }
-    let module = ident::sanitize(&i.name);
+    let module = ident::sanitize(&m.header.name);
     let ctx = Context {
         preamble: m.header(),
         doc,
@@ -253,7 +252,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     let context = tera::Context::from_serialize(&ctx).expect("the Rust context serialises");
     vec![Job {
         template: "rust/NAME.rs.tera",
-        path: format!("{}.rs", i.name),
+        path: format!("{}.rs", m.header.name),
         context,
     }]
 }

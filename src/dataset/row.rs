@@ -6,9 +6,9 @@ use std::time::Instant;
 
 use super::family::Family;
 use super::sample;
-use crate::config::Derived;
-use crate::design::report;
+use crate::design::text;
 use crate::expr::identity::Decision;
+use crate::pipeline::Derived;
 use crate::program::Construction;
 use crate::sim::{self, LawLoop};
 
@@ -125,21 +125,20 @@ pub fn build(family: &Family, seed: u64, id: u64, timings: bool) -> Result<Row, 
     let drawn = sample::draw(family, seed, id);
     let file = PathBuf::from(format!("{}_{id}.toml", family.name));
     let reject = |kind: Rejection, message: String| Rejected { id, kind, message };
-    let refused = |e: crate::error::Error| reject(Rejection::Refused, e.to_string().replace('\n', " "));
+    let refused =
+        |e: crate::error::Error| reject(Rejection::Refused, e.to_string().replace('\n', " "));
 
     let start = Instant::now();
     let derived = Derived::from_source(&drawn.system_toml, &file, None).map_err(refused)?;
     // As `law` and `check` do: a law whose code would compute with inf or NaN is refused.
-    let lowered = derived
-        .lower(Construction::default())
-        .map_err(|e| refused(e.in_file(&file)))?;
+    let lowered = derived.lower(Construction::default()).map_err(refused)?;
     let elapsed = start.elapsed().as_secs_f64() * 1e3;
 
     let cert = &derived.law.certificate;
     if cert.exact() != Some(true) || !cert.holds() {
         return Err(reject(Rejection::Uncertified, cert.summary()));
     }
-    // The fields of `law --format json` ([`report::law_json`]) that the row holds, printed by
+    // The fields of `law --format json` (`report::law::law_json`) that the row holds, printed by
     // the functions that print them there (the rest of that object is not needed here).
     let too_large = |key: &str| {
         reject(
@@ -147,14 +146,14 @@ pub fn build(family: &Family, seed: u64, id: u64, timings: bool) -> Result<Row, 
             format!("{key} is too large to print as one expression"),
         )
     };
-    let text = |key: &str, id| report::expr_text(&derived.sys, id).ok_or_else(|| too_large(key));
-    // The law as `law` prints it: the lowering printed it already (`Lowered::law_text` is
-    // `report::control_text`, which `law_json` prints as `u = ...`).
-    let law = match &lowered.law_text {
+    let text = |key: &str, id| text::expr_text(&derived.sys, id).ok_or_else(|| too_large(key));
+    // The law as `law` prints it (`law_json` prints `design::text::control_text` as
+    // `u = ...`).
+    let law = match &derived.law_text() {
         Some(t) => format!("{} = {t}", derived.sys.input.name),
         None => return Err(too_large("law")),
     };
-    let errors = report::error_texts(&derived.sys, &derived.law)
+    let errors = text::error_texts(&derived.sys, &derived.law)
         .into_iter()
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| {
@@ -178,7 +177,7 @@ pub fn build(family: &Family, seed: u64, id: u64, timings: bool) -> Result<Row, 
         None => None,
         Some(s) => {
             let plant = LawLoop::new(&lowered, &derived.sys.plant_param_values());
-            let mut options = crate::simulate::run_options(&derived.sys);
+            let mut options = crate::pipeline::run_options(&derived.sys);
             options.output_every = s.every;
             let traj = sim::simulate(&plant, &options)
                 .map_err(|e| reject(Rejection::Simulation, e.to_string()))?;

@@ -25,10 +25,10 @@
 //! certificate ([`certificate`](super::certificate)) checks exactly that, with `θ` a symbol.
 
 use super::{not_smooth, reference_derivatives, Chain, Law};
+use crate::error::{Error, Location, Result};
 use crate::expr::parse::parse_spanned;
 use crate::expr::{ExprId, Pool, SymId};
 use crate::system::{ident_columns, Method, System};
-use crate::error::{Error, Location, Result};
 
 /// What adaptation adds to a [`Law`]: the unknowns, their estimates, the tuning functions
 /// and the update law. Vectors over unknowns follow `[controller] unknown`.

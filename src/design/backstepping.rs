@@ -14,9 +14,9 @@
 //! left by the previous step.
 
 use super::{not_smooth, open_loop_flow, reference_derivatives, Certificate, Chain, Law};
+use crate::error::Result;
 use crate::expr::ExprId;
 use crate::system::{Method, System};
-use crate::error::Result;
 
 /// The symbolic recursion stopped because a virtual control outgrew its node budget.
 #[derive(Debug, Clone, PartialEq, Eq)]

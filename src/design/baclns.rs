@@ -11,9 +11,9 @@
 //! destabilise systems the textbook method stabilises; it is also regulation-only.
 
 use super::{not_smooth, open_loop_flow, Certificate, Chain, Law};
+use crate::error::{Error, Location, Result};
 use crate::expr::ExprId;
 use crate::system::{Method, Reference, System};
-use crate::error::{Error, Location, Result};
 
 /// Rejects a tracking reference, for both constructions of the paper's recursion (the
 /// symbolic one here and [`taylor`](super::taylor)'s), so they fail alike.

@@ -14,10 +14,10 @@
 //! error probability is negligible; the summary says which one decided.
 
 use super::{not_smooth, Law};
+use crate::error::Result;
 use crate::expr::identity::{Decision, SplitMix64};
 use crate::expr::ExprId;
 use crate::system::{Method, Reference, System};
-use crate::error::Result;
 
 /// Bound on the expanded numerator of the exact test.
 pub const EXACT_MAX_TERMS: usize = 20_000;

@@ -11,14 +11,14 @@ pub mod baclns;
 pub mod certificate;
 pub mod interval;
 pub mod linearization;
-pub mod report;
 pub mod sampled;
 pub mod structure;
 pub mod taylor;
+pub mod text;
 
+use crate::error::{Error, Location, Result};
 use crate::expr::{diff::NotSmooth, ExprId, Node, SymId};
 use crate::system::{Method, Reference, System};
-use crate::error::{Error, Location, Result};
 
 pub use certificate::Certificate;
 pub use structure::Chain;

@@ -4,9 +4,9 @@
 //! `ẋ_n = f_n(x, t) + g_n(x, t) u`. The order of `states` in the file need not be the chain
 //! order; if it is one, it is kept.
 
+use crate::error::{Error, Location, Result};
 use crate::expr::{ExprId, Node, Pool, SymId};
 use crate::system::{Assumption, Comparison, Reference, System};
-use crate::error::{Error, Location, Result};
 
 use super::interval::Interval;
 

@@ -51,10 +51,10 @@ use num_traits::One;
 use rustc_hash::{FxHashMap, FxHashSet};
 
 use super::{not_smooth, Chain};
+use crate::error::{Error, Result};
 use crate::expr::diff::NotSmooth;
 use crate::expr::{ExprId, Func, Node, Pool, Rational, SymId};
 use crate::system::{Reference, System};
-use crate::error::{Error, Result};
 
 // ----- series ----------------------------------------------------------------------------
 

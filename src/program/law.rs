@@ -78,26 +78,6 @@ pub struct Constant {
 pub struct LawSpec<'a> {
     /// The pool holding every expression below.
     pub pool: &'a Pool,
-    /// The system's name as written (`pendulum`).
-    pub name: String,
-    /// The system's one-line description.
-    pub description: Option<String>,
-    /// The system file's name, as generated files cite it.
-    pub source_file: String,
-    /// The SHA-256 of the system file's bytes, in lowercase hex.
-    pub source_sha256: String,
-    /// The SPDX license expression of the generated files, if any.
-    pub license: Option<String>,
-    /// Paragraphs the header of generated code states about deploying the law (its
-    /// assumptions, the sampled-data analysis), in that order; plain text, unwrapped.
-    pub deployment_notes: Vec<String>,
-    /// The design method's name (`backstepping`, `baclns`).
-    pub method: String,
-    /// The law `u` in the system-file grammar, without `u =` (`None` when it is too large
-    /// to print as one expression).
-    pub law_text: Option<String>,
-    /// The size of the law's DAG, in nodes (to describe a law too large to print).
-    pub law_nodes: usize,
     /// The states in order, with their symbols.
     pub states: Vec<(String, SymId)>,
     /// The control input and its symbol.
@@ -150,26 +130,6 @@ pub struct LawSpec<'a> {
 /// The code generator prints `control` and `dynamics`; the simulation runs all four.
 #[derive(Clone, Debug)]
 pub struct Lowered {
-    /// The system's name as written.
-    pub name: String,
-    /// The system's one-line description.
-    pub description: Option<String>,
-    /// The system file's name, as generated files cite it.
-    pub source_file: String,
-    /// The SHA-256 of the system file's bytes, in lowercase hex.
-    pub source_sha256: String,
-    /// The SPDX license expression of the generated files, if any.
-    pub license: Option<String>,
-    /// Paragraphs the header of generated code states about deploying the law (its
-    /// assumptions, the sampled-data analysis), in that order; plain text, unwrapped.
-    pub deployment_notes: Vec<String>,
-    /// The design method's name.
-    pub method: String,
-    /// The law `u` in the system-file grammar, without `u =` (`None` when it is too large
-    /// to print as one expression).
-    pub law_text: Option<String>,
-    /// The size of the law's DAG, in nodes.
-    pub law_nodes: usize,
     /// The state names, in order.
     pub states: Vec<String>,
     /// The input's name.
@@ -362,35 +322,12 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
     )?;
     let adaptation = match &spec.adaptation {
         None => None,
-        Some(a) => {
-            let outputs: Vec<Output> = a
-                .update_law
-                .iter()
-                .enumerate()
-                .map(|(j, &f)| Output {
-                    factored: f,
-                    expanded: a.update_law_expanded.get(j).copied().flatten(),
-                })
-                .collect();
-            let adapt = lower(spec.pool, &syms(&control_slots), &outputs)
-                .map_err(|e| e.in_function("update law"))?;
-            finite_constants(&adapt, "update law", &[])?;
-            Some(LoweredAdaptation {
-                estimates: a.estimates.iter().map(|e| e.0.clone()).collect(),
-                gains: a
-                    .gains
-                    .iter()
-                    .map(|(name, _, value)| Constant {
-                        name: name.clone(),
-                        value: *value,
-                    })
-                    .collect(),
-                nominal: a.nominal.clone(),
-                parameters: a.parameters.clone(),
-                adapt,
-                adapt_slots: control_slots.clone(),
-            })
-        }
+        Some(a) => Some(lower_adaptation(
+            spec.pool,
+            a,
+            &syms(&control_slots),
+            &control_slots,
+        )?),
     };
     let constants = |list: &[(String, SymId, f64)]| -> Vec<Constant> {
         list.iter()
@@ -401,15 +338,6 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
             .collect()
     };
     Ok(Lowered {
-        name: spec.name.clone(),
-        description: spec.description.clone(),
-        source_file: spec.source_file.clone(),
-        source_sha256: spec.source_sha256.clone(),
-        license: spec.license.clone(),
-        deployment_notes: spec.deployment_notes.clone(),
-        method: spec.method.clone(),
-        law_text: spec.law_text.clone(),
-        law_nodes: spec.law_nodes,
         states: spec.states.iter().map(|s| s.0.clone()).collect(),
         input: spec.input.0.clone(),
         parameters: constants(&spec.parameters),
@@ -432,6 +360,42 @@ pub fn lower_law(spec: &LawSpec, construction: Construction) -> Result<Lowered, 
         }),
         setpoint,
         adaptation,
+    })
+}
+
+/// The update law of an adaptive law, lowered over the control law's inputs `syms`
+/// (`slots`): it takes the same arguments as the control law.
+fn lower_adaptation(
+    pool: &Pool,
+    a: &AdaptationSpec,
+    syms: &[SymId],
+    slots: &[Slot],
+) -> Result<LoweredAdaptation, ProgramError> {
+    let outputs: Vec<Output> = a
+        .update_law
+        .iter()
+        .enumerate()
+        .map(|(j, &f)| Output {
+            factored: f,
+            expanded: a.update_law_expanded.get(j).copied().flatten(),
+        })
+        .collect();
+    let adapt = lower(pool, syms, &outputs).map_err(|e| e.in_function("update law"))?;
+    finite_constants(&adapt, "update law", &[])?;
+    Ok(LoweredAdaptation {
+        estimates: a.estimates.iter().map(|e| e.0.clone()).collect(),
+        gains: a
+            .gains
+            .iter()
+            .map(|(name, _, value)| Constant {
+                name: name.clone(),
+                value: *value,
+            })
+            .collect(),
+        nominal: a.nominal.clone(),
+        parameters: a.parameters.clone(),
+        adapt,
+        adapt_slots: slots.to_vec(),
     })
 }
 

@@ -64,7 +64,7 @@ pub fn workdir(test: &str, sys: &System) -> Work {
 }
 
 pub fn gen_into(sys: &System, target: Target, opts: &Options, dir: &Path) {
-    let files = generate(&sys.lowered(), target, opts).unwrap();
+    let files = generate(&sys.lowered(), &sys.header(), target, opts).unwrap();
     baclns_codegen::write_files(dir, &files).unwrap();
 }
 

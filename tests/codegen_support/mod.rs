@@ -4,6 +4,7 @@
 //! constructors. Each owns its pool; `input()` borrows it as a `CodegenInput`.
 #![allow(dead_code)]
 
+use baclns_codegen::internal::codegen::Header;
 use baclns_codegen::internal::expr::{ExprId, Func, Node, Pool, SymId};
 use baclns_codegen::internal::program::{lower_law, Construction, LawSpec, Lowered, Slot};
 use num_traits::ToPrimitive;
@@ -64,21 +65,27 @@ impl System {
         (1..=self.gains.len()).map(|i| format!("k{i}")).collect()
     }
 
-    pub fn input(&self) -> LawSpec<'_> {
-        let sym = |n: &str| self.sym(n);
-        LawSpec {
-            pool: &self.pool,
+    /// The header of the files generated from this system.
+    pub fn header(&self) -> Header {
+        Header {
             name: self.name.clone(),
             description: self.description.clone(),
             source_file: self.source_file.clone(),
             source_sha256: self.source_sha256.clone(),
             license: self.license.clone(),
-            deployment_notes: self.deployment_notes.clone(),
-            reference_filter: self.reference_filter,
-            setpoint: None,
             method: self.method.clone(),
             law_text: Some(self.law_text.clone()),
             law_nodes: self.pool.dag_size(&[self.control]),
+            deployment_notes: self.deployment_notes.clone(),
+        }
+    }
+
+    pub fn input(&self) -> LawSpec<'_> {
+        let sym = |n: &str| self.sym(n);
+        LawSpec {
+            pool: &self.pool,
+            reference_filter: self.reference_filter,
+            setpoint: None,
             states: self.states.iter().map(|s| (s.clone(), sym(s))).collect(),
             input: (self.input.clone(), sym(&self.input)),
             parameters: self
@@ -310,6 +317,7 @@ fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
     let path = sys.file.clone();
     let law = baclns_codegen::internal::design::derive(&mut sys)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let header = baclns_codegen::internal::header(&sys, &law);
     let spec = baclns_codegen::internal::spec(&sys, &law);
     assert!(
         spec.gains
@@ -319,9 +327,9 @@ fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
         "gains are named k1..kn"
     );
     let built = System {
-        name: spec.name.clone(),
-        description: spec.description.clone(),
-        law_text: spec.law_text.clone().unwrap_or_default(),
+        name: header.name.clone(),
+        description: header.description.clone(),
+        law_text: header.law_text.clone().unwrap_or_default(),
         states: spec.states.iter().map(|s| s.0.clone()).collect(),
         input: spec.input.0.clone(),
         parameters: spec.parameters.iter().map(|p| (p.0.clone(), p.2)).collect(),
@@ -334,12 +342,12 @@ fn derived(mut sys: baclns_codegen::internal::system::System) -> System {
         dynamics_expanded: spec.dynamics_expanded.clone(),
         control_taylor: spec.control_taylor,
         symbolic_unavailable: spec.symbolic_unavailable.clone(),
-        method: spec.method.clone(),
-        source_file: spec.source_file.clone(),
-        source_sha256: spec.source_sha256.clone(),
-        license: spec.license.clone(),
+        method: header.method.clone(),
+        source_file: header.source_file.clone(),
+        source_sha256: header.source_sha256.clone(),
+        license: header.license.clone(),
         input_limits: spec.input_limits,
-        deployment_notes: spec.deployment_notes.clone(),
+        deployment_notes: header.deployment_notes.clone(),
         reference_filter: spec.reference_filter,
         state_ranges: sys
             .states

@@ -222,6 +222,7 @@ fn the_header_says_which_lowering_and_why() {
     for target in Target::ALL {
         let files = generate(
             &lower_law(&input, Construction::Auto).unwrap(),
+            &baclns_codegen::internal::header(&sys, &law),
             target,
             &Options::default(),
         )
@@ -239,6 +240,7 @@ fn the_header_says_which_lowering_and_why() {
     ] {
         let c = generate(
             &lower_law(&input, l).unwrap(),
+            &baclns_codegen::internal::header(&sys, &law),
             Target::C,
             &Options::default(),
         )
@@ -459,6 +461,7 @@ fn n16_chain_in_closed_loop_through_the_simulation_and_compiled_c() {
     }
     let files = generate(
         &lower_law(&input, Construction::Auto).unwrap(),
+        &baclns_codegen::internal::header(&sys, &law),
         Target::C,
         &Options::default(),
     )
@@ -523,6 +526,7 @@ fn a_taylor_program_runs_in_python_and_agrees() {
     assert_eq!(progs.selection.chosen, Construction::Taylor);
     let files = generate(
         &lower_law(&input, Construction::Auto).unwrap(),
+        &baclns_codegen::internal::header(&sys, &law),
         Target::Python,
         &Options::default(),
     )
@@ -546,7 +550,7 @@ fn a_taylor_program_runs_in_python_and_agrees() {
         .collect();
     let mut script = format!(
         "import sys\nsys.path.insert(0, \".\")\nimport {} as m\n",
-        input.name
+        sys.name
     );
     for x in &states {
         let xs: Vec<String> = x.iter().map(|v| format!("{v:?}")).collect();

@@ -12,7 +12,7 @@ use baclns_codegen::internal::codegen::{self, Options, Target};
 use baclns_codegen::internal::design;
 use baclns_codegen::internal::expr::print::{to_latex, to_string};
 use baclns_codegen::internal::expr::Pool;
-use baclns_codegen::internal::program::{lower_law, Construction};
+use baclns_codegen::internal::program::Construction;
 use baclns_codegen::internal::report;
 use baclns_codegen::internal::system::System;
 use baclns_codegen::Error;
@@ -73,12 +73,11 @@ pub fn load_and_derive(data: &[u8]) {
     let _ = report::law_latex(&sys, &law);
     let _ = report::law_json(&sys, &law);
     let _ = report::check_summary(&sys, &law);
-    let lowered = lower_law(
-        &baclns_codegen::internal::spec(&sys, &law),
-        Construction::Auto,
-    )
-    .unwrap_or_else(|e| panic!("a certified law failed to lower: {e}\n{src}"));
-    if let Err(e) = codegen::generate(&lowered, Target::C, &Options::default()) {
+    let derived = baclns_codegen::internal::Derived { sys, law };
+    let lowered = derived
+        .lower(Construction::Auto)
+        .unwrap_or_else(|e| panic!("a certified law failed to lower: {e}\n{src}"));
+    if let Err(e) = codegen::generate(&lowered, &derived.header(), Target::C, &Options::default()) {
         // The embedded templates and a validated law leave nothing to reject.
         panic!("C generation failed for a certified law: {e}\n{src}");
     }
@@ -211,9 +210,10 @@ fn scratch_dir() -> std::path::PathBuf {
 fn generate_every_target(file: &Path) -> Result<Vec<(Target, codegen::GeneratedFile)>, Error> {
     let derived = baclns_codegen::internal::Derived::load(file, None)?;
     let lowered = derived.lower(Construction::Auto)?;
+    let header = derived.header();
     let mut files = Vec::new();
     for t in Target::ALL {
-        let generated = codegen::generate(&lowered, t, &Options::default())
+        let generated = codegen::generate(&lowered, &header, t, &Options::default())
             .unwrap_or_else(|e| panic!("{t} generation failed for a certified law: {e}"));
         files.extend(generated.into_iter().map(|f| (t, f)));
     }

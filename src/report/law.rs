@@ -3,48 +3,11 @@
 use serde_json::{json, Map, Value};
 
 use crate::design::structure::state_names;
+use crate::design::text::{control_text, error_texts, expr_latex, expr_text};
 use crate::design::{Law, NORMAL_FORM_MAX_TERMS};
 use crate::expr::identity::Decision;
-use crate::expr::print::{to_latex, to_string};
-use crate::expr::{ExprId, Pool};
+use crate::expr::print::to_latex;
 use crate::system::{Method, Reference, System};
-
-/// Output formats of the `law` command.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
-pub enum Format {
-    /// Plain text in the system-file grammar.
-    #[default]
-    Text,
-    /// A LaTeX `align*` environment.
-    Latex,
-    /// The JSON object of interfaces.md.
-    Json,
-}
-
-/// Largest tree size (nodes counted at every use) printed as one expression.
-pub const PRINT_MAX_TREE: usize = 200_000;
-
-/// The law printed as one expression: the normal form when it was computed, else the
-/// factored DAG written out as a tree when that stays below [`PRINT_MAX_TREE`] nodes.
-pub fn control_text(sys: &System, law: &Law) -> Option<String> {
-    expr_text(sys, law.control_expanded.unwrap_or(law.control))
-}
-
-/// `id` printed in the system-file grammar, unless it is too large ([`PRINT_MAX_TREE`]).
-pub(crate) fn expr_text(sys: &System, id: ExprId) -> Option<String> {
-    printed(sys, id, to_string)
-}
-
-fn expr_latex(sys: &System, id: ExprId) -> Option<String> {
-    printed(sys, id, to_latex)
-}
-
-/// `id` written by `print`, unless writing the DAG out as a tree passes [`PRINT_MAX_TREE`]
-/// nodes (shared subexpressions are repeated at every use, which can be exponential).
-fn printed(sys: &System, id: ExprId, print: fn(&Pool, ExprId) -> String) -> Option<String> {
-    (sys.pool.tree_size(id, PRINT_MAX_TREE + 1) <= PRINT_MAX_TREE).then(|| print(&sys.pool, id))
-}
 
 /// The name of the virtual controls: the paper's `φ` for BaCLNS, the textbook `α` else.
 fn virtual_name(method: Method, latex: bool) -> &'static str {
@@ -76,30 +39,6 @@ fn omitted(sys: &System, law: &Law) -> String {
         sys.pool.dag_size(&[law.control]),
         NORMAL_FORM_MAX_TERMS
     )
-}
-
-/// The error coordinates as `x_i - (α_{i-1})` (or `x_1 - (y_r)`), keeping the recursion visible
-/// (the `errors` field of [`law_json`]).
-pub(crate) fn error_texts(sys: &System, law: &Law) -> Vec<Option<String>> {
-    let n = sys.n();
-    let names = state_names(sys, &law.chain.order);
-    (0..n)
-        .map(|i| match (law.method, i) {
-            (Method::Backstepping | Method::Adaptive, 0) => {
-                let r = law.reference_derivatives[0];
-                if sys.pool.is_zero(r) {
-                    Some(names[0].to_string())
-                } else {
-                    expr_text(sys, r).map(|r| format!("{} - ({r})", names[0]))
-                }
-            }
-            (Method::Baclns, 0) => Some(names[0].to_string()),
-            (_, _) => {
-                let a = law.virtual_controls[i - 1];
-                expr_text(sys, a).map(|a| format!("{} - ({a})", names[i]))
-            }
-        })
-        .collect()
 }
 
 /// The update law of the `m`-th estimate, in its normal form when that was computed.
