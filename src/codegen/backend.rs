@@ -25,9 +25,6 @@ pub(super) struct Backend {
     /// Whether the target's files can be emitted as one self-contained file, and why not
     /// when they cannot.
     pub(super) single_file: Result<(), &'static str>,
-    /// Whether the target prints adaptive laws (the `control` with the estimates and the
-    /// `adapt` update law).
-    pub(super) adaptive: bool,
     /// How user names are made valid identifiers.
     pub(super) ident: ident::Rules,
     /// The target's templates (the shared `common/` ones are always available too).
@@ -47,7 +44,6 @@ pub(super) const BACKENDS: [Backend; 5] = [
         comment: "//",
         f32: true,
         single_file: Ok(()),
-        adaptive: true,
         ident: ident::Rules {
             keywords: &[ident::C_KEYWORDS, ident::C_MATH, ident::CPP_KEYWORDS],
             generated: ident::c_generated,
@@ -66,7 +62,6 @@ pub(super) const BACKENDS: [Backend; 5] = [
         comment: "//",
         f32: true,
         single_file: Ok(()),
-        adaptive: true,
         ident: ident::Rules {
             keywords: &[ident::RUST_KEYWORDS],
             generated: ident::none_generated,
@@ -80,7 +75,6 @@ pub(super) const BACKENDS: [Backend; 5] = [
         comment: "#",
         f32: false,
         single_file: Ok(()),
-        adaptive: true,
         ident: ident::Rules {
             keywords: &[ident::PYTHON_KEYWORDS],
             generated: ident::none_generated,
@@ -94,7 +88,6 @@ pub(super) const BACKENDS: [Backend; 5] = [
         comment: "%",
         f32: false,
         single_file: Ok(()),
-        adaptive: true,
         ident: ident::Rules {
             keywords: &[ident::MATLAB_KEYWORDS],
             generated: ident::matlab_generated,
@@ -115,7 +108,6 @@ pub(super) const BACKENDS: [Backend; 5] = [
         comment: "//",
         f32: false,
         single_file: Err("a ROS 2 package is a folder of files"),
-        adaptive: true,
         ident: ident::Rules {
             keywords: &[ident::C_KEYWORDS, ident::C_MATH, ident::CPP_KEYWORDS],
             generated: ident::none_generated,

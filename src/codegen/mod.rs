@@ -240,21 +240,6 @@ pub fn generate(
     opts: &Options,
 ) -> Result<Vec<GeneratedFile>, CodegenError> {
     let backend = target.backend();
-    if law.adaptation.is_some() && !backend.adaptive {
-        let able: Vec<&str> = BACKENDS
-            .iter()
-            .filter(|b| b.adaptive)
-            .map(|b| b.name)
-            .collect();
-        return Err(CodegenError::Unsupported {
-            target,
-            capability: Capability::AdaptiveLaw,
-            hint: Some(format!(
-                "adaptive laws are generated for the {} targets so far; --method backstepping generates the non-adaptive law with the nominal values",
-                able.join(" and ")
-            )),
-        });
-    }
     if opts.float == Float::F32 && !backend.f32 {
         let able: Vec<&str> = BACKENDS.iter().filter(|b| b.f32).map(|b| b.name).collect();
         return Err(CodegenError::Unsupported {
