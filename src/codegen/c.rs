@@ -3,10 +3,10 @@
 
 use serde::Serialize;
 
-use super::FilterContext;
-use super::{control_doc, dynamics_doc, float_digits, Field, Float, Function, Job, Lang, Model};
+use super::lang::{float_digits, Body, Lang};
+use super::{control_doc, dynamics_doc, Field, FilterContext, Float, Function, Job, Model};
 use super::{Names, Options, Slot};
-use crate::program::{Fun, Func, Program};
+use crate::program::{Fun, Func};
 
 /// C or C++ spelling of the law's expressions.
 pub(super) struct CLang<'a> {
@@ -20,57 +20,39 @@ pub(super) struct CLang<'a> {
 
 impl CLang<'_> {
     pub(super) fn ty(&self) -> &'static str {
-        match self.float {
-            Float::F64 => "double",
-            Float::F32 => "float",
-        }
+        self.float.spelled("float", "double")
     }
 }
 
 impl Lang for CLang<'_> {
-    fn leaf(&self, slot: Slot) -> String {
-        match slot {
-            Slot::Time => "t".into(),
-            Slot::State(i) => self.names.states[i].clone(),
-            Slot::Reference(j) => format!("yr[{j}]"),
-            Slot::Input => "u".into(),
-            Slot::Estimate(j) => format!("theta_hat[{j}]"),
-            Slot::Param(_) | Slot::Gain(_) | Slot::AdaptationGain(_) => {
-                format!(
-                    "p{}{}",
-                    if self.cpp { "." } else { "->" },
-                    self.names.field(slot)
-                )
-            }
+    fn names(&self) -> &Names {
+        self.names
+    }
+
+    fn field(&self, slot: Slot) -> String {
+        let deref = if self.cpp { "." } else { "->" };
+        format!("p{deref}{}", self.names.field(slot))
+    }
+
+    fn finite(&self, v: f64) -> String {
+        // Without the suffix a constant is a double, and its arithmetic too.
+        let suffix = self.float.spelled("f", "");
+        format!("{}{suffix}", float_digits(v, self.float))
+    }
+
+    fn nan(&self) -> String {
+        if self.cpp {
+            format!("std::numeric_limits<{}>::quiet_NaN()", self.ty())
+        } else {
+            self.float.spelled("NAN", "((double)NAN)").into()
         }
     }
 
-    fn literal(&self, v: f64) -> String {
-        let f32 = self.float == Float::F32;
-        if v.is_nan() {
-            return if self.cpp {
-                format!("std::numeric_limits<{}>::quiet_NaN()", self.ty())
-            } else if f32 {
-                "NAN".into()
-            } else {
-                "((double)NAN)".into()
-            };
-        }
-        if v.is_infinite() {
-            let inf = if self.cpp {
-                format!("std::numeric_limits<{}>::infinity()", self.ty())
-            } else if f32 {
-                "HUGE_VALF".into()
-            } else {
-                "HUGE_VAL".into()
-            };
-            return if v < 0.0 { format!("(-{inf})") } else { inf };
-        }
-        let digits = float_digits(v, self.float);
-        if f32 {
-            format!("{digits}f")
+    fn infinity(&self) -> String {
+        if self.cpp {
+            format!("std::numeric_limits<{}>::infinity()", self.ty())
         } else {
-            digits
+            self.float.spelled("HUGE_VALF", "HUGE_VAL").into()
         }
     }
 
@@ -82,10 +64,10 @@ impl Lang for CLang<'_> {
             Fun::Func(Func::Max) => "fmax",
             _ => f.name(),
         };
-        let suffix = if self.float == Float::F32 && !self.cpp {
-            "f"
-        } else {
+        let suffix = if self.cpp {
             ""
+        } else {
+            self.float.math_suffix()
         };
         let ns = if self.cpp { "std::" } else { "" };
         format!("{ns}{base}{suffix}({})", args.join(", "))
@@ -209,7 +191,7 @@ pub(super) fn functions(
 }
 
 /// `(void)arg;` for every argument of the signature the body does not read.
-fn unused(m: &Model, cpp: bool, b: &super::Body, control: bool) -> Vec<String> {
+fn unused(m: &Model, cpp: bool, b: &Body, control: bool) -> Vec<String> {
     let mut v = Vec::new();
     let mut mark = |used: bool, name: &str| {
         if !used {
@@ -233,10 +215,6 @@ fn unused(m: &Model, cpp: bool, b: &super::Body, control: bool) -> Vec<String> {
     v
 }
 
-pub(super) fn uses_sign(p: &Program) -> bool {
-    p.calls(Fun::Func(Func::Sign))
-}
-
 pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     let names = m.names();
     let name = m.input.name.clone();
@@ -250,10 +228,7 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     let n_macro = format!("{upper}_N");
     let params_ty = format!("{name}_params_t");
     let (control, dynamics, adapt) = functions(m, &lang, &n_macro, &params_ty, &format!("{name}_"));
-    let sign = (uses_sign(&m.control)
-        || uses_sign(&m.dynamics)
-        || m.adapt.as_ref().is_some_and(uses_sign))
-    .then(|| lang.sign.clone());
+    let sign = m.calls_sign().then(|| lang.sign.clone());
     let ctx = Context {
         preamble: m.header(),
         header: format!("{name}.h"),

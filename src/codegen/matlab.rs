@@ -2,8 +2,9 @@
 
 use serde::Serialize;
 
-use super::{control_doc, dynamics_doc, float_digits, ident, Field, Function, Job, Lang, Model};
-use super::{FilterContext, Float, Names, Options, Slot};
+use super::lang::Lang;
+use super::{control_doc, dynamics_doc, ident, Field, Function, Job, Model};
+use super::{FilterContext, Names, Options};
 use crate::program::{BinOp, Fun};
 
 struct MatLang<'a> {
@@ -11,31 +12,25 @@ struct MatLang<'a> {
 }
 
 impl Lang for MatLang<'_> {
-    fn leaf(&self, slot: Slot) -> String {
-        match slot {
-            Slot::Time => "t".into(),
-            Slot::State(i) => self.names.states[i].clone(),
-            Slot::Reference(j) => format!("yr({})", j + 1),
-            Slot::Input => "u".into(),
-            Slot::Estimate(j) => format!("theta_hat({})", j + 1),
-            Slot::Param(_) | Slot::Gain(_) | Slot::AdaptationGain(_) => {
-                format!("p.{}", self.names.field(slot))
-            }
-        }
+    fn names(&self) -> &Names {
+        self.names
+    }
+
+    /// `yr(1)`: MATLAB indexes from 1, with parentheses.
+    fn element(&self, array: &str, j: usize) -> String {
+        format!("{array}({})", j + 1)
     }
 
     fn temp(&self, k: usize) -> String {
         format!("tmp{k}")
     }
 
-    fn literal(&self, v: f64) -> String {
-        if v.is_nan() {
-            "NaN".into()
-        } else if v.is_infinite() {
-            if v > 0.0 { "Inf" } else { "(-Inf)" }.into()
-        } else {
-            float_digits(v, Float::F64)
-        }
+    fn nan(&self) -> String {
+        "NaN".into()
+    }
+
+    fn infinity(&self) -> String {
+        "Inf".into()
     }
 
     fn call(&self, f: Fun, args: &[String]) -> String {

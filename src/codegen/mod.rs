@@ -18,6 +18,7 @@
 
 mod backend;
 pub mod ident;
+mod lang;
 mod target;
 
 mod c;
@@ -31,8 +32,9 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::program::{BinOp, Construction, Form, Fun, Func, Lowered, Op, Program, Slot};
+use crate::program::{Construction, Fun, Func, Lowered, Program, Slot};
 use backend::BACKENDS;
+use lang::{body, float_digits, Body, Lang, Out};
 pub use target::{Capability, Target, UnknownTarget};
 
 /// The floating-point type of generated code.
@@ -577,206 +579,6 @@ fn wrap(text: &str, width: usize, indent: &str) -> Vec<String> {
     lines
 }
 
-/// How a language spells expressions and statements.
-trait Lang {
-    /// A program input (an unpacked state, `p->m`, `t`, `yr[0]`, …).
-    fn leaf(&self, slot: Slot) -> String;
-    /// The name of temporary `k`.
-    fn temp(&self, k: usize) -> String {
-        format!("_tmp{k}")
-    }
-    /// A constant.
-    fn literal(&self, v: f64) -> String;
-    /// A call of `f` on printed arguments.
-    fn call(&self, f: Fun, args: &[String]) -> String;
-    /// A binary operator with its spacing.
-    fn op(&self, op: BinOp) -> &'static str {
-        match op {
-            BinOp::Add => " + ",
-            BinOp::Sub => " - ",
-            BinOp::Mul => "*",
-            BinOp::Div => "/",
-        }
-    }
-    /// The statement unpacking state `i` into the local `name`.
-    fn load(&self, name: &str, i: usize) -> String;
-    /// The statement defining a temporary.
-    fn define(&self, name: &str, expr: &str) -> String;
-    /// The statement storing output `i` (`dx[i] = …`) or, for the control law, returning
-    /// its only output.
-    fn store(&self, i: usize, control: bool, expr: &str) -> String;
-    /// The statement storing output `j` of the update law.
-    fn store_adapt(&self, j: usize, expr: &str) -> String {
-        format!("dtheta_hat[{j}] = {expr};")
-    }
-    /// `expr` clamped to the actuator range `[lo, hi]`: `min(max(expr, lo), hi)`.
-    fn clamp(&self, expr: String, lo: f64, hi: f64) -> String {
-        let max = self.call(Fun::Func(Func::Max), &[expr, self.literal(lo)]);
-        self.call(Fun::Func(Func::Min), &[max, self.literal(hi)])
-    }
-}
-
-/// Prints `node` as an expression, inlining everything that is not a temporary (the node
-/// itself is always printed as its operation).
-fn print_op(p: &Program, node: usize, lang: &dyn Lang, slots: &[Slot]) -> String {
-    let op = p.node(node);
-    let operand = |o: usize, right: bool| -> String {
-        match p.temp_of(o) {
-            Some(k) => lang.temp(k),
-            None => {
-                let s = print_op(p, o, lang, slots);
-                if crate::program::needs_parens(&op, &p.node(o), right) {
-                    format!("({s})")
-                } else {
-                    s
-                }
-            }
-        }
-    };
-    match op {
-        Op::Input(s) => lang.leaf(slots[s]),
-        Op::Const(c) => lang.literal(c),
-        Op::Neg(a) => format!("-{}", operand(a, false)),
-        Op::Bin(o, a, b) => format!("{}{}{}", operand(a, false), lang.op(o), operand(b, true)),
-        Op::Call1(f, a) => lang.call(f, &[p_arg(p, a, lang, slots)]),
-        Op::Call2(f, a, b) => lang.call(f, &[p_arg(p, a, lang, slots), p_arg(p, b, lang, slots)]),
-    }
-}
-
-fn p_arg(p: &Program, o: usize, lang: &dyn Lang, slots: &[Slot]) -> String {
-    match p.temp_of(o) {
-        Some(k) => lang.temp(k),
-        None => print_op(p, o, lang, slots),
-    }
-}
-
-/// The printed body of one generated function: every string a template needs.
-#[derive(Serialize, Clone, Debug)]
-struct Body {
-    /// `Total ops: 23 (…)`
-    ops: String,
-    /// `Critical path: 9 ops`, the longest chain of dependent operations.
-    path: String,
-    /// How the form of each output was chosen, when an alternative existed.
-    forms: Vec<String>,
-    /// Statements unpacking the states the function uses.
-    loads: Vec<String>,
-    /// `Intermediate terms (N)` header text.
-    temps_header: String,
-    /// Statements defining the temporaries, in order.
-    temps: Vec<String>,
-    /// Statements storing or returning the outputs.
-    outputs: Vec<String>,
-    /// Whether the function reads `x`, `p`, `t`, `yr`, `u`.
-    uses: Uses,
-}
-
-#[derive(Serialize, Clone, Copy, Debug, Default)]
-struct Uses {
-    x: bool,
-    p: bool,
-    t: bool,
-    yr: bool,
-    u: bool,
-    theta_hat: bool,
-}
-
-/// Which function a [`body`] is: where its outputs go.
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-enum Out {
-    /// The control law: its one output is returned.
-    Control,
-    /// The plant model: output `i` is stored in `dx[i]`.
-    Dynamics,
-    /// The update law: output `j` is stored in `dtheta_hat[j]`.
-    Adapt,
-}
-
-/// Prints a program's statements in `lang`.
-fn body(
-    p: &Program,
-    slots: &[Slot],
-    lang: &dyn Lang,
-    out: Out,
-    state_names: &[String],
-    output_names: &[String],
-    clamp: Option<(f64, f64)>,
-) -> Body {
-    let mut uses = Uses::default();
-    let mut loads = Vec::new();
-    for (slot_index, slot) in slots.iter().enumerate() {
-        if !p.uses_input(slot_index) {
-            continue;
-        }
-        match slot {
-            Slot::State(i) => {
-                uses.x = true;
-                loads.push(lang.load(&state_names[*i], *i));
-            }
-            Slot::Time => uses.t = true,
-            Slot::Reference(_) => uses.yr = true,
-            Slot::Input => uses.u = true,
-            Slot::Param(_) | Slot::Gain(_) | Slot::AdaptationGain(_) => uses.p = true,
-            Slot::Estimate(_) => uses.theta_hat = true,
-        }
-    }
-    let temps = p
-        .temps()
-        .iter()
-        .enumerate()
-        .map(|(k, &node)| lang.define(&lang.temp(k), &print_op(p, node, lang, slots)))
-        .collect();
-    let outputs = p
-        .outputs()
-        .iter()
-        .enumerate()
-        .map(|(i, &node)| {
-            let e = match p.temp_of(node) {
-                Some(k) => lang.temp(k),
-                None => print_op(p, node, lang, slots),
-            };
-            // The actuator range: min(max(u, lo), hi), after the law.
-            let e = match clamp {
-                Some((lo, hi)) => lang.clamp(e, lo, hi),
-                None => e,
-            };
-            match out {
-                Out::Control => lang.store(i, true, &e),
-                Out::Dynamics => lang.store(i, false, &e),
-                Out::Adapt => lang.store_adapt(i, &e),
-            }
-        })
-        .collect();
-    let forms = p
-        .choices()
-        .iter()
-        .zip(output_names)
-        .filter_map(|(c, name)| {
-            let e = c.expanded_ops?;
-            Some(match c.form {
-                Form::Factored => format!(
-                    "{name}: factored form ({} ops) over expanded ({e} ops)",
-                    c.factored_ops
-                ),
-                Form::Expanded => format!(
-                    "{name}: expanded form ({e} ops) over factored ({} ops)",
-                    c.factored_ops
-                ),
-            })
-        })
-        .collect();
-    Body {
-        ops: format!("Total ops: {}", p.op_count()),
-        path: format!("Critical path: {} ops", p.critical_path()),
-        forms,
-        loads,
-        temps_header: format!("Intermediate terms ({})", p.temps().len()),
-        temps,
-        outputs,
-        uses,
-    }
-}
-
 /// The reference filter as the templates print it (see
 /// [`ReferenceFilter`](crate::program::ReferenceFilter) for the step they compute).
 #[derive(Serialize, Clone, Debug)]
@@ -794,6 +596,13 @@ struct FilterContext {
 }
 
 impl Model<'_> {
+    /// Whether any of the printed programs calls `sign`: the targets whose language lacks
+    /// it then define a helper.
+    fn calls_sign(&self) -> bool {
+        let calls = |p: &Program| p.calls(Fun::Func(Func::Sign));
+        calls(&self.control) || calls(&self.dynamics) || self.adapt.as_ref().is_some_and(calls)
+    }
+
     /// The reference filter in `lang`, whose bandwidth constant is called `bandwidth`;
     /// `None` without one.
     fn filter(&self, lang: &dyn Lang, bandwidth: &str) -> Option<FilterContext> {
@@ -835,15 +644,6 @@ struct Field {
     kind: &'static str,
     /// One line for documentation (`parameter m of the plant model, nominal 1.0`).
     description: String,
-}
-
-/// The shortest round-trip spelling of `v` with a decimal point or exponent (`1.0`,
-/// `0.1`, `6.02e23`), as an `f64` or, for `f32`, rounded to single precision.
-fn float_digits(v: f64, float: Float) -> String {
-    match float {
-        Float::F64 => format!("{v:?}"),
-        Float::F32 => format!("{:?}", v as f32),
-    }
 }
 
 /// The common state of the backends: the input's names in one target.

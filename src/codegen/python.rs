@@ -2,41 +2,41 @@
 
 use serde::Serialize;
 
-use super::{control_doc, dynamics_doc, float_digits, ident, Function, Job, Lang, Model};
-use super::{FilterContext, Float, Names, Options, Slot};
+use super::lang::{Body, Lang};
+use super::{control_doc, dynamics_doc, ident, Function, Job, Model};
+use super::{FilterContext, Names, Options, Slot};
 use crate::program::{Fun, Func, Op};
 
 struct PyLang<'a> {
     names: &'a Names,
+    /// The dict keys of the parameters, gains and adaptation gains, in slot order.
     keys: Vec<String>,
     n_params: usize,
     n_gains: usize,
 }
 
 impl Lang for PyLang<'_> {
-    fn leaf(&self, slot: Slot) -> String {
-        match slot {
-            Slot::Time => "t".into(),
-            Slot::State(i) => self.names.states[i].clone(),
-            Slot::Reference(j) => format!("yr[{j}]"),
-            Slot::Input => "u".into(),
-            Slot::Estimate(j) => format!("theta_hat[{j}]"),
-            Slot::Param(i) => format!("p[\"{}\"]", self.keys[i]),
-            Slot::Gain(i) => format!("p[\"{}\"]", self.keys[self.n_params + i]),
-            Slot::AdaptationGain(j) => {
-                format!("p[\"{}\"]", self.keys[self.n_params + self.n_gains + j])
-            }
-        }
+    fn names(&self) -> &Names {
+        self.names
     }
 
-    fn literal(&self, v: f64) -> String {
-        if v.is_nan() {
-            "math.nan".into()
-        } else if v.is_infinite() {
-            if v > 0.0 { "math.inf" } else { "(-math.inf)" }.into()
-        } else {
-            float_digits(v, Float::F64)
-        }
+    /// `p["name"]`: the parameters are a dict keyed by the system file's names.
+    fn field(&self, slot: Slot) -> String {
+        let k = match slot {
+            Slot::Param(i) => i,
+            Slot::Gain(i) => self.n_params + i,
+            Slot::AdaptationGain(j) => self.n_params + self.n_gains + j,
+            _ => unreachable!("only parameters and gains are fields"),
+        };
+        format!("p[\"{}\"]", self.keys[k])
+    }
+
+    fn nan(&self) -> String {
+        "math.nan".into()
+    }
+
+    fn infinity(&self) -> String {
+        "math.inf".into()
     }
 
     fn call(&self, f: Fun, args: &[String]) -> String {
@@ -144,11 +144,20 @@ fn uses_math(p: &super::Program) -> bool {
     })
 }
 
-pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
-    let names = m.names();
+/// A function whose docstring and signature the template writes itself.
+fn bare(body: Body) -> Function {
+    Function {
+        doc: Vec::new(),
+        signature: String::new(),
+        unused: Vec::new(),
+        body,
+    }
+}
+
+/// The dict keys of the parameters, gains and adaptation gains: their system-file names.
+fn param_keys(m: &Model) -> Vec<String> {
     let i = m.input;
-    let keys: Vec<String> = i
-        .parameters
+    i.parameters
         .iter()
         .map(|p| p.name.clone())
         .chain(i.gains.iter().map(|g| g.name.clone()))
@@ -157,46 +166,13 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
                 .iter()
                 .flat_map(|a| a.gains.iter().map(|g| g.name.clone())),
         )
-        .collect();
-    let lang = PyLang {
-        names: &names,
-        keys,
-        n_params: i.parameters.len(),
-        n_gains: i.gains.len(),
-    };
-    let (cb, db) = m.bodies(&lang, &names.states);
+        .collect()
+}
 
-    let t = if m.has_time() { "t, " } else { "" };
-    let yr = if m.has_reference() { "yr, " } else { "" };
-    let hat = if m.is_adaptive() { "theta_hat, " } else { "" };
-    let control_args = format!("{t}x, {yr}{hat}p=PARAMS");
-    let dynamics_args = format!("{t}x, u, p=PARAMS");
-    let mut cdoc = control_doc(m, "x", m.has_reference().then_some("yr"));
-    cdoc[0] = format!(
-        "Return the {} control law: the input {} at state x.",
-        i.method, i.input
-    );
-    cdoc.push("p: parameters and gains by name (default PARAMS)".into());
-    let mut ddoc = dynamics_doc(m, "x");
-    ddoc[0] = "Return the plant model: the state derivative at state x, input u.".into();
-    ddoc.push("p: parameters by name (default PARAMS)".into());
-
-    let adapt = m.adapt_body(&lang, &names.states).map(|body| {
-        let mut doc = super::adapt_doc(m, "x", m.has_reference().then_some("yr"));
-        doc[0] = "Return the update law: the time derivative of the estimates.".into();
-        doc.push("p: parameters and gains by name (default PARAMS)".into());
-        AdaptFunction {
-            doc: docstring(&doc, "    "),
-            f: Function {
-                doc: Vec::new(),
-                signature: String::new(),
-                unused: Vec::new(),
-                body,
-            },
-        }
-    });
-    let params = i
-        .parameters
+/// The entries of `PARAMS`, in the order of [`param_keys`].
+fn param_items(m: &Model, lang: &PyLang) -> Vec<Item> {
+    let i = m.input;
+    i.parameters
         .iter()
         .map(|q| Item {
             key: q.name.clone(),
@@ -213,7 +189,40 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
             value: lang.literal(g.value),
             kind: "adaptation gain",
         }))
-        .collect();
+        .collect()
+}
+
+/// The docstrings of `control` and `dynamics`, in the imperative PEP 257 asks for.
+fn function_docs(m: &Model) -> (String, String) {
+    let i = m.input;
+    let mut cdoc = control_doc(m, "x", m.has_reference().then_some("yr"));
+    cdoc[0] = format!(
+        "Return the {} control law: the input {} at state x.",
+        i.method, i.input
+    );
+    cdoc.push("p: parameters and gains by name (default PARAMS)".into());
+    let mut ddoc = dynamics_doc(m, "x");
+    ddoc[0] = "Return the plant model: the state derivative at state x, input u.".into();
+    ddoc.push("p: parameters by name (default PARAMS)".into());
+    (docstring(&cdoc, "    "), docstring(&ddoc, "    "))
+}
+
+/// The update law of an adaptive law with its docstring.
+fn adapt_function(m: &Model, lang: &PyLang) -> Option<AdaptFunction> {
+    m.adapt_body(lang, &lang.names.states).map(|body| {
+        let mut doc = super::adapt_doc(m, "x", m.has_reference().then_some("yr"));
+        doc[0] = "Return the update law: the time derivative of the estimates.".into();
+        doc.push("p: parameters and gains by name (default PARAMS)".into());
+        AdaptFunction {
+            doc: docstring(&doc, "    "),
+            f: bare(body),
+        }
+    })
+}
+
+/// The module's docstring: what it holds, and the system's description.
+fn module_doc(m: &Model) -> String {
+    let i = m.input;
     let mut doc = vec![format!(
         "The {} controller of {} and its plant model.",
         i.method, i.name
@@ -222,8 +231,12 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         doc.push(String::new());
         doc.extend(super::wrap(&d, 72, ""));
     }
-    let rf = m.filter(&lang, "REFERENCE_BANDWIDTH");
-    let rf_doc = match &rf {
+    docstring(&doc, "")
+}
+
+/// The docstring of the reference filter's step (empty without a filter).
+fn filter_doc(rf: Option<&FilterContext>) -> String {
+    match rf {
         Some(f) => {
             let mut lines = vec![
                 "Return one exact step of the reference filter.".to_string(),
@@ -233,41 +246,45 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
             docstring(&lines, "    ")
         }
         None => String::new(),
+    }
+}
+
+pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
+    let names = m.names();
+    let i = m.input;
+    let lang = PyLang {
+        names: &names,
+        keys: param_keys(m),
+        n_params: i.parameters.len(),
+        n_gains: i.gains.len(),
     };
+    let (cb, db) = m.bodies(&lang, &names.states);
+
+    let t = if m.has_time() { "t, " } else { "" };
+    let yr = if m.has_reference() { "yr, " } else { "" };
+    let hat = if m.is_adaptive() { "theta_hat, " } else { "" };
+    let (control_doc, dynamics_doc) = function_docs(m);
+    let rf = m.filter(&lang, "REFERENCE_BANDWIDTH");
     let ctx = Context {
         preamble: m.header(),
-        doc: docstring(&doc, ""),
-        control_doc: docstring(&cdoc, "    "),
-        dynamics_doc: docstring(&ddoc, "    "),
+        doc: module_doc(m),
+        control_doc,
+        dynamics_doc,
         n: m.n(),
-        params,
+        params: param_items(m, &lang),
         uses_math: uses_math(&m.control)
             || uses_math(&m.dynamics)
             || m.adapt.as_ref().is_some_and(uses_math)
             || rf.is_some(),
-        sign: m.control.calls(Fun::Func(Func::Sign))
-            || m.dynamics.calls(Fun::Func(Func::Sign))
-            || m.adapt
-                .as_ref()
-                .is_some_and(|a| a.calls(Fun::Func(Func::Sign))),
+        sign: m.calls_sign(),
         p: m.p_count(),
-        control_args,
-        dynamics_args,
-        control: Function {
-            doc: Vec::new(),
-            signature: String::new(),
-            unused: Vec::new(),
-            body: cb,
-        },
-        dynamics: Function {
-            doc: Vec::new(),
-            signature: String::new(),
-            unused: Vec::new(),
-            body: db,
-        },
+        control_args: format!("{t}x, {yr}{hat}p=PARAMS"),
+        dynamics_args: format!("{t}x, u, p=PARAMS"),
+        control: bare(cb),
+        dynamics: bare(db),
+        rf_doc: filter_doc(rf.as_ref()),
         rf,
-        rf_doc,
-        adapt,
+        adapt: adapt_function(m, &lang),
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Python context serialises");
     let module = ident::python_module(&i.name);

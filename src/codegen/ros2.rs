@@ -3,7 +3,8 @@
 
 use serde::Serialize;
 
-use super::c::{functions, uses_sign, CLang};
+use super::c::{functions, CLang};
+use super::lang::Lang;
 use super::{Field, Float, Function, Job, Model, Options};
 
 #[derive(Serialize)]
@@ -148,12 +149,10 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
         n: m.n(),
         states: m.state_list(),
         input: i.input.clone(),
-        fields: ros_parameters(names.fields(i, |v| super::Lang::literal(&lang, v))),
+        fields: ros_parameters(names.fields(i, |v| lang.literal(v))),
         has_time: m.has_time(),
         has_reference: m.has_reference(),
-        sign: uses_sign(&m.control)
-            || uses_sign(&m.dynamics)
-            || m.adapt.as_ref().is_some_and(uses_sign),
+        sign: m.calls_sign(),
         control,
         dynamics,
         control_call: format!("control({})", call_args.join(", ")),
@@ -164,7 +163,7 @@ pub(super) fn files(m: &Model, _opts: &Options) -> Vec<Job> {
             .adaptation
             .iter()
             .flat_map(|a| &a.nominal)
-            .map(|&v| super::Lang::literal(&lang, v))
+            .map(|&v| lang.literal(v))
             .collect::<Vec<_>>()
             .join(", "),
         estimates: i

@@ -2,8 +2,9 @@
 
 use serde::Serialize;
 
-use super::{control_doc, dynamics_doc, float_digits, ident, Field, Float, Function, Job, Lang};
-use super::{FilterContext, Model, Names, Options, Slot};
+use super::lang::{Body, Lang};
+use super::{control_doc, dynamics_doc, ident, Field, Float, Function, Job};
+use super::{FilterContext, Model, Names, Options};
 use crate::program::{BinOp, Fun, Func};
 
 struct RustLang<'a> {
@@ -14,37 +15,29 @@ struct RustLang<'a> {
 
 impl RustLang<'_> {
     fn ty(&self) -> &'static str {
-        match self.float {
-            Float::F64 => "f64",
-            Float::F32 => "f32",
-        }
+        self.float.spelled("f32", "f64")
     }
 }
 
 impl Lang for RustLang<'_> {
-    fn leaf(&self, slot: Slot) -> String {
-        match slot {
-            Slot::Time => "t".into(),
-            Slot::State(i) => self.names.states[i].clone(),
-            Slot::Reference(j) => format!("yr[{j}]"),
-            Slot::Input => "u".into(),
-            Slot::Estimate(j) => format!("theta_hat[{j}]"),
-            Slot::AdaptationGain(_) => format!("p.{}", self.names.field(slot)),
-            Slot::Param(_) | Slot::Gain(_) => format!("p.{}", self.names.field(slot)),
-        }
+    fn names(&self) -> &Names {
+        self.names
     }
 
-    fn literal(&self, v: f64) -> String {
-        let ty = self.ty();
-        if v.is_nan() {
-            format!("{ty}::NAN")
-        } else if v == f64::INFINITY {
-            format!("{ty}::INFINITY")
-        } else if v == f64::NEG_INFINITY {
-            format!("{ty}::NEG_INFINITY")
-        } else {
-            float_digits(v, self.float)
-        }
+    fn float(&self) -> Float {
+        self.float
+    }
+
+    fn nan(&self) -> String {
+        format!("{}::NAN", self.ty())
+    }
+
+    fn infinity(&self) -> String {
+        format!("{}::INFINITY", self.ty())
+    }
+
+    fn neg_infinity(&self) -> String {
+        format!("{}::NEG_INFINITY", self.ty())
     }
 
     fn call(&self, f: Fun, args: &[String]) -> String {
@@ -59,8 +52,7 @@ impl Lang for RustLang<'_> {
                 Fun::Func(Func::Max) => "fmax",
                 _ => f.name(),
             };
-            let suffix = if self.float == Float::F32 { "f" } else { "" };
-            format!("libm::{base}{suffix}({args})")
+            format!("libm::{base}{}({args})", self.float.math_suffix())
         } else {
             let method = match f {
                 Fun::Func(Func::Log) => "ln",
@@ -134,44 +126,54 @@ struct Context {
 /// characters (`struct_lit_width`).
 const STRUCT_LIT_WIDTH: usize = 18;
 
-pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
-    let names = m.names();
-    let lang = RustLang {
-        names: &names,
-        float: opts.float,
-        no_std: opts.no_std,
-    };
-    let ty = lang.ty();
-    let (cb, db) = m.bodies(&lang, &names.states);
-    let arg = |used: bool, name: &str| {
-        if used {
-            name.to_string()
-        } else {
-            format!("_{name}")
-        }
-    };
+/// The argument `name`, or `_name` when the function does not read it.
+fn arg(used: bool, name: &str) -> String {
+    if used {
+        name.to_string()
+    } else {
+        format!("_{name}")
+    }
+}
 
+/// The arguments the control law and the update law share (`t`, `x`, `yr`, `theta_hat`,
+/// `p`, each there only when the law has it), named as `body` reads them.
+fn law_args(m: &Model, b: &Body, ty: &str) -> Vec<String> {
     let mut args = Vec::new();
     if m.has_time() {
-        args.push(format!("{}: {ty}", arg(cb.uses.t, "t")));
+        args.push(format!("{}: {ty}", arg(b.uses.t, "t")));
     }
-    args.push(format!("{}: &[{ty}; N]", arg(cb.uses.x, "x")));
+    args.push(format!("{}: &[{ty}; N]", arg(b.uses.x, "x")));
     if m.has_reference() {
-        args.push(format!("{}: &[{ty}; N + 1]", arg(cb.uses.yr, "yr")));
+        args.push(format!("{}: &[{ty}; N + 1]", arg(b.uses.yr, "yr")));
     }
     if m.is_adaptive() {
         args.push(format!(
             "{}: &[{ty}; P]",
-            arg(cb.uses.theta_hat, "theta_hat")
+            arg(b.uses.theta_hat, "theta_hat")
         ));
     }
-    args.push(format!("{}: &Params", arg(cb.uses.p, "p")));
-    let control = Function {
-        doc: control_doc(m, "`x`", m.has_reference().then_some("`yr`")),
-        signature: format!("pub fn control({}) -> {ty}", args.join(", ")),
+    args.push(format!("{}: &Params", arg(b.uses.p, "p")));
+    args
+}
+
+/// The control law, the plant model and the update law of an adaptive law, as functions.
+fn functions(m: &Model, lang: &RustLang) -> (Function, Function, Option<Function>) {
+    let ty = lang.ty();
+    let (cb, db) = m.bodies(lang, &lang.names.states);
+    let function = |doc, signature, body| Function {
+        doc,
+        signature,
         unused: Vec::new(),
-        body: cb,
+        body,
     };
+    let control = function(
+        control_doc(m, "`x`", m.has_reference().then_some("`yr`")),
+        format!(
+            "pub fn control({}) -> {ty}",
+            law_args(m, &cb, ty).join(", ")
+        ),
+        cb,
+    );
 
     let mut args = Vec::new();
     if m.has_time() {
@@ -180,46 +182,41 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
     args.push(format!("{}: &[{ty}; N]", arg(db.uses.x, "x")));
     args.push(format!("{}: {ty}", arg(db.uses.u, "u")));
     args.push(format!("{}: &Params", arg(db.uses.p, "p")));
-    let dynamics = Function {
-        doc: dynamics_doc(m, "`x`"),
-        signature: format!("pub fn dynamics({}) -> [{ty}; N]", args.join(", ")),
-        unused: Vec::new(),
-        body: db,
-    };
+    let dynamics = function(
+        dynamics_doc(m, "`x`"),
+        format!("pub fn dynamics({}) -> [{ty}; N]", args.join(", ")),
+        db,
+    );
 
-    let adapt = m.adapt_body(&lang, &names.states).map(|ab| {
-        let mut args = Vec::new();
-        if m.has_time() {
-            args.push(format!("{}: {ty}", arg(ab.uses.t, "t")));
-        }
-        args.push(format!("{}: &[{ty}; N]", arg(ab.uses.x, "x")));
-        if m.has_reference() {
-            args.push(format!("{}: &[{ty}; N + 1]", arg(ab.uses.yr, "yr")));
-        }
-        args.push(format!(
-            "{}: &[{ty}; P]",
-            arg(ab.uses.theta_hat, "theta_hat")
-        ));
-        args.push(format!("{}: &Params", arg(ab.uses.p, "p")));
-        Function {
-            doc: super::adapt_doc(m, "`x`", m.has_reference().then_some("`yr`")),
-            signature: format!("pub fn adapt({}) -> [{ty}; P]", args.join(", ")),
-            unused: Vec::new(),
-            body: ab,
-        }
+    let adapt = m.adapt_body(lang, &lang.names.states).map(|ab| {
+        function(
+            super::adapt_doc(m, "`x`", m.has_reference().then_some("`yr`")),
+            format!(
+                "pub fn adapt({}) -> [{ty}; P]",
+                law_args(m, &ab, ty).join(", ")
+            ),
+            ab,
+        )
     });
-    let fields = names.fields(m.input, |v| lang.literal(v));
+    (control, dynamics, adapt)
+}
+
+/// `Params::NOMINAL`'s fields on one line when rustfmt would put them there, else empty.
+fn nominal_inline(fields: &[Field]) -> String {
     let inline: Vec<String> = fields
         .iter()
         .map(|f| format!("{}: {}", f.ident, f.value))
         .collect();
     let inline = inline.join(", ");
-    let nominal_inline = if inline.len() <= STRUCT_LIT_WIDTH {
+    if inline.len() <= STRUCT_LIT_WIDTH {
         inline
     } else {
         String::new()
-    };
+    }
+}
 
+/// The module's doc comment: what it holds, and the system's description.
+fn module_doc(m: &Model) -> Vec<String> {
     let i = m.input;
     let mut doc = vec![format!(
         "The {} controller of `{}` and its plant model.",
@@ -229,26 +226,34 @@ pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
         doc.push(String::new());
         doc.push(d);
     }
-    let module = ident::sanitize(&i.name);
+    doc
+}
+
+pub(super) fn files(m: &Model, opts: &Options) -> Vec<Job> {
+    let names = m.names();
+    let lang = RustLang {
+        names: &names,
+        float: opts.float,
+        no_std: opts.no_std,
+    };
+    let (control, dynamics, adapt) = functions(m, &lang);
+    let fields = names.fields(m.input, |v| lang.literal(v));
+    let i = m.input;
     let ctx = Context {
         preamble: m.header(),
-        doc,
+        doc: module_doc(m),
         n: m.n(),
         states: m.state_list(),
-        float: ty,
+        float: lang.ty(),
+        nominal_inline: nominal_inline(&fields),
         fields,
-        nominal_inline,
-        sign: m.control.calls(Fun::Func(Func::Sign))
-            || m.dynamics.calls(Fun::Func(Func::Sign))
-            || m.adapt
-                .as_ref()
-                .is_some_and(|a| a.calls(Fun::Func(Func::Sign))),
+        sign: m.calls_sign(),
         control,
         dynamics,
         rf: m.filter(&lang, "REFERENCE_BANDWIDTH"),
         adapt,
         p: m.p_count(),
-        module: module.clone(),
+        module: ident::sanitize(&i.name),
     };
     let context = tera::Context::from_serialize(&ctx).expect("the Rust context serialises");
     vec![Job {
