@@ -282,44 +282,24 @@ fn dopri5_counted<C: ClosedLoop + ?Sized>(
     rec: &mut Recorder,
     counts: &mut Counts,
 ) -> Result<(), SimError> {
-    let n = x0.len();
     let open = g.open_loop;
-    let (rtol, atol) = (g.rtol, g.atol);
     let ev = &mut counts.ev;
-    let mut y = x0.to_vec();
-    let mut y1 = vec![0.0; n];
-    let mut tmp = vec![0.0; n];
-    let mut k1 = vec![0.0; n];
-    let mut k2 = vec![0.0; n];
-    let mut k3 = vec![0.0; n];
-    let mut k4 = vec![0.0; n];
-    let mut k5 = vec![0.0; n];
-    let mut k6 = vec![0.0; n];
-    let mut k7 = vec![0.0; n];
-    let mut r5 = vec![0.0; n];
+    let mut d = Dopri5::new(sys, g, x0);
 
     let mut t = 0.0;
     // With a zero-order hold the law is evaluated at the ticks only, and the integration
     // restarts at each (the derivative jumps there): every step ends on or before the
     // next tick, and the first stage after it is recomputed with the new input.
-    let mut held = (g.hold > 0).then(|| control(sys, open, t, &y, ev));
+    let mut held = (g.hold > 0).then(|| control(sys, open, t, &d.y, ev));
     let mut next_tick = g.hold;
-    let u0 = stage(sys, open, held, t, &y, &mut k1, ev);
-    rec.push(sys, t, &y, u0)?;
+    let u0 = stage(sys, open, held, t, &d.y, &mut d.k1, ev);
+    rec.push(sys, t, &d.y, u0)?;
     // The next grid point to store.
-    let next_stored = |k: usize| {
-        let mut k = k + 1;
-        while !g.stored(k) {
-            k += 1;
-        }
-        k
-    };
-    let mut next = next_stored(0);
+    let mut next = next_stored(g, 0);
 
     let hmax = g.t_final;
-    let mut h = initial_step(sys, g, &y, &k1, &mut tmp, &mut k2, hmax, ev);
-    let mut facold: f64 = 1e-4;
-    let mut last_rejected = false;
+    let mut h = initial_step(sys, g, &d.y, &d.k1, &mut d.tmp, &mut d.k2, hmax, ev);
+    let mut pi = StepControl::new();
 
     while t < g.t_final {
         if counts.steps + counts.rejected >= g.max_steps {
@@ -330,147 +310,290 @@ fn dopri5_counted<C: ClosedLoop + ?Sized>(
                 ops_per_step: g.dopri_step_ops,
             });
         }
-        // Land exactly on t_final (or the next tick); avoid a sliver of a last step.
         let stop = if g.hold > 0 {
             g.time(next_tick)
         } else {
             g.t_final
         };
-        let last = t + 1.01 * h >= stop;
-        if last {
-            h = stop - t;
+        let (step, last) = Step::towards(t, h, stop);
+        h = step.h;
+        d.trial(held, step, ev);
+        let err = d.error(h);
+
+        let h_new;
+        if err <= 1.0 {
+            // Accepted (a NaN error fails the test above and is rejected).
+            counts.steps += 1;
+            check_state(sys, step.t_new, &d.y1, g.limit)?;
+            h_new = pi.accepted(err, h);
+
+            // At a tick the law is evaluated again, on the accepted state.
+            let at_tick =
+                g.hold > 0 && last && next_tick <= g.steps && step.t_new == g.time(next_tick);
+            let new_held = if at_tick {
+                Some(control(sys, open, step.t_new, &d.y1, ev))
+            } else {
+                held
+            };
+            d.dense_samples(step, held, new_held, &mut next, rec, ev)?;
+            t = step.t_new;
+            std::mem::swap(&mut d.y, &mut d.y1);
+            if at_tick {
+                held = new_held;
+                next_tick += g.hold;
+                stage(sys, open, held, t, &d.y, &mut d.k1, ev);
+            } else {
+                std::mem::swap(&mut d.k1, &mut d.k7);
+            }
+        } else {
+            counts.rejected += 1;
+            h_new = pi.rejected(err, h);
         }
+        if t < g.t_final && !(h_new > 16.0 * f64::EPSILON * t.abs() && h_new > 0.0) {
+            return Err(d.step_too_small(t, h, h_new, err, ev));
+        }
+        h = h_new.min(hmax);
+    }
+    Ok(())
+}
+
+/// The grid point after `k` that is stored.
+fn next_stored(g: &Grid, k: usize) -> usize {
+    let mut k = k + 1;
+    while !g.stored(k) {
+        k += 1;
+    }
+    k
+}
+
+/// One Dormand–Prince step: from `t` over `h` to `t_new` (`t + h`, or exactly the stop
+/// time it lands on).
+#[derive(Clone, Copy)]
+struct Step {
+    t: f64,
+    h: f64,
+    t_new: f64,
+}
+
+impl Step {
+    /// The step of `h` from `t`, or the one landing exactly on `stop` (`t_final` or the
+    /// next tick) when `stop` is at most `1.01 h` away, which avoids a sliver of a last
+    /// step; and whether it lands on `stop`.
+    fn towards(t: f64, h: f64, stop: f64) -> (Step, bool) {
+        let last = t + 1.01 * h >= stop;
+        let h = if last { stop - t } else { h };
+        let t_new = if last { stop } else { t + h };
+        (Step { t, h, t_new }, last)
+    }
+}
+
+/// Hairer's PI step-size controller: the next step from the error of this one and the
+/// last accepted one.
+struct StepControl {
+    /// The error of the last accepted step (at least 1e-4).
+    facold: f64,
+    /// Whether the last step was rejected: then the next may not grow.
+    last_rejected: bool,
+}
+
+impl StepControl {
+    fn new() -> StepControl {
+        StepControl {
+            facold: 1e-4,
+            last_rejected: false,
+        }
+    }
+
+    /// The step after an accepted step `h` with error `err`.
+    fn accepted(&mut self, err: f64, h: f64) -> f64 {
+        let fac11 = err.powf(EXPO1);
+        let fac = (fac11 / self.facold.powf(BETA) / SAFE).clamp(FACC2, FACC1);
+        self.facold = err.max(1e-4);
+        let mut hn = h / fac;
+        if self.last_rejected {
+            hn = hn.min(h);
+        }
+        self.last_rejected = false;
+        hn
+    }
+
+    /// The retry after a rejected step `h` with error `err` (shrinking by 5 when the
+    /// error is not finite).
+    fn rejected(&mut self, err: f64, h: f64) -> f64 {
+        self.last_rejected = true;
+        if err.is_finite() {
+            h / FACC1.min(err.powf(EXPO1) / SAFE)
+        } else {
+            0.2 * h
+        }
+    }
+}
+
+/// The state and the stage buffers of a Dormand–Prince run, allocated once.
+struct Dopri5<'a, C: ?Sized> {
+    sys: &'a C,
+    g: &'a Grid,
+    /// The state at the start of the step.
+    y: Vec<f64>,
+    /// The fifth-order solution at the end of the trial step.
+    y1: Vec<f64>,
+    /// A stage's state, then a dense-output sample.
+    tmp: Vec<f64>,
+    k1: Vec<f64>,
+    k2: Vec<f64>,
+    k3: Vec<f64>,
+    k4: Vec<f64>,
+    k5: Vec<f64>,
+    k6: Vec<f64>,
+    k7: Vec<f64>,
+    /// The last dense-output coefficient of the accepted step.
+    r5: Vec<f64>,
+}
+
+impl<'a, C: ClosedLoop + ?Sized> Dopri5<'a, C> {
+    fn new(sys: &'a C, g: &'a Grid, x0: &[f64]) -> Self {
+        let n = x0.len();
+        Dopri5 {
+            sys,
+            g,
+            y: x0.to_vec(),
+            y1: vec![0.0; n],
+            tmp: vec![0.0; n],
+            k1: vec![0.0; n],
+            k2: vec![0.0; n],
+            k3: vec![0.0; n],
+            k4: vec![0.0; n],
+            k5: vec![0.0; n],
+            k6: vec![0.0; n],
+            k7: vec![0.0; n],
+            r5: vec![0.0; n],
+        }
+    }
+
+    /// Stages 2 to 7 of `step` from `y` (stage 1, `k1`, is the derivative at the start),
+    /// leaving the fifth-order solution in `y1` and its derivative in `k7`.
+    #[inline(always)]
+    fn trial(&mut self, held: Option<f64>, step: Step, ev: &mut Evals) {
+        let (sys, open, n) = (self.sys, self.g.open_loop, self.y.len());
+        let Step { t, h, t_new } = step;
+        let (y, tmp) = (&self.y, &mut self.tmp);
+        let (k1, k2, k3, k4) = (&self.k1, &mut self.k2, &mut self.k3, &mut self.k4);
+        let (k5, k6, k7) = (&mut self.k5, &mut self.k6, &mut self.k7);
         for i in 0..n {
             tmp[i] = y[i] + h * A21 * k1[i];
         }
-        stage(sys, open, held, t + C2 * h, &tmp, &mut k2, ev);
+        stage(sys, open, held, t + C2 * h, tmp, k2, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
         }
-        stage(sys, open, held, t + C3 * h, &tmp, &mut k3, ev);
+        stage(sys, open, held, t + C3 * h, tmp, k3, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
         }
-        stage(sys, open, held, t + C4 * h, &tmp, &mut k4, ev);
+        stage(sys, open, held, t + C4 * h, tmp, k4, ev);
         for i in 0..n {
             tmp[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
         }
-        stage(sys, open, held, t + C5 * h, &tmp, &mut k5, ev);
+        stage(sys, open, held, t + C5 * h, tmp, k5, ev);
         for i in 0..n {
             tmp[i] =
                 y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
-        let t_new = if last { stop } else { t + h };
-        stage(sys, open, held, t_new, &tmp, &mut k6, ev);
+        stage(sys, open, held, t_new, tmp, k6, ev);
+        let y1 = &mut self.y1;
         for i in 0..n {
             y1[i] =
                 y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
-        stage(sys, open, held, t_new, &y1, &mut k7, ev);
-        let err = weighted_rms(
+        stage(sys, open, held, t_new, y1, k7, ev);
+    }
+
+    /// The weighted RMS of the trial step's error estimate (fifth- minus fourth-order).
+    #[inline(always)]
+    fn error(&self, h: f64) -> f64 {
+        let (y, y1, n) = (&self.y, &self.y1, self.y.len());
+        let (k1, k3, k4, k5, k6, k7) = (&self.k1, &self.k3, &self.k4, &self.k5, &self.k6, &self.k7);
+        weighted_rms(
             (0..n).map(|i| {
                 let e = h
                     * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
                 (e, y[i], y1[i])
             }),
             n,
-            rtol,
-            atol,
-        );
-
-        let h_new;
-        if err <= 1.0 {
-            // Accepted (a NaN error fails the test above and is rejected).
-            counts.steps += 1;
-            check_state(sys, t_new, &y1, g.limit)?;
-            let fac11 = err.powf(EXPO1);
-            let fac = (fac11 / facold.powf(BETA) / SAFE).clamp(FACC2, FACC1);
-            facold = err.max(1e-4);
-            let mut hn = h / fac;
-            if last_rejected {
-                hn = hn.min(h);
-            }
-            last_rejected = false;
-            h_new = hn;
-
-            // At a tick the law is evaluated again, on the accepted state.
-            let at_tick = g.hold > 0 && last && next_tick <= g.steps && t_new == g.time(next_tick);
-            let new_held = if at_tick {
-                Some(control(sys, open, t_new, &y1, ev))
-            } else {
-                held
-            };
-
-            // Samples inside (t, t_new].
-            if next <= g.steps && g.time(next) <= t_new {
-                for i in 0..n {
-                    r5[i] = h
-                        * (D1 * k1[i]
-                            + D3 * k3[i]
-                            + D4 * k4[i]
-                            + D5 * k5[i]
-                            + D6 * k6[i]
-                            + D7 * k7[i]);
-                }
-                while next <= g.steps && g.time(next) <= t_new {
-                    let tk = g.time(next);
-                    if tk == t_new {
-                        tmp.copy_from_slice(&y1);
-                    } else {
-                        let th = (tk - t) / h;
-                        let th1 = 1.0 - th;
-                        for i in 0..n {
-                            let ydiff = y1[i] - y[i];
-                            let bspl = h * k1[i] - ydiff;
-                            let r4 = ydiff - h * k7[i] - bspl;
-                            tmp[i] = y[i] + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5[i])));
-                        }
-                    }
-                    let u = match (held, new_held) {
-                        (Some(_), Some(u)) if tk == t_new => u,
-                        (Some(u), _) => u,
-                        (None, _) => control(sys, open, tk, &tmp, ev),
-                    };
-                    rec.push(sys, tk, &tmp, u)?;
-                    next = if next == g.steps {
-                        g.steps + 1
-                    } else {
-                        next_stored(next)
-                    };
-                }
-            }
-            t = t_new;
-            std::mem::swap(&mut y, &mut y1);
-            if at_tick {
-                held = new_held;
-                next_tick += g.hold;
-                stage(sys, open, held, t, &y, &mut k1, ev);
-            } else {
-                std::mem::swap(&mut k1, &mut k7);
-            }
-        } else {
-            counts.rejected += 1;
-            last_rejected = true;
-            h_new = if err.is_finite() {
-                h / FACC1.min(err.powf(EXPO1) / SAFE)
-            } else {
-                0.2 * h
-            };
-        }
-        if t < g.t_final && !(h_new > 16.0 * f64::EPSILON * t.abs() && h_new > 0.0) {
-            if !err.is_finite() {
-                // The trial blew up, however short: blame the law if it is not finite
-                // just ahead of the current (finite) state, else name the state.
-                let t_try = t + h;
-                let u = control(sys, open, t_try, &y, ev);
-                finite(t_try, "u", u)?;
-                check_state(sys, t, &y1, g.limit)?;
-            }
-            return Err(SimError::StepSizeTooSmall { t, h: h_new });
-        }
-        h = h_new.min(hmax);
+            self.g.rtol,
+            self.g.atol,
+        )
     }
-    Ok(())
+
+    /// Stores the grid points inside `(t, t_new]` of the accepted `step`, interpolated by
+    /// dense output, from `*next` on; the law is `held` (`new_held` at `t_new` when a tick
+    /// falls there) or, without a hold, evaluated at each.
+    fn dense_samples(
+        &mut self,
+        step: Step,
+        held: Option<f64>,
+        new_held: Option<f64>,
+        next: &mut usize,
+        rec: &mut Recorder,
+        ev: &mut Evals,
+    ) -> Result<(), SimError> {
+        let (sys, g, n) = (self.sys, self.g, self.y.len());
+        let Step { t, h, t_new } = step;
+        if !(*next <= g.steps && g.time(*next) <= t_new) {
+            return Ok(());
+        }
+        let (y, y1, tmp, r5) = (&self.y, &self.y1, &mut self.tmp, &mut self.r5);
+        let (k1, k3, k4, k5, k6, k7) = (&self.k1, &self.k3, &self.k4, &self.k5, &self.k6, &self.k7);
+        for i in 0..n {
+            r5[i] =
+                h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+        }
+        while *next <= g.steps && g.time(*next) <= t_new {
+            let tk = g.time(*next);
+            if tk == t_new {
+                tmp.copy_from_slice(y1);
+            } else {
+                let th = (tk - t) / h;
+                let th1 = 1.0 - th;
+                for i in 0..n {
+                    let ydiff = y1[i] - y[i];
+                    let bspl = h * k1[i] - ydiff;
+                    let r4 = ydiff - h * k7[i] - bspl;
+                    tmp[i] = y[i] + th * (ydiff + th1 * (bspl + th * (r4 + th1 * r5[i])));
+                }
+            }
+            let u = match (held, new_held) {
+                (Some(_), Some(u)) if tk == t_new => u,
+                (Some(u), _) => u,
+                (None, _) => control(sys, g.open_loop, tk, tmp, ev),
+            };
+            rec.push(sys, tk, tmp, u)?;
+            *next = if *next == g.steps {
+                g.steps + 1
+            } else {
+                next_stored(g, *next)
+            };
+        }
+        Ok(())
+    }
+
+    /// The error of a run whose next step `h_new` after the step `h` from `t` is too
+    /// small to advance: after a trial that blew up, however short, the law if it is not
+    /// finite just ahead of the current (finite) state, else the state; otherwise the
+    /// step size.
+    fn step_too_small(&self, t: f64, h: f64, h_new: f64, err: f64, ev: &mut Evals) -> SimError {
+        if !err.is_finite() {
+            let t_try = t + h;
+            let u = control(self.sys, self.g.open_loop, t_try, &self.y, ev);
+            if let Err(e) = finite(t_try, "u", u) {
+                return e;
+            }
+            if let Err(e) = check_state(self.sys, t, &self.y1, self.g.limit) {
+                return e;
+            }
+        }
+        SimError::StepSizeTooSmall { t, h: h_new }
+    }
 }
 
 /// Hairer's starting step (`hinit` of DOPRI5) for a fifth-order method.

@@ -528,121 +528,23 @@ pub(crate) struct Grid {
 }
 
 impl Grid {
+    /// The grid of a run of `o` for a system of `n` states whose stages and samples cost
+    /// `stage_ops` and `sample_ops` operations, after checking the options and that the
+    /// run fits the storage and work limits.
     fn new(
         o: &SimOptions,
         n: usize,
         stage_ops: usize,
         sample_ops: usize,
     ) -> Result<Grid, SimError> {
-        let positive = |key: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SimError::InvalidOption {
-                    key,
-                    message: format!("must be a finite number > 0, got {v}"),
-                })
-            }
-        };
-        positive("simulation.t_final", o.t_final)?;
-        positive("simulation.dt", o.dt)?;
-        positive("simulation.rtol", o.rtol)?;
-        positive("simulation.atol", o.atol)?;
-        positive("simulation.divergence_limit", o.divergence_limit)?;
-        if n == 0 {
-            return Err(SimError::InvalidOption {
-                key: "states",
-                message: "the system has no states".into(),
-            });
-        }
-        if o.output_every == 0 {
-            return Err(SimError::InvalidOption {
-                key: "simulation.output_every",
-                message: "must be at least 1".into(),
-            });
-        }
-        if !o.initial_state.is_empty() && o.initial_state.len() != n {
-            return Err(SimError::InvalidOption {
-                key: "simulation.initial_state",
-                message: format!(
-                    "has {} entries, but the system has {n} states",
-                    o.initial_state.len()
-                ),
-            });
-        }
-        if let Some((i, v)) = o
-            .initial_state
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !v.is_finite())
-        {
-            return Err(SimError::InvalidOption {
-                key: "simulation.initial_state",
-                message: format!("entry {} is {v}, not a finite number", i + 1),
-            });
-        }
-        let ratio = o.t_final / o.dt;
-        // A t_final that is a multiple of dt up to rounding gets exactly that many steps.
-        let integral = ratio.round() >= 1.0 && (ratio - ratio.round()).abs() <= 1e-9 * ratio;
-        let steps = if integral {
-            ratio.round()
-        } else {
-            ratio.ceil()
-        };
+        check_options(o, n)?;
+        let (steps, integral) = step_count(o);
         let samples = steps / o.output_every as f64 + 2.0;
-        let cols = columns(n);
-        let values = samples * cols as f64;
-        if values > MAX_STORED_VALUES as f64 {
-            return Err(SimError::InvalidOption {
-                key: "simulation.dt",
-                message: format!(
-                    "t_final / dt would store {samples:.0} samples of {cols} values \
-                     (t, {n} states, u, reference, {n} errors, V), {} values in all, more \
-                     than the limit of {MAX_STORED_VALUES} (320 MB): raise simulation.dt or \
-                     shorten simulation.t_final",
-                    Short(values, 3)
-                ),
-            });
-        }
+        check_storage(samples, n)?;
         let (stage_ops, sample_ops) = (stage_ops.max(1) as f64, sample_ops as f64);
         let sample_work = samples * sample_ops;
-        let stages = match o.integrator {
-            Integrator::Rk4 => Some(4.0),
-            Integrator::Euler => Some(1.0),
-            Integrator::Dopri5 => None,
-        };
-        if let Some(stages) = stages {
-            let work = steps * stages * stage_ops + sample_work;
-            if work > MAX_WORK {
-                return Err(SimError::InvalidOption {
-                    key: "simulation.dt",
-                    message: format!(
-                        "t_final / dt = {steps:.0} steps of {} operations would take {} \
-                         operations, more than the limit of {} (about half a minute): raise \
-                         simulation.dt or shorten simulation.t_final",
-                        Short(stages * stage_ops, 6),
-                        Short(work, 3),
-                        Short(MAX_WORK, 3)
-                    ),
-                });
-            }
-        }
-        let hold = match o.sample_period {
-            None => 0,
-            Some(ts) => {
-                let ticks = ts / o.dt;
-                if !(ts.is_finite()
-                    && ticks.round() >= 1.0
-                    && (ticks - ticks.round()).abs() <= 1e-9 * ticks)
-                {
-                    return Err(SimError::InvalidOption {
-                        key: "simulation.sample_period",
-                        message: format!("{ts} is not a positive whole multiple of dt = {}", o.dt),
-                    });
-                }
-                ticks.round() as usize
-            }
-        };
+        check_fixed_step_work(o, steps, stage_ops, sample_work)?;
+        let hold = hold_ticks(o)?;
         let dopri_step_ops = 7.0 * stage_ops;
         let budget = ((MAX_WORK - sample_work).max(0.0) / dopri_step_ops).floor();
         let max_steps = if budget < MAX_STEPS as f64 {
@@ -695,6 +597,137 @@ impl Grid {
     fn samples(&self) -> usize {
         self.steps / self.every + 1 + usize::from(self.steps % self.every != 0)
     }
+}
+
+/// The options' own ranges, and an initial state that fits a system of `n` states.
+fn check_options(o: &SimOptions, n: usize) -> Result<(), SimError> {
+    let positive = |key: &'static str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(SimError::InvalidOption {
+                key,
+                message: format!("must be a finite number > 0, got {v}"),
+            })
+        }
+    };
+    positive("simulation.t_final", o.t_final)?;
+    positive("simulation.dt", o.dt)?;
+    positive("simulation.rtol", o.rtol)?;
+    positive("simulation.atol", o.atol)?;
+    positive("simulation.divergence_limit", o.divergence_limit)?;
+    if n == 0 {
+        return Err(SimError::InvalidOption {
+            key: "states",
+            message: "the system has no states".into(),
+        });
+    }
+    if o.output_every == 0 {
+        return Err(SimError::InvalidOption {
+            key: "simulation.output_every",
+            message: "must be at least 1".into(),
+        });
+    }
+    if !o.initial_state.is_empty() && o.initial_state.len() != n {
+        return Err(SimError::InvalidOption {
+            key: "simulation.initial_state",
+            message: format!(
+                "has {} entries, but the system has {n} states",
+                o.initial_state.len()
+            ),
+        });
+    }
+    if let Some((i, v)) = o
+        .initial_state
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+    {
+        return Err(SimError::InvalidOption {
+            key: "simulation.initial_state",
+            message: format!("entry {} is {v}, not a finite number", i + 1),
+        });
+    }
+    Ok(())
+}
+
+/// The number of `dt` steps to `t_final` (as a float, for the limits), and whether
+/// `t_final` is a whole multiple of `dt` (else the last step is shorter).
+fn step_count(o: &SimOptions) -> (f64, bool) {
+    let ratio = o.t_final / o.dt;
+    // A t_final that is a multiple of dt up to rounding gets exactly that many steps.
+    let integral = ratio.round() >= 1.0 && (ratio - ratio.round()).abs() <= 1e-9 * ratio;
+    let steps = if integral {
+        ratio.round()
+    } else {
+        ratio.ceil()
+    };
+    (steps, integral)
+}
+
+/// `Err` when `samples` of a system of `n` states exceed [`MAX_STORED_VALUES`].
+fn check_storage(samples: f64, n: usize) -> Result<(), SimError> {
+    let cols = columns(n);
+    let values = samples * cols as f64;
+    if values > MAX_STORED_VALUES as f64 {
+        return Err(SimError::InvalidOption {
+            key: "simulation.dt",
+            message: format!(
+                "t_final / dt would store {samples:.0} samples of {cols} values \
+                 (t, {n} states, u, reference, {n} errors, V), {} values in all, more \
+                 than the limit of {MAX_STORED_VALUES} (320 MB): raise simulation.dt or \
+                 shorten simulation.t_final",
+                Short(values, 3)
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// `Err` when a fixed-step run of `steps` steps (each stage `stage_ops` operations) and
+/// its samples (`sample_work`) would exceed [`MAX_WORK`]; Dopri5 is checked as it goes.
+fn check_fixed_step_work(
+    o: &SimOptions,
+    steps: f64,
+    stage_ops: f64,
+    sample_work: f64,
+) -> Result<(), SimError> {
+    let stages = match o.integrator {
+        Integrator::Rk4 => 4.0,
+        Integrator::Euler => 1.0,
+        Integrator::Dopri5 => return Ok(()),
+    };
+    let work = steps * stages * stage_ops + sample_work;
+    if work > MAX_WORK {
+        return Err(SimError::InvalidOption {
+            key: "simulation.dt",
+            message: format!(
+                "t_final / dt = {steps:.0} steps of {} operations would take {} \
+                 operations, more than the limit of {} (about half a minute): raise \
+                 simulation.dt or shorten simulation.t_final",
+                Short(stages * stage_ops, 6),
+                Short(work, 3),
+                Short(MAX_WORK, 3)
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// `dt` steps per period of the zero-order hold (0 without one); `Err` unless the
+/// period is a whole multiple of `dt`.
+fn hold_ticks(o: &SimOptions) -> Result<usize, SimError> {
+    let Some(ts) = o.sample_period else {
+        return Ok(0);
+    };
+    let ticks = ts / o.dt;
+    if !(ts.is_finite() && ticks.round() >= 1.0 && (ticks - ticks.round()).abs() <= 1e-9 * ticks) {
+        return Err(SimError::InvalidOption {
+            key: "simulation.sample_period",
+            message: format!("{ts} is not a positive whole multiple of dt = {}", o.dt),
+        });
+    }
+    Ok(ticks.round() as usize)
 }
 
 /// Collects samples; owns the trajectory being built.

@@ -93,6 +93,21 @@ pub fn metrics_table(
     info: &RunInfo,
     linearization: Option<&str>,
 ) -> String {
+    let mut out = run_line(traj, info);
+    out.push_str(&signal_table(metrics, info));
+    out.push_str(&effort_lines(metrics, info));
+    out.push_str(&lyapunov_line(metrics));
+    out.push_str(&estimate_lines(metrics, info));
+    if let Some(lin) = linearization {
+        out.push_str(lin);
+        out.push('\n');
+    }
+    out
+}
+
+/// The table's first line: the system, the law, the loop, the integrator and the grid,
+/// and where a partial run stopped.
+fn run_line(traj: &Trajectory, info: &RunInfo) -> String {
     let o = &traj.options;
     let mut out = format!(
         "{}: {} law, {}, {}, dt = {}, t_final = {}, {} steps\n",
@@ -120,6 +135,11 @@ pub fn metrics_table(
             );
         }
     }
+    out
+}
+
+/// The header and one row per state and for `z1`.
+fn signal_table(metrics: &Metrics, info: &RunInfo) -> String {
     let rows: Vec<(&str, &SignalMetrics)> = info
         .states
         .iter()
@@ -142,7 +162,7 @@ pub fn metrics_table(
         "settling",
         "overshoot",
     ];
-    out.push_str(&format!("{:<w$}", "signal"));
+    let mut out = format!("{:<w$}", "signal");
     for h in head {
         out.push_str(&format!(" {h:>10}"));
     }
@@ -165,13 +185,18 @@ pub fn metrics_table(
         }
         out.push('\n');
     }
+    out
+}
+
+/// The control effort, and how much the input limits cut off when there are any.
+fn effort_lines(metrics: &Metrics, info: &RunInfo) -> String {
     let c = &metrics.control;
-    out.push_str(&format!(
+    let mut out = format!(
         "control: peak |{u}| = {}, integral of {u}^2 dt = {}\n",
         short(c.peak_abs),
         short(c.integral_u2),
         u = info.input
-    ));
+    );
     if let Some(s) = &metrics.saturation {
         out.push_str(&format!(
             "saturation: {u} clamped to [{}, {}] for {} % of the time, peak unclamped |{u}| = {}\n",
@@ -182,6 +207,11 @@ pub fn metrics_table(
             u = info.input
         ));
     }
+    out
+}
+
+/// The Lyapunov function along the run and whether it stayed non-increasing.
+fn lyapunov_line(metrics: &Metrics) -> String {
     let v = &metrics.lyapunov;
     let trend = match v.first_increase {
         None => format!("yes ({V_TOLERANCE_TEXT})"),
@@ -196,12 +226,18 @@ pub fn metrics_table(
     } else {
         "1/2*sum(z_i^2) + 1/2*sum((theta_j - theta_hat_j)^2/gamma_j)"
     };
-    out.push_str(&format!(
+    format!(
         "V = {v_text}: {} at t = 0, {} at t_final, max {}, non-increasing: {trend}\n",
         short(v.initial),
         short(v.final_value),
         short(v.max)
-    ));
+    )
+}
+
+/// One line per estimate of an adaptive run: where it started and ended, against the
+/// true value.
+fn estimate_lines(metrics: &Metrics, info: &RunInfo) -> String {
+    let mut out = String::new();
     let first = info.states.len().saturating_sub(metrics.estimates.len());
     for (name, e) in info.states[first..].iter().zip(&metrics.estimates) {
         out.push_str(&format!(
@@ -212,10 +248,6 @@ pub fn metrics_table(
             short(e.initial_error),
             short(e.final_error)
         ));
-    }
-    if let Some(lin) = linearization {
-        out.push_str(lin);
-        out.push('\n');
     }
     out
 }
