@@ -13,8 +13,6 @@
 
 use std::collections::HashSet;
 
-use super::Target;
-
 /// The names one target reserves (an entry of the backend table).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Rules {
@@ -370,11 +368,6 @@ pub(super) const MATLAB_KEYWORDS: &[&str] = &[
     "true",
     "false",
 ];
-
-/// The keywords and reserved names of a target's table (generated names excluded).
-pub fn keywords(target: Target) -> Vec<&'static str> {
-    target.backend().ident.keywords.concat()
-}
 
 /// The names the C code of system `name` defines: its macros, type and functions.
 pub(super) fn c_generated(name: &str) -> Vec<String> {

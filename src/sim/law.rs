@@ -123,11 +123,6 @@ impl Evaluator {
         }
     }
 
-    /// The number of values [`eval`](Self::eval) writes.
-    pub fn outputs(&self) -> usize {
-        self.tape.n_outputs()
-    }
-
     /// The number of instructions evaluated per call.
     pub fn len(&self) -> usize {
         self.tape.n_regs()
@@ -143,8 +138,8 @@ impl Evaluator {
     ///
     /// # Panics
     ///
-    /// If `x` has fewer entries than the program has states or `out` fewer than
-    /// [`outputs`](Self::outputs).
+    /// If `x` has fewer entries than the program has states or `out` fewer than it has
+    /// outputs.
     #[inline]
     pub fn eval(&self, t: f64, x: &[f64], u: f64, out: &mut [f64]) {
         let mut scratch = self.scratch.borrow_mut();
@@ -282,11 +277,6 @@ impl LawLoop {
             self.bind_reference(0.0);
         }
         self
-    }
-
-    /// Whether the reference filter is driven by the setpoint.
-    pub fn drives_setpoint(&self) -> bool {
-        self.drive.is_some()
     }
 
     fn setpoint(&self, t: f64) -> f64 {
