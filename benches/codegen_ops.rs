@@ -130,6 +130,7 @@ fn timings() {
     ] {
         let input = sys.input();
         let progs = lower_law(&input, Construction::Auto).unwrap();
+        let header = sys.header();
         let lower = median(
             || {
                 black_box(lower_law(black_box(&input), Construction::Auto).unwrap());
@@ -138,14 +139,14 @@ fn timings() {
         );
         let gen_c = median(
             || {
-                black_box(generate(&progs, Target::C, &Options::default()).unwrap());
+                black_box(generate(&progs, &header, Target::C, &Options::default()).unwrap());
             },
             21,
         );
         let gen_all = median(
             || {
                 for t in Target::ALL {
-                    black_box(generate(&progs, t, &Options::default()).unwrap());
+                    black_box(generate(&progs, &header, t, &Options::default()).unwrap());
                 }
             },
             11,

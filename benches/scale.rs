@@ -80,7 +80,8 @@ fn child(spec: &str) {
     let programs = lower_law(&input, Construction::Auto).expect("a certified law lowers");
     let lower_ms = start.elapsed().as_secs_f64() * 1e3;
     let start = Instant::now();
-    let files = generate(&programs, Target::C, &Options::default()).expect("C generation");
+    let header = baclns_codegen::internal::header(&sys, &law);
+    let files = generate(&programs, &header, Target::C, &Options::default()).expect("C generation");
     let generate_ms = start.elapsed().as_secs_f64() * 1e3;
     let source_bytes: usize = files.iter().map(|f| f.contents.len()).sum();
     let lowering = programs.selection.chosen.to_string();
