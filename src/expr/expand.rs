@@ -385,6 +385,7 @@ impl Pool {
         })
     }
 
+    /// `e` as a fraction: a numerator over a product of atoms to positive powers.
     fn fraction(
         &mut self,
         e: ExprId,
@@ -400,113 +401,9 @@ impl Pool {
                 num: e,
                 den: BTreeMap::new(),
             },
-            Node::Add(ts) => {
-                let parts: Vec<Frac> = ts
-                    .iter()
-                    .map(|t| self.fraction(*t, max_terms, memo))
-                    .collect::<Result<_, _>>()?;
-                let mut lcm: BTreeMap<ExprId, u32> = BTreeMap::new();
-                for p in &parts {
-                    for (&a, &k) in &p.den {
-                        let slot = lcm.entry(a).or_insert(0);
-                        *slot = (*slot).max(k);
-                    }
-                }
-                let mut nums = Vec::with_capacity(parts.len());
-                for p in parts {
-                    let mut fs = vec![p.num];
-                    for (&a, &k) in &lcm {
-                        let missing = k - p.den.get(&a).copied().unwrap_or(0);
-                        if missing > 0 {
-                            fs.push(self.powi(a, i64::from(missing)));
-                        }
-                    }
-                    nums.push(self.mul(&fs));
-                }
-                Frac {
-                    num: self.add(&nums),
-                    den: lcm,
-                }
-            }
-            Node::Mul(fs) => {
-                let mut nums = Vec::with_capacity(fs.len());
-                let mut den: BTreeMap<ExprId, u32> = BTreeMap::new();
-                for x in fs.iter() {
-                    let p = self.fraction(*x, max_terms, memo)?;
-                    nums.push(p.num);
-                    for (a, k) in p.den {
-                        let slot = den.entry(a).or_insert(0);
-                        *slot = slot.checked_add(k).ok_or(TooLarge)?;
-                    }
-                }
-                Frac {
-                    num: self.mul(&nums),
-                    den,
-                }
-            }
-            Node::Pow(b, x) => {
-                let r = self.as_num(x).cloned();
-                match r {
-                    Some(r) if r.is_integer() => {
-                        let k = exponent_of(r.numer())?;
-                        let pb = self.fraction(b, max_terms, memo)?;
-                        if k >= 0 {
-                            let num = self.powi(pb.num, k);
-                            let k = u32::try_from(k).map_err(|_| TooLarge)?;
-                            let den = pb
-                                .den
-                                .into_iter()
-                                .map(|(a, j)| j.checked_mul(k).map(|jk| (a, jk)).ok_or(TooLarge))
-                                .collect::<Result<_, _>>()?;
-                            Frac { num, den }
-                        } else {
-                            // (n/d)^-m = d^m / n^m: the expanded numerator becomes a denominator atom.
-                            let m = -k;
-                            let atom = self.expand_bounded(pb.num, max_terms)?;
-                            let mut out = self.atom_frac(atom, -m)?;
-                            let dpow = self.den_expr(&pb.den, m);
-                            out.num = self.mul2(out.num, dpow);
-                            out
-                        }
-                    }
-                    Some(r) => {
-                        // b^(p/q) = (b^(1/q))^p with the atom b^(1/q) over the normalised base.
-                        let q = Rational::from_integer(r.denom().clone());
-                        let p = exponent_of(r.numer())?;
-                        let nb = self.normal(b, max_terms, memo)?;
-                        let inv_q = self.num(q.recip());
-                        let atom = self.pow(nb, inv_q);
-                        match &self[atom] {
-                            Node::Pow(..)
-                            | Node::Sym(_)
-                            | Node::Pi
-                            | Node::Call(..)
-                            | Node::Add(_) => self.atom_frac(atom, p)?,
-                            // The root simplified (e.g. a perfect power); treat the result generally.
-                            _ => {
-                                let pe = self.powi(atom, p);
-                                if pe == e {
-                                    Frac {
-                                        num: e,
-                                        den: BTreeMap::new(),
-                                    }
-                                } else {
-                                    self.fraction(pe, max_terms, memo)?
-                                }
-                            }
-                        }
-                    }
-                    None => {
-                        let nb = self.normal(b, max_terms, memo)?;
-                        let nx = self.normal(x, max_terms, memo)?;
-                        let atom = self.pow(nb, nx);
-                        Frac {
-                            num: atom,
-                            den: BTreeMap::new(),
-                        }
-                    }
-                }
-            }
+            Node::Add(ts) => self.sum_fraction(&ts, max_terms, memo)?,
+            Node::Mul(fs) => self.product_fraction(&fs, max_terms, memo)?,
+            Node::Pow(b, x) => self.power_fraction(e, b, x, max_terms, memo)?,
             Node::Call(func, args) => {
                 let na: Vec<ExprId> = args
                     .iter()
@@ -521,6 +418,135 @@ impl Pool {
         };
         memo.insert(e, f.clone());
         Ok(f)
+    }
+
+    /// The sum of the terms `ts` over the least common multiple of their denominators.
+    fn sum_fraction(
+        &mut self,
+        ts: &[ExprId],
+        max_terms: usize,
+        memo: &mut HashMap<ExprId, Frac>,
+    ) -> Result<Frac, TooLarge> {
+        let parts: Vec<Frac> = ts
+            .iter()
+            .map(|t| self.fraction(*t, max_terms, memo))
+            .collect::<Result<_, _>>()?;
+        let mut lcm: BTreeMap<ExprId, u32> = BTreeMap::new();
+        for p in &parts {
+            for (&a, &k) in &p.den {
+                let slot = lcm.entry(a).or_insert(0);
+                *slot = (*slot).max(k);
+            }
+        }
+        let mut nums = Vec::with_capacity(parts.len());
+        for p in parts {
+            let mut fs = vec![p.num];
+            for (&a, &k) in &lcm {
+                let missing = k - p.den.get(&a).copied().unwrap_or(0);
+                if missing > 0 {
+                    fs.push(self.powi(a, i64::from(missing)));
+                }
+            }
+            nums.push(self.mul(&fs));
+        }
+        Ok(Frac {
+            num: self.add(&nums),
+            den: lcm,
+        })
+    }
+
+    /// The product of the factors `fs`, whose denominators multiply.
+    fn product_fraction(
+        &mut self,
+        fs: &[ExprId],
+        max_terms: usize,
+        memo: &mut HashMap<ExprId, Frac>,
+    ) -> Result<Frac, TooLarge> {
+        let mut nums = Vec::with_capacity(fs.len());
+        let mut den: BTreeMap<ExprId, u32> = BTreeMap::new();
+        for x in fs.iter() {
+            let p = self.fraction(*x, max_terms, memo)?;
+            nums.push(p.num);
+            for (a, k) in p.den {
+                let slot = den.entry(a).or_insert(0);
+                *slot = slot.checked_add(k).ok_or(TooLarge)?;
+            }
+        }
+        Ok(Frac {
+            num: self.mul(&nums),
+            den,
+        })
+    }
+
+    /// The power `e = b^x`: an integer power raises the base's fraction, a rational one
+    /// becomes a root atom over the normalised base, any other power an atom.
+    fn power_fraction(
+        &mut self,
+        e: ExprId,
+        b: ExprId,
+        x: ExprId,
+        max_terms: usize,
+        memo: &mut HashMap<ExprId, Frac>,
+    ) -> Result<Frac, TooLarge> {
+        let r = self.as_num(x).cloned();
+        Ok(match r {
+            Some(r) if r.is_integer() => {
+                let k = exponent_of(r.numer())?;
+                let pb = self.fraction(b, max_terms, memo)?;
+                if k >= 0 {
+                    let num = self.powi(pb.num, k);
+                    let k = u32::try_from(k).map_err(|_| TooLarge)?;
+                    let den = pb
+                        .den
+                        .into_iter()
+                        .map(|(a, j)| j.checked_mul(k).map(|jk| (a, jk)).ok_or(TooLarge))
+                        .collect::<Result<_, _>>()?;
+                    Frac { num, den }
+                } else {
+                    // (n/d)^-m = d^m / n^m: the expanded numerator becomes a denominator atom.
+                    let m = -k;
+                    let atom = self.expand_bounded(pb.num, max_terms)?;
+                    let mut out = self.atom_frac(atom, -m)?;
+                    let dpow = self.den_expr(&pb.den, m);
+                    out.num = self.mul2(out.num, dpow);
+                    out
+                }
+            }
+            Some(r) => {
+                // b^(p/q) = (b^(1/q))^p with the atom b^(1/q) over the normalised base.
+                let q = Rational::from_integer(r.denom().clone());
+                let p = exponent_of(r.numer())?;
+                let nb = self.normal(b, max_terms, memo)?;
+                let inv_q = self.num(q.recip());
+                let atom = self.pow(nb, inv_q);
+                match &self[atom] {
+                    Node::Pow(..) | Node::Sym(_) | Node::Pi | Node::Call(..) | Node::Add(_) => {
+                        self.atom_frac(atom, p)?
+                    }
+                    // The root simplified (e.g. a perfect power); treat the result generally.
+                    _ => {
+                        let pe = self.powi(atom, p);
+                        if pe == e {
+                            Frac {
+                                num: e,
+                                den: BTreeMap::new(),
+                            }
+                        } else {
+                            self.fraction(pe, max_terms, memo)?
+                        }
+                    }
+                }
+            }
+            None => {
+                let nb = self.normal(b, max_terms, memo)?;
+                let nx = self.normal(x, max_terms, memo)?;
+                let atom = self.pow(nb, nx);
+                Frac {
+                    num: atom,
+                    den: BTreeMap::new(),
+                }
+            }
+        })
     }
 }
 
