@@ -8,7 +8,10 @@ use std::collections::HashMap;
 
 use super::super::file::Number;
 use super::super::{Method, Parameter, Reference, Symbol, Unknown};
-use super::{exact, list, Role, Validator};
+use super::deserialize::join_key;
+use super::names::{list, Role};
+use super::numbers::exact;
+use super::Validator;
 use crate::error::{Error, Result};
 
 /// The raw adaptive keys of one file, as deserialized.
@@ -23,6 +26,15 @@ pub(super) struct RawAdaptive<'r> {
     pub initial_estimate: Option<&'r [Number]>,
     /// `[controller] reference` as written (for the column of an unknown it mentions).
     pub reference_src: &'r str,
+}
+
+/// The plural ending of a count of `k`.
+fn plural(k: usize) -> &'static str {
+    if k == 1 {
+        ""
+    } else {
+        "s"
+    }
 }
 
 /// The name of the estimate of the unknown `name`.
@@ -49,24 +61,47 @@ impl Validator<'_> {
         reference: &Reference,
     ) -> Result<(Vec<Unknown>, Vec<f64>)> {
         if raw.method != Method::Adaptive {
-            let only = |key: &str, what: &str| {
-                Err(Error::invalid_hint(
-                    self.at(key),
-                    format!("{what} is used only by method = \"adaptive\""),
-                    "set [controller] method = \"adaptive\" to estimate parameters online, or remove the key",
-                ))
-            };
-            if raw.unknown.is_some() {
-                return only("controller.unknown", "unknown");
-            }
-            if raw.gains.is_some() {
-                return only("controller.adaptation_gains", "adaptation_gains");
-            }
-            if raw.initial_estimate.is_some() {
-                return only("simulation.initial_estimate", "initial_estimate");
-            }
+            self.reject_adaptive_keys(raw)?;
             return Ok((Vec::new(), Vec::new()));
         }
+        let unknown = raw.unknown.unwrap_or_default();
+        let params = self.unknown_parameters(unknown, parameters, declared)?;
+        self.reserved_names(unknown, declared)?;
+        let unknowns = self.unknowns_with_gains(raw.gains, unknown, &params)?;
+        self.check_reference_known(raw.reference_src, reference, &unknowns, parameters)?;
+        let initial = self.initial_estimate(raw.initial_estimate, unknown, &params, parameters)?;
+        Ok((unknowns, initial))
+    }
+
+    /// Without method = "adaptive", none of its keys may be given.
+    fn reject_adaptive_keys(&self, raw: &RawAdaptive) -> Result<()> {
+        let only = |key: &str, what: &str| {
+            Err(Error::invalid_hint(
+                self.at(key),
+                format!("{what} is used only by method = \"adaptive\""),
+                "set [controller] method = \"adaptive\" to estimate parameters online, or remove the key",
+            ))
+        };
+        if raw.unknown.is_some() {
+            return only("controller.unknown", "unknown");
+        }
+        if raw.gains.is_some() {
+            return only("controller.adaptation_gains", "adaptation_gains");
+        }
+        if raw.initial_estimate.is_some() {
+            return only("simulation.initial_estimate", "initial_estimate");
+        }
+        Ok(())
+    }
+
+    /// `[controller] unknown`: at least one name, each a declared parameter listed once;
+    /// returns their indices in `parameters`.
+    fn unknown_parameters(
+        &self,
+        unknown: &[String],
+        parameters: &[Parameter],
+        declared: &HashMap<&str, Role>,
+    ) -> Result<Vec<usize>> {
         let key = "controller.unknown";
         let names: Vec<&str> = parameters.iter().map(|p| p.name.as_str()).collect();
         let names_hint = || {
@@ -76,7 +111,6 @@ impl Validator<'_> {
                 list(&names)
             )
         };
-        let unknown = raw.unknown.unwrap_or_default();
         if unknown.is_empty() {
             return Err(Error::invalid_hint(
                 self.at(key),
@@ -107,10 +141,19 @@ impl Validator<'_> {
             }
             params.push(p);
         }
-        self.reserved_names(unknown, declared)?;
+        Ok(params)
+    }
+
+    /// `[controller] adaptation_gains`: one positive finite number per unknown, 1.0 each by
+    /// default; interns each unknown's estimate `NAME_hat` and gain `gamma_NAME`.
+    fn unknowns_with_gains(
+        &mut self,
+        gains: Option<&[Number]>,
+        unknown: &[String],
+        params: &[usize],
+    ) -> Result<Vec<Unknown>> {
         let count = unknown.len();
-        let plural = |k: usize| if k == 1 { "" } else { "s" };
-        let gains: Vec<Number> = match raw.gains {
+        let gains: Vec<Number> = match gains {
             None => vec![Number::Float(1.0); count],
             Some(g) if g.len() != count => {
                 return Err(Error::invalid_hint(
@@ -126,7 +169,7 @@ impl Validator<'_> {
             Some(g) => g.to_vec(),
         };
         let mut unknowns = Vec::with_capacity(count);
-        for ((name, &param), gain) in unknown.iter().zip(&params).zip(gains) {
+        for ((name, &param), gain) in unknown.iter().zip(params).zip(gains) {
             let gname = gain_name(name);
             self.check_positive(
                 "controller.adaptation_gains",
@@ -148,11 +191,22 @@ impl Validator<'_> {
                 },
             });
         }
+        Ok(unknowns)
+    }
+
+    /// The reference may not use an unknown: the law does not know its true value.
+    fn check_reference_known(
+        &self,
+        reference_src: &str,
+        reference: &Reference,
+        unknowns: &[Unknown],
+        parameters: &[Parameter],
+    ) -> Result<()> {
         if let Reference::Expr(r) = reference {
-            for u in &unknowns {
+            for u in unknowns {
                 let p = &parameters[u.param];
                 if self.pool.depends_on(*r, p.sym) {
-                    let column = ident_columns(raw.reference_src, &p.name)
+                    let column = ident_columns(reference_src, &p.name)
                         .first()
                         .copied()
                         .unwrap_or(1);
@@ -167,7 +221,20 @@ impl Validator<'_> {
                 }
             }
         }
-        let initial = match raw.initial_estimate {
+        Ok(())
+    }
+
+    /// `[simulation] initial_estimate`: one finite number per unknown, the nominal values
+    /// by default.
+    fn initial_estimate(
+        &self,
+        initial_estimate: Option<&[Number]>,
+        unknown: &[String],
+        params: &[usize],
+        parameters: &[Parameter],
+    ) -> Result<Vec<f64>> {
+        let count = unknown.len();
+        let initial = match initial_estimate {
             None => params.iter().map(|&p| parameters[p].value).collect(),
             Some(v) => {
                 let key = "simulation.initial_estimate";
@@ -195,7 +262,7 @@ impl Validator<'_> {
                 out
             }
         };
-        Ok((unknowns, initial))
+        Ok(initial)
     }
 
     /// `NAME_hat` and `gamma_NAME` of every unknown are reserved: no state, input or
@@ -212,7 +279,7 @@ impl Validator<'_> {
                 let key = match role {
                     Role::State => "states".to_string(),
                     Role::Input => "input".to_string(),
-                    Role::Parameter => super::join_key("parameters", &reserved),
+                    Role::Parameter => join_key("parameters", &reserved),
                 };
                 return Err(Error::invalid_hint(
                     self.at(key),
