@@ -392,80 +392,13 @@ impl Checker<'_> {
         Ok(())
     }
 
+    /// Checks every key of the family file, in file order, and builds the family.
     fn family(&self, raw: RawFamily, src: &str) -> Result<Family> {
         let name = raw.name;
-        let identifier = {
-            let mut c = name.chars();
-            c.next()
-                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-                && c.all(|c| c.is_ascii_alphanumeric() || c == '_')
-        };
-        if !identifier {
-            return Err(self.err_hint(
-                "name",
-                format!("the family name {name:?} is not an identifier"),
-                "an identifier is a letter or '_' followed by letters, digits and '_'",
-            ));
-        }
-        if name.chars().count() > MAX_FAMILY_NAME_CHARS {
-            return Err(self.err(
-                "name",
-                format!("the family name has {} characters, more than the {MAX_FAMILY_NAME_CHARS} allowed (the rows are named NAME_ID)", name.chars().count()),
-            ));
-        }
-        if let Some(d) = &raw.description {
-            if d.contains(['\n', '\r']) {
-                return Err(self.err("description", "the description must be one line".into()));
-            }
-        }
+        self.check_name(&name, raw.description.as_deref())?;
         let decimals = self.int("decimals", raw.decimals, 2, 0, MAX_DECIMALS)?;
-
-        let [n_lo, n_hi] = raw.states.n;
-        for (i, v) in [n_lo, n_hi].into_iter().enumerate() {
-            if !(1..=MAX_STATES as i64).contains(&v) {
-                return Err(self.err(
-                    &format!("states.n[{i}]"),
-                    format!("the number of states must be within 1..={MAX_STATES}, found {v}"),
-                ));
-            }
-        }
-        if n_lo > n_hi {
-            return Err(self.err_hint(
-                "states.n",
-                format!(
-                    "states.n is the range [{n_lo}, {n_hi}], whose low end is above its high end"
-                ),
-                "write [lo, hi] with lo <= hi",
-            ));
-        }
-
-        let d = raw.drift;
-        if d.library.is_empty() {
-            return Err(self.err_hint(
-                "drift.library",
-                "the term library is empty".into(),
-                "list at least one of \"poly\", \"sin\", \"cos\", \"gauss\", \"tanh\"",
-            ));
-        }
-        for (i, f) in d.library.iter().enumerate() {
-            if d.library[..i].contains(f) {
-                return Err(self.err(
-                    &format!("drift.library[{i}]"),
-                    format!("\"{}\" is listed twice", f.name()),
-                ));
-            }
-        }
-        let max_degree = self.int("drift.max_degree", d.max_degree, 3, 1, MAX_DEGREE)?;
-        let max_factors = self.int("drift.max_factors", d.max_factors, 2, 1, MAX_FACTORS)?;
-        let min_terms = self.int("drift.min_terms", d.min_terms, 0, 0, MAX_TERMS)?;
-        let max_terms = self.int("drift.max_terms", d.max_terms, 3, 0, MAX_TERMS)?;
-        if min_terms > max_terms {
-            return Err(self.err(
-                "drift.min_terms",
-                format!("drift.min_terms = {min_terms} is above drift.max_terms = {max_terms}"),
-            ));
-        }
-        let coefficients = self.range("drift.coefficients", d.coefficients, (-2.0, 2.0), false)?;
+        let (n_lo, n_hi) = self.state_counts(raw.states.n)?;
+        let drift = self.drift(raw.drift)?;
 
         let forms = raw
             .input
@@ -511,17 +444,101 @@ impl Checker<'_> {
             description: raw.description,
             decimals,
             n: (n_lo as u32, n_hi as u32),
-            drift: Drift {
-                library: d.library,
-                max_degree,
-                max_factors,
-                terms: (min_terms, max_terms),
-                coefficients,
-            },
+            drift,
             input: Input { forms, constant },
             parameters,
             controller: Controller { methods, gains },
             simulation,
+        })
+    }
+
+    /// `name` is an identifier short enough for row names, `description` one line.
+    fn check_name(&self, name: &str, description: Option<&str>) -> Result<()> {
+        let identifier = {
+            let mut c = name.chars();
+            c.next()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && c.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        };
+        if !identifier {
+            return Err(self.err_hint(
+                "name",
+                format!("the family name {name:?} is not an identifier"),
+                "an identifier is a letter or '_' followed by letters, digits and '_'",
+            ));
+        }
+        if name.chars().count() > MAX_FAMILY_NAME_CHARS {
+            return Err(self.err(
+                "name",
+                format!("the family name has {} characters, more than the {MAX_FAMILY_NAME_CHARS} allowed (the rows are named NAME_ID)", name.chars().count()),
+            ));
+        }
+        if let Some(d) = description {
+            if d.contains(['\n', '\r']) {
+                return Err(self.err("description", "the description must be one line".into()));
+            }
+        }
+        Ok(())
+    }
+
+    /// `states.n`: the range of state counts, within `1..=MAX_STATES`.
+    fn state_counts(&self, n: [i64; 2]) -> Result<(i64, i64)> {
+        let [n_lo, n_hi] = n;
+        for (i, v) in [n_lo, n_hi].into_iter().enumerate() {
+            if !(1..=MAX_STATES as i64).contains(&v) {
+                return Err(self.err(
+                    &format!("states.n[{i}]"),
+                    format!("the number of states must be within 1..={MAX_STATES}, found {v}"),
+                ));
+            }
+        }
+        if n_lo > n_hi {
+            return Err(self.err_hint(
+                "states.n",
+                format!(
+                    "states.n is the range [{n_lo}, {n_hi}], whose low end is above its high end"
+                ),
+                "write [lo, hi] with lo <= hi",
+            ));
+        }
+        Ok((n_lo, n_hi))
+    }
+
+    /// The `[drift]` table: a library without repeats, the term counts and degrees, and
+    /// the coefficient range.
+    fn drift(&self, d: RawDrift) -> Result<Drift> {
+        if d.library.is_empty() {
+            return Err(self.err_hint(
+                "drift.library",
+                "the term library is empty".into(),
+                "list at least one of \"poly\", \"sin\", \"cos\", \"gauss\", \"tanh\"",
+            ));
+        }
+        for (i, f) in d.library.iter().enumerate() {
+            if d.library[..i].contains(f) {
+                return Err(self.err(
+                    &format!("drift.library[{i}]"),
+                    format!("\"{}\" is listed twice", f.name()),
+                ));
+            }
+        }
+        let max_degree = self.int("drift.max_degree", d.max_degree, 3, 1, MAX_DEGREE)?;
+        let max_factors = self.int("drift.max_factors", d.max_factors, 2, 1, MAX_FACTORS)?;
+        let min_terms = self.int("drift.min_terms", d.min_terms, 0, 0, MAX_TERMS)?;
+        let max_terms = self.int("drift.max_terms", d.max_terms, 3, 0, MAX_TERMS)?;
+        if min_terms > max_terms {
+            return Err(self.err(
+                "drift.min_terms",
+                format!("drift.min_terms = {min_terms} is above drift.max_terms = {max_terms}"),
+            ));
+        }
+        let coefficients = self.range("drift.coefficients", d.coefficients, (-2.0, 2.0), false)?;
+        Ok(Drift {
+            library: d.library,
+            max_degree,
+            max_factors,
+            terms: (min_terms, max_terms),
+            coefficients,
         })
     }
 

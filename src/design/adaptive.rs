@@ -25,10 +25,11 @@
 //! certificate ([`certificate`](super::certificate)) checks exactly that, with `θ` a symbol.
 
 use super::{not_smooth, reference_derivatives, Chain, Law};
+use crate::error::{Error, Location, Result};
+use crate::expr::diff::NotSmooth;
 use crate::expr::parse::parse_spanned;
 use crate::expr::{ExprId, Pool, SymId};
 use crate::system::{ident_columns, Method, System};
-use crate::error::{Error, Location, Result};
 
 /// What adaptation adds to a [`Law`]: the unknowns, their estimates, the tuning functions
 /// and the update law. Vectors over unknowns follow `[controller] unknown`.
@@ -226,18 +227,9 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
             "list the parameters estimated online in [controller] unknown",
         ));
     }
-    let n = sys.n();
     let phis = regressors(sys, &chain)?;
     let mut warnings = chain.warnings.clone();
-    for u in &sys.unknowns {
-        let p = &sys.parameters[u.param];
-        if !sys.dynamics.iter().any(|&d| sys.pool.depends_on(d, p.sym)) {
-            warnings.push(format!(
-                "the unknown {} appears in no equation of [dynamics]; its estimate {} never changes",
-                p.name, u.estimate.name
-            ));
-        }
-    }
+    warnings.extend(unknowns_in_no_equation(sys));
     let theta: Vec<SymId> = sys
         .unknowns
         .iter()
@@ -266,105 +258,29 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
         .map(|f| sys.pool.substitute(f, &to_hat))
         .collect();
 
-    let mut errors: Vec<ExprId> = Vec::with_capacity(n);
-    let mut alphas: Vec<ExprId> = Vec::with_capacity(n);
-    // dalpha_dhat[i] = ∂α_{i+1}/∂θ̂ (one entry per unknown), for the tuning corrections.
-    let mut dalpha_dhat: Vec<Vec<ExprId>> = Vec::with_capacity(n);
-    let mut tuning: Vec<Vec<ExprId>> = Vec::with_capacity(n);
-    for i in 0..n {
-        let smooth = |sys: &System, ns| {
-            not_smooth(
-                sys,
-                ns,
-                &format!("the virtual control α{i} is differentiated, so the design"),
-            )
-        };
-        // w_i and D_i.
-        let (w, d): (Vec<ExprId>, ExprId) = if i == 0 {
-            (phis[0].clone(), yr[1])
-        } else {
-            let a = alphas[i - 1];
-            let d = sys
-                .pool
-                .time_derivative(a, time, &flow)
-                .map_err(|ns| smooth(sys, ns))?;
-            let mut partials = Vec::with_capacity(i);
-            for &xk in &chain.x[..i] {
-                let dk = sys.pool.diff(a, xk).map_err(|ns| smooth(sys, ns))?;
-                partials.push(dk);
-            }
-            let p = &mut sys.pool;
-            let w = (0..pcount)
-                .map(|m| {
-                    let mut terms = vec![phis[i][m]];
-                    for (k, &dk) in partials.iter().enumerate() {
-                        let t = p.mul2(dk, phis[k][m]);
-                        terms.push(p.neg(t));
-                    }
-                    p.add(&terms)
-                })
-                .collect();
-            (w, d)
-        };
-        let p = &mut sys.pool;
-        let z = if i == 0 {
-            p.sub(x[0], yr[0])
-        } else {
-            p.sub(x[i], alphas[i - 1])
-        };
-        errors.push(z);
-        let tau: Vec<ExprId> = (0..pcount)
-            .map(|m| {
-                let wz = p.mul2(w[m], z);
-                match tuning.last() {
-                    Some(prev) => p.add2(prev[m], wz),
-                    None => wz,
-                }
-            })
-            .collect();
-        let kz = p.mul2(gains[i], z);
-        let mut terms = vec![p.neg(kz), p.neg(drift_hat[i]), d];
-        if i > 0 {
-            let cross = p.mul2(chain.g[i - 1], errors[i - 1]);
-            terms.push(p.neg(cross));
-            // ∂α_{i−1}/∂θ̂ Γ τ_i
-            for m in 0..pcount {
-                terms.push(p.mul(&[dalpha_dhat[i - 1][m], gamma[m], tau[m]]));
-            }
-            // Σ_{k=2}^{i−1} z_k ∂α_{k−1}/∂θ̂ Γ w_i (1-based), i.e. errors[1..i) here.
-            for k in 1..i {
-                for m in 0..pcount {
-                    terms.push(p.mul(&[errors[k], dalpha_dhat[k - 1][m], gamma[m], w[m]]));
-                }
-            }
-        }
-        let num = p.add(&terms);
-        let alpha = p.div(num, chain.g[i]);
-        if i + 1 < n {
-            let mut partials = Vec::with_capacity(pcount);
-            for &h in &hats {
-                let dh = sys.pool.diff(alpha, h).map_err(|ns| smooth(sys, ns))?;
-                partials.push(dh);
-            }
-            dalpha_dhat.push(partials);
-        }
-        alphas.push(alpha);
-        tuning.push(tau);
-    }
+    let inputs = Inputs {
+        chain: &chain,
+        phis: &phis,
+        yr: &yr,
+        time,
+        flow: &flow,
+        gains: &gains,
+        gamma: &gamma,
+        x: &x,
+        drift_hat: &drift_hat,
+        hats: &hats,
+        pcount,
+    };
+    let Steps {
+        errors,
+        mut alphas,
+        tuning,
+    } = tuning_recursion(sys, &inputs)?;
     let control = alphas.pop().expect("n >= 1");
     let p = &mut sys.pool;
     let last = tuning.last().expect("n >= 1");
     let update_law: Vec<ExprId> = (0..pcount).map(|m| p.mul2(gamma[m], last[m])).collect();
-    let update_law_expanded = update_law
-        .iter()
-        .map(|&e| {
-            // As for the control law: skip expansions that cannot fit without trying them.
-            let fits = p.expanded_terms_bound(e) <= super::NORMAL_FORM_MAX_TERMS.saturating_mul(4)
-                && !p.expansion_surely_exceeds(e, super::NORMAL_FORM_MAX_TERMS);
-            fits.then(|| p.expand_bounded(e, super::NORMAL_FORM_MAX_TERMS).ok())
-                .flatten()
-        })
-        .collect();
+    let update_law_expanded = expanded_update_law(p, &update_law);
     let adaptation = Adaptation {
         theta,
         estimates: hats,
@@ -380,6 +296,185 @@ pub fn derive(sys: &mut System, chain: Chain) -> Result<Law> {
     law.lyapunov = lyapunov(sys, &law, &adaptation);
     law.adaptation = Some(adaptation);
     Ok(law)
+}
+
+/// A warning for every unknown that no equation mentions: its estimate never changes.
+fn unknowns_in_no_equation(sys: &System) -> Vec<String> {
+    let mut warnings = Vec::new();
+    for u in &sys.unknowns {
+        let p = &sys.parameters[u.param];
+        if !sys.dynamics.iter().any(|&d| sys.pool.depends_on(d, p.sym)) {
+            warnings.push(format!(
+                "the unknown {} appears in no equation of [dynamics]; its estimate {} never changes",
+                p.name, u.estimate.name
+            ));
+        }
+    }
+    warnings
+}
+
+/// What every step of the tuning-function recursion reads, in chain order; vectors over
+/// unknowns follow `[controller] unknown`.
+struct Inputs<'a> {
+    chain: &'a Chain,
+    /// The regressors `φ_i`.
+    phis: &'a [Vec<ExprId>],
+    /// `y_r` and its derivatives.
+    yr: &'a [ExprId],
+    time: Option<SymId>,
+    /// The estimated open-loop flow (`θ` replaced by `θ̂`).
+    flow: &'a [(SymId, ExprId)],
+    /// The gains `k_i`.
+    gains: &'a [ExprId],
+    /// The adaptation gains `γ_j`.
+    gamma: &'a [ExprId],
+    /// The states `x_i`.
+    x: &'a [ExprId],
+    /// `f_i + φ_iᵀθ̂`: the drift with the estimates.
+    drift_hat: &'a [ExprId],
+    /// The estimates `θ̂_j`.
+    hats: &'a [SymId],
+    /// The number of unknowns.
+    pcount: usize,
+}
+
+/// What the recursion computes, in chain order.
+struct Steps {
+    /// The errors `z_i`.
+    errors: Vec<ExprId>,
+    /// The virtual controls `α_i`, the last one the control `u`.
+    alphas: Vec<ExprId>,
+    /// The tuning functions `τ_i`.
+    tuning: Vec<Vec<ExprId>>,
+}
+
+/// The error for a non-smooth function under the derivative of the virtual control `α_i`.
+fn alpha_not_smooth(sys: &System, ns: NotSmooth, i: usize) -> Error {
+    not_smooth(
+        sys,
+        ns,
+        &format!("the virtual control α{i} is differentiated, so the design"),
+    )
+}
+
+/// The steps of the module's recursion: `z_i`, `τ_i` and `α_i` for `i = 1..n`.
+fn tuning_recursion(sys: &mut System, r: &Inputs) -> Result<Steps> {
+    let n = sys.n();
+    let pcount = r.pcount;
+    let chain = r.chain;
+    let mut errors: Vec<ExprId> = Vec::with_capacity(n);
+    let mut alphas: Vec<ExprId> = Vec::with_capacity(n);
+    // dalpha_dhat[i] = ∂α_{i+1}/∂θ̂ (one entry per unknown), for the tuning corrections.
+    let mut dalpha_dhat: Vec<Vec<ExprId>> = Vec::with_capacity(n);
+    let mut tuning: Vec<Vec<ExprId>> = Vec::with_capacity(n);
+    for i in 0..n {
+        // w_i and D_i.
+        let (w, d): (Vec<ExprId>, ExprId) = if i == 0 {
+            (r.phis[0].clone(), r.yr[1])
+        } else {
+            regressor_and_derivative(sys, r, alphas[i - 1], i)?
+        };
+        let p = &mut sys.pool;
+        let z = if i == 0 {
+            p.sub(r.x[0], r.yr[0])
+        } else {
+            p.sub(r.x[i], alphas[i - 1])
+        };
+        errors.push(z);
+        let tau: Vec<ExprId> = (0..pcount)
+            .map(|m| {
+                let wz = p.mul2(w[m], z);
+                match tuning.last() {
+                    Some(prev) => p.add2(prev[m], wz),
+                    None => wz,
+                }
+            })
+            .collect();
+        let kz = p.mul2(r.gains[i], z);
+        let mut terms = vec![p.neg(kz), p.neg(r.drift_hat[i]), d];
+        if i > 0 {
+            let cross = p.mul2(chain.g[i - 1], errors[i - 1]);
+            terms.push(p.neg(cross));
+            // ∂α_{i−1}/∂θ̂ Γ τ_i
+            for m in 0..pcount {
+                terms.push(p.mul(&[dalpha_dhat[i - 1][m], r.gamma[m], tau[m]]));
+            }
+            // Σ_{k=2}^{i−1} z_k ∂α_{k−1}/∂θ̂ Γ w_i (1-based), i.e. errors[1..i) here.
+            for k in 1..i {
+                for m in 0..pcount {
+                    terms.push(p.mul(&[errors[k], dalpha_dhat[k - 1][m], r.gamma[m], w[m]]));
+                }
+            }
+        }
+        let num = p.add(&terms);
+        let alpha = p.div(num, chain.g[i]);
+        if i + 1 < n {
+            let mut partials = Vec::with_capacity(pcount);
+            for &h in r.hats {
+                let dh = sys
+                    .pool
+                    .diff(alpha, h)
+                    .map_err(|ns| alpha_not_smooth(sys, ns, i))?;
+                partials.push(dh);
+            }
+            dalpha_dhat.push(partials);
+        }
+        alphas.push(alpha);
+        tuning.push(tau);
+    }
+    Ok(Steps {
+        errors,
+        alphas,
+        tuning,
+    })
+}
+
+/// `w_i = φ_i − Σ_{k<i} ∂α_{i−1}/∂x_k φ_k` and `D_i`, the time derivative of
+/// `a = α_{i−1}` along the estimated flow, for a step `i ≥ 1` (0-based).
+fn regressor_and_derivative(
+    sys: &mut System,
+    r: &Inputs,
+    a: ExprId,
+    i: usize,
+) -> Result<(Vec<ExprId>, ExprId)> {
+    let d = sys
+        .pool
+        .time_derivative(a, r.time, r.flow)
+        .map_err(|ns| alpha_not_smooth(sys, ns, i))?;
+    let mut partials = Vec::with_capacity(i);
+    for &xk in &r.chain.x[..i] {
+        let dk = sys
+            .pool
+            .diff(a, xk)
+            .map_err(|ns| alpha_not_smooth(sys, ns, i))?;
+        partials.push(dk);
+    }
+    let p = &mut sys.pool;
+    let w = (0..r.pcount)
+        .map(|m| {
+            let mut terms = vec![r.phis[i][m]];
+            for (k, &dk) in partials.iter().enumerate() {
+                let t = p.mul2(dk, r.phis[k][m]);
+                terms.push(p.neg(t));
+            }
+            p.add(&terms)
+        })
+        .collect();
+    Ok((w, d))
+}
+
+/// The expanded normal form of each update law, where it fits.
+fn expanded_update_law(p: &mut Pool, update_law: &[ExprId]) -> Vec<Option<ExprId>> {
+    update_law
+        .iter()
+        .map(|&e| {
+            // As for the control law: skip expansions that cannot fit without trying them.
+            let fits = p.expanded_terms_bound(e) <= super::NORMAL_FORM_MAX_TERMS.saturating_mul(4)
+                && !p.expansion_surely_exceeds(e, super::NORMAL_FORM_MAX_TERMS);
+            fits.then(|| p.expand_bounded(e, super::NORMAL_FORM_MAX_TERMS).ok())
+                .flatten()
+        })
+        .collect()
 }
 
 /// `V = ½Σz_i² + ½Σ_j (θ_j − θ̂_j)²/γ_j` in the symbols `z`, `θ`, `θ̂` and `γ`.

@@ -4,9 +4,9 @@
 //! `ẋ_n = f_n(x, t) + g_n(x, t) u`. The order of `states` in the file need not be the chain
 //! order; if it is one, it is kept.
 
+use crate::error::{Error, Location, Result};
 use crate::expr::{ExprId, Node, Pool, SymId};
 use crate::system::{Assumption, Comparison, Reference, System};
-use crate::error::{Error, Location, Result};
 
 use super::interval::Interval;
 
@@ -278,24 +278,49 @@ impl Chain {
     pub fn detect(sys: &mut System) -> Result<Chain> {
         let n = sys.n();
         let u = sys.input.sym;
-        let file = sys.file.clone();
-        let key = |sys: &System, j: usize| format!("dynamics.{}", sys.states[j].name);
+        let last = Self::equation_with_input(sys)?;
+        let order = Self::chain_order(sys, last)?;
+        let x: Vec<SymId> = order.iter().map(|&j| sys.states[j].sym).collect();
+        let mut f = Vec::with_capacity(n);
+        let mut g = Vec::with_capacity(n);
+        let mut warnings = Vec::new();
+        for i in 0..n {
+            let next = if i + 1 < n { x[i + 1] } else { u };
+            let (fi, gi) = Self::affine_parts(sys, &order, i, next)?;
+            Self::check_coefficient_not_zero(sys, &order, i, next, gi)?;
+            warnings.extend(Self::vanishing_coefficient(sys, &order, i, next, gi));
+            f.push(fi);
+            g.push(gi);
+        }
+        nonzero_at_the_operating_points(sys, &order, &f, &g)?;
+        Ok(Chain {
+            order,
+            x,
+            f,
+            g,
+            warnings,
+        })
+    }
 
+    /// The index of the one equation that contains the input, the last of the chain.
+    fn equation_with_input(sys: &System) -> Result<usize> {
+        let n = sys.n();
+        let u = sys.input.sym;
         // Which equations contain the input.
         let with_u: Vec<usize> = (0..n)
             .filter(|&j| sys.pool.depends_on(sys.dynamics[j], u))
             .collect();
-        let last = match with_u.as_slice() {
+        match with_u.as_slice() {
             [] => {
-                return Err(Error::invalid_hint(
-                    Location::key(&file, "dynamics"),
+                Err(Error::invalid_hint(
+                    Location::key(&sys.file, "dynamics"),
                     format!("the input {} does not appear in any equation", sys.input.name),
                     "in strict-feedback form the last equation of the chain is affine in the input, with a coefficient that is not identically zero",
                 ))
             }
-            [j] => *j,
+            [j] => Ok(*j),
             [a, b, ..] => {
-                return Err(Error::invalid_hint(
+                Err(Error::invalid_hint(
                     at_symbol(sys, *b, &sys.input.name),
                     format!(
                         "the input {u} appears in dynamics.{} and dynamics.{}, but only the last equation of a strict-feedback chain may depend on it",
@@ -306,8 +331,14 @@ impl Chain {
                     "backstepping needs ẋ_i = f_i(x_1..x_i) + g_i(x_1..x_i)·x_{i+1} for i < n and ẋ_n = f_n(x) + g_n(x)·u",
                 ))
             }
-        };
+        }
+    }
 
+    /// The chain order of the states, built backwards from the equation with the input
+    /// (the file order when it is itself a chain), or the first rule it breaks.
+    fn chain_order(sys: &System, last: usize) -> Result<Vec<usize>> {
+        let n = sys.n();
+        let u = sys.input.sym;
         // Build the chain backwards from the equation with the input; keep the file order when
         // it is itself a chain.
         let file_order: Vec<usize> = (0..n).collect();
@@ -344,100 +375,126 @@ impl Chain {
                 ),
             ));
         }
+        Ok(order)
+    }
 
-        let x: Vec<SymId> = order.iter().map(|&j| sys.states[j].sym).collect();
-        let mut f = Vec::with_capacity(n);
-        let mut g = Vec::with_capacity(n);
-        let mut warnings = Vec::new();
-        for (i, &j) in order.iter().enumerate() {
-            let e = sys.dynamics[j];
-            let next = if i + 1 < n { x[i + 1] } else { u };
-            let next_name = sys.pool.name(next).to_string();
-            let what = if i + 1 < n {
-                format!("state {next_name}")
-            } else {
-                format!("input {next_name}")
-            };
-            let gi = sys.pool.diff(e, next).map_err(|ns| {
-                Error::invalid(
-                    at_symbol(sys, j, &next_name),
-                    format!(
-                        "the {what} enters nonlinearly in dynamics.{} (through {})",
-                        sys.states[j].name,
-                        sys.pool.display(ns.call)
-                    ),
-                )
-            })?;
-            if sys.pool.depends_on(gi, next) {
-                let w = nonaffine_witness(&sys.pool, e, next).unwrap_or(e);
-                return Err(Error::invalid_hint(
-                    at_symbol(sys, j, &next_name),
-                    format!(
-                        "the {what} enters nonlinearly in dynamics.{} (through {})",
-                        sys.states[j].name,
-                        sys.pool.display(w)
-                    ),
-                    "backstepping needs each equation to be affine in the next state of the chain (the last one in the input)",
-                ));
-            }
-            let zero = sys.pool.zero();
-            let fi = sys.pool.substitute(e, &[(next, zero)]);
-            // g_i ≡ 0 cannot pass the chain search (the equation would not depend on `next`),
-            // but a coefficient that cancels only after expansion can.
-            if sys.pool.is_identically_zero(gi, 20_000) == Some(true) {
-                let name = &sys.states[j].name;
-                let absent = if sys.pool.depends_on(e, next) {
-                    String::new()
-                } else {
-                    format!(" (dynamics.{name} does not depend on {next_name})")
-                };
-                return Err(Error::invalid_hint(
-                    Location::key(&file, key(sys, j)),
-                    format!(
-                        "the coefficient of {next_name} in dynamics.{name} is identically zero{absent}, so the chain is broken there"
-                    ),
-                    format!(
-                        "backstepping needs each equation to contain the next state of the chain, and the last one the input, with a coefficient that is not identically zero; the chain tried was {}",
-                        state_names(sys, &order).join(" -> ")
-                    ),
-                ));
-            }
-            if let Some(why) = vanishes_everywhere(sys, gi) {
-                let name = &sys.states[j].name;
-                return Err(Error::invalid_hint(
-                    Location::key(&file, key(sys, j)),
-                    format!(
-                        "the coefficient of {next_name} in dynamics.{name}, g_{} = {}, is {why}, so the law would divide by zero everywhere",
-                        i + 1,
-                        crate::system::short_text(&sys.pool.display(gi).to_string())
-                    ),
-                    format!(
-                        "backstepping divides by each g_i; write dynamics.{name} so that {next_name} enters with a coefficient that is not zero"
-                    ),
-                ));
-            }
-            let values = sys.constant_values();
-            let bounds = assumed_bounds(sys);
-            if Interval::of_bounded(&sys.pool, gi, &values, &bounds).contains_zero() {
-                warnings.push(format!(
-                    "the coefficient of {next_name} in dynamics.{} (g_{} = {}) can vanish; the law is singular where {} = 0",
+    /// `(f_i, g_i)` of the `i`-th equation of the chain, affine in `next` (the next state,
+    /// or the input for the last equation).
+    fn affine_parts(
+        sys: &mut System,
+        order: &[usize],
+        i: usize,
+        next: SymId,
+    ) -> Result<(ExprId, ExprId)> {
+        let n = order.len();
+        let j = order[i];
+        let e = sys.dynamics[j];
+        let next_name = sys.pool.name(next).to_string();
+        let what = if i + 1 < n {
+            format!("state {next_name}")
+        } else {
+            format!("input {next_name}")
+        };
+        let gi = sys.pool.diff(e, next).map_err(|ns| {
+            Error::invalid(
+                at_symbol(sys, j, &next_name),
+                format!(
+                    "the {what} enters nonlinearly in dynamics.{} (through {})",
                     sys.states[j].name,
-                    i + 1,
-                    sys.pool.display(gi),
-                    sys.pool.display(gi)
-                ));
-            }
-            f.push(fi);
-            g.push(gi);
+                    sys.pool.display(ns.call)
+                ),
+            )
+        })?;
+        if sys.pool.depends_on(gi, next) {
+            let w = nonaffine_witness(&sys.pool, e, next).unwrap_or(e);
+            return Err(Error::invalid_hint(
+                at_symbol(sys, j, &next_name),
+                format!(
+                    "the {what} enters nonlinearly in dynamics.{} (through {})",
+                    sys.states[j].name,
+                    sys.pool.display(w)
+                ),
+                "backstepping needs each equation to be affine in the next state of the chain (the last one in the input)",
+            ));
         }
-        nonzero_at_the_operating_points(sys, &order, &f, &g)?;
-        Ok(Chain {
-            order,
-            x,
-            f,
-            g,
-            warnings,
-        })
+        let zero = sys.pool.zero();
+        let fi = sys.pool.substitute(e, &[(next, zero)]);
+        Ok((fi, gi))
+    }
+
+    /// The coefficient `g_i` of `next` in the `i`-th equation must not be zero: neither
+    /// identically nor everywhere the assumptions allow.
+    fn check_coefficient_not_zero(
+        sys: &mut System,
+        order: &[usize],
+        i: usize,
+        next: SymId,
+        gi: ExprId,
+    ) -> Result<()> {
+        let j = order[i];
+        let e = sys.dynamics[j];
+        let next_name = sys.pool.name(next).to_string();
+        let key = format!("dynamics.{}", sys.states[j].name);
+        // g_i ≡ 0 cannot pass the chain search (the equation would not depend on `next`),
+        // but a coefficient that cancels only after expansion can.
+        if sys.pool.is_identically_zero(gi, 20_000) == Some(true) {
+            let name = &sys.states[j].name;
+            let absent = if sys.pool.depends_on(e, next) {
+                String::new()
+            } else {
+                format!(" (dynamics.{name} does not depend on {next_name})")
+            };
+            return Err(Error::invalid_hint(
+                Location::key(&sys.file, key.clone()),
+                format!(
+                    "the coefficient of {next_name} in dynamics.{name} is identically zero{absent}, so the chain is broken there"
+                ),
+                format!(
+                    "backstepping needs each equation to contain the next state of the chain, and the last one the input, with a coefficient that is not identically zero; the chain tried was {}",
+                    state_names(sys, order).join(" -> ")
+                ),
+            ));
+        }
+        if let Some(why) = vanishes_everywhere(sys, gi) {
+            let name = &sys.states[j].name;
+            return Err(Error::invalid_hint(
+                Location::key(&sys.file, key),
+                format!(
+                    "the coefficient of {next_name} in dynamics.{name}, g_{} = {}, is {why}, so the law would divide by zero everywhere",
+                    i + 1,
+                    crate::system::short_text(&sys.pool.display(gi).to_string())
+                ),
+                format!(
+                    "backstepping divides by each g_i; write dynamics.{name} so that {next_name} enters with a coefficient that is not zero"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The warning when the coefficient `g_i` of `next` can vanish within the assumptions
+    /// (the law is singular there).
+    fn vanishing_coefficient(
+        sys: &System,
+        order: &[usize],
+        i: usize,
+        next: SymId,
+        gi: ExprId,
+    ) -> Option<String> {
+        let j = order[i];
+        let next_name = sys.pool.name(next);
+        let values = sys.constant_values();
+        let bounds = assumed_bounds(sys);
+        if !Interval::of_bounded(&sys.pool, gi, &values, &bounds).contains_zero() {
+            return None;
+        }
+        Some(format!(
+                "the coefficient of {next_name} in dynamics.{} (g_{} = {}) can vanish; the law is singular where {} = 0",
+                sys.states[j].name,
+                i + 1,
+                sys.pool.display(gi),
+                sys.pool.display(gi)
+            ))
     }
 
     /// The first rule `order` breaks: `(chain position, offending symbol)`.
