@@ -196,11 +196,6 @@ impl From<Error> for Failure {
     /// An option the target lacks is a usage error, said with the flag that asked for it.
     fn from(e: Error) -> Failure {
         match e {
-            // Not an option of the command line but what the system file asks for.
-            Error::Unsupported {
-                capability: Capability::AdaptiveLaw,
-                ..
-            } => Failure::Input(e),
             Error::Unsupported {
                 target,
                 capability,

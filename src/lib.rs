@@ -146,33 +146,33 @@ pub use write::{write_files, write_if_changed, WriteReport};
 /// API: anything here may change in any release.
 #[doc(hidden)]
 pub mod internal {
-    /// See [`crate::codegen`].
+    /// The crate's `codegen` module.
     pub mod codegen {
         pub use crate::codegen::*;
     }
-    /// See [`crate::design`].
+    /// The crate's `design` module.
     pub mod design {
         pub use crate::design::*;
     }
-    /// See [`crate::expr`].
+    /// The crate's `expr` module.
     pub mod expr {
         pub use crate::expr::*;
     }
-    /// See [`crate::program`].
+    /// The crate's `program` module.
     pub mod program {
         pub use crate::program::*;
     }
-    /// See [`crate::report`].
+    /// The crate's `report` module.
     pub mod report {
         pub use crate::design::text::*;
         pub use crate::report::law::*;
     }
-    /// See [`crate::sim`].
+    /// The crate's `sim` module.
     #[cfg(feature = "sim")]
     pub mod sim {
         pub use crate::sim::*;
     }
-    /// See [`crate::system`].
+    /// The crate's `system` module.
     pub mod system {
         pub use crate::system::*;
     }

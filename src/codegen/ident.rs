@@ -7,7 +7,7 @@
 //! where a target forbids or reserves that. Such a name gets a trailing underscore
 //! (`int` → `int_`, repeated until unique); a name starting with an underscore gets a `v`
 //! in front (`_a` → `v_a`). The rule is the same in every target: a name reserved in any
-//! target's table (the backend table's [`Rules`]) is renamed everywhere, so a state has one
+//! target's table (the backend table's `Rules`) is renamed everywhere, so a state has one
 //! spelling in the C, Rust, Python, MATLAB and ROS 2 code of a system. Every other name is
 //! kept exactly, so generated code reads like the system file.
 

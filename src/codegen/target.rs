@@ -69,15 +69,13 @@ impl FromStr for Target {
 
 /// An option that some targets lack.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+#[non_exhaustive]
 pub enum Capability {
     /// Single-precision arithmetic ([`Float::F32`](super::Float::F32)).
     SinglePrecision,
     /// One self-contained file instead of the target's file set
     /// ([`Options::single_file`](super::Options::single_file)).
     SingleFile,
-    /// An adaptive law: the control law with the estimates and the update law. Every
-    /// target prints them, so no error names this capability today.
-    AdaptiveLaw,
 }
 
 impl fmt::Display for Capability {
@@ -85,7 +83,6 @@ impl fmt::Display for Capability {
         f.write_str(match self {
             Capability::SinglePrecision => "single precision",
             Capability::SingleFile => "a single self-contained file",
-            Capability::AdaptiveLaw => "an adaptive law (method = \"adaptive\")",
         })
     }
 }

@@ -143,11 +143,6 @@ impl DagTape {
         }
     }
 
-    /// The number of roots (values [`eval_into`](Self::eval_into) writes).
-    pub fn root_count(&self) -> usize {
-        self.roots.len()
-    }
-
     /// How many slots (distinct nodes) the tape has.
     pub fn len(&self) -> usize {
         self.ops.len()

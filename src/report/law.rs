@@ -279,9 +279,9 @@ fn latex_terms(s: &str) -> Vec<&str> {
 }
 
 /// `rhs` as it goes after `&=` in the `align*` of `law --format latex`: unchanged when it
-/// has at most [`LATEX_LINE_MAX`] characters (or no top-level `+` / `-` to break at), else
+/// has at most `LATEX_LINE_MAX` characters (or no top-level `+` / `-` to break at), else
 /// an `aligned` block whose lines pack as many top-level terms as fit in
-/// [`LATEX_LINE_MAX`] characters (a single longer term gets a line of its own), unless
+/// `LATEX_LINE_MAX` characters (a single longer term gets a line of its own), unless
 /// that leaves a line longer than three quarters of the whole. A continuation line starts
 /// with `{}` so that its sign stays a binary operator.
 fn latex_broken(rhs: String) -> String {
@@ -330,7 +330,7 @@ fn latex_broken(rhs: String) -> String {
 }
 
 /// `law --format latex`: one `align*` environment. A right-hand side longer than
-/// [`LATEX_LINE_MAX`] characters is broken over lines (see [`latex_broken`]).
+/// `LATEX_LINE_MAX` characters is broken over lines (see `latex_broken`).
 pub fn law_latex(sys: &System, law: &Law) -> String {
     let mut rows: Vec<String> = Vec::new();
     let n = sys.n();

@@ -162,7 +162,7 @@ impl Evaluator {
 /// A lowered law closing the loop around its lowered plant: the [`ClosedLoop`] of a
 /// system file.
 ///
-/// See the [module documentation](self) for which parameters each part uses and for the
+/// See the module documentation for which parameters each part uses and for the
 /// behaviour with an external reference.
 #[derive(Debug)]
 pub struct LawLoop {

@@ -386,11 +386,6 @@ impl System {
         self.states.iter().position(|s| s.sym == sym)
     }
 
-    /// The symbols of the states, in order.
-    pub fn state_syms(&self) -> Vec<SymId> {
-        self.states.iter().map(|s| s.sym).collect()
-    }
-
     /// The parameter named `name`, if declared.
     pub fn parameter(&self, name: &str) -> Option<&Parameter> {
         self.parameters.iter().find(|p| p.name == name)
