@@ -8,6 +8,8 @@
 //! `snapshots/error__<file stem>.snap`; review changes with `cargo insta review`, and CI runs
 //! with `INSTA_UPDATE=no`.
 
+mod common;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -142,12 +144,10 @@ fn names_a_key_or_position(s: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || "_.[]\"".contains(c))
 }
 
-/// The settings every snapshot of this file uses: the top-level `snapshots/` directory, names
-/// without the module prefix.
+/// The settings every snapshot of this file uses: the shared ones, without the expression
+/// (the description says what was run).
 fn snapshot_settings() -> insta::Settings {
-    let mut settings = insta::Settings::clone_current();
-    settings.set_snapshot_path("../snapshots");
-    settings.set_prepend_module_to_snapshot(false);
+    let mut settings = common::snapshot_settings();
     settings.set_omit_expression(true);
     settings
 }

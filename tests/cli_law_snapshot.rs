@@ -6,6 +6,8 @@
 //! this the binary's only glob test: insta's count of failures is one per process, so two
 //! globs running in parallel threads would blame each other's failures.
 
+mod common;
+
 use std::process::Command;
 
 fn run_law(path: &str, format: &str) -> String {
@@ -24,10 +26,7 @@ fn run_law(path: &str, format: &str) -> String {
 
 #[test]
 fn law_outputs() {
-    let mut settings = insta::Settings::clone_current();
-    settings.set_snapshot_path("../snapshots");
-    settings.set_prepend_module_to_snapshot(false);
-    settings.bind(|| {
+    common::snapshot_settings().bind(|| {
         // The adaptive examples are in a folder of their own (no target generates their
         // code yet, and the code generation tests take every `examples/*.toml`).
         insta::glob!("../examples", "{*.toml,adaptive/*.toml}", |path| {

@@ -11,6 +11,7 @@
 //! `BACLNS_REQUIRE_ALL_TOOLS=1`); `BACLNS_TEST_NO_COMPILE` skips the file.
 
 mod codegen_support;
+mod common;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -21,6 +22,7 @@ use baclns_codegen::internal::program::{Construction, Lowered, Slot};
 use baclns_codegen::internal::Derived;
 use codegen_support::harness::no_compile;
 use codegen_support::have_tool;
+use common::SplitMix64;
 
 const CASES: usize = 128;
 
@@ -35,25 +37,11 @@ fn examples() -> Vec<PathBuf> {
     files
 }
 
-/// SplitMix64, for reproducible cases.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
-
 /// Random values of the control law's input slots, in slot order (which is the order of
 /// the generated signatures: `t`, `x`, `yr`, `theta_hat`, then the params struct).
 fn cases(law: &Lowered) -> Vec<Vec<f64>> {
     let a = law.adaptation.as_ref().expect("an adaptive law");
-    let mut rng = Rng(0x0ada_9715_eed5);
+    let mut rng = SplitMix64(0x0ada_9715_eed5);
     (0..CASES)
         .map(|_| {
             law.control_slots

@@ -2,6 +2,8 @@
 //! (example, target, variant), as `snapshots/codegen_snapshots__<example>@<target><variant>.snap`
 //! (the naming of `codegen_sources_snapshot.rs`). Review changes with `cargo insta review`.
 
+mod common;
+
 use std::path::Path;
 
 use baclns_codegen::internal::codegen::{generate, Float, Options, Target};
@@ -14,15 +16,8 @@ fn snapshot(stem: &str, target: Target, opts: &Options, variant: &str) {
         .join(format!("{stem}.toml"));
     let d = Derived::load(&path, None).unwrap_or_else(|e| panic!("{e}"));
     let law = d.lower(Construction::Auto).expect("lowered");
-    let files = generate(&law, target, opts).expect("generated");
-    let mut text = String::new();
-    for f in &files {
-        text.push_str(&format!("// ==== {} ====\n", f.path.display()));
-        text.push_str(&f.contents);
-    }
-    let mut settings = insta::Settings::clone_current();
-    settings.set_snapshot_path("../snapshots");
-    settings.set_prepend_module_to_snapshot(false);
+    let text = common::file_set_text(&generate(&law, target, opts).expect("generated"));
+    let mut settings = common::snapshot_settings();
     settings.set_snapshot_suffix(format!("{target}{variant}"));
     settings.set_omit_expression(true);
     settings.bind(|| insta::assert_snapshot!(format!("codegen_snapshots__{stem}"), text));

@@ -3,6 +3,7 @@
 //! run against that step, and a simulated step response through the filter.
 
 mod codegen_support;
+mod common;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -11,6 +12,7 @@ use std::process::Command;
 use baclns_codegen::internal::program::ReferenceFilter;
 use baclns_codegen::{Config, Float, Target};
 use codegen_support::have_tool;
+use common::SplitMix64;
 use nalgebra::DMatrix;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -42,23 +44,9 @@ fn relative_error(got: &[f64], want: &[f64], omega: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Deterministic pseudo-random numbers in `[-1, 1)` (splitmix64).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
-
 #[test]
 fn the_exact_step_equals_the_matrix_exponential() {
-    let mut rng = Rng(7);
+    let mut rng = SplitMix64(7);
     for n in 1..=5 {
         for &omega in &[0.5, 2.0, 30.0] {
             // The sum's terms grow like (ω dt)^k / k! before e^{-ω dt} shrinks them, so the
@@ -75,8 +63,10 @@ fn the_exact_step_equals_the_matrix_exponential() {
                     n,
                 };
                 let dt = omega_dt / omega;
-                let w: Vec<f64> = (0..=n).map(|k| rng.next() * omega.powi(k as i32)).collect();
-                let r = rng.next();
+                let w: Vec<f64> = (0..=n)
+                    .map(|k| rng.uniform(-1.0, 1.0) * omega.powi(k as i32))
+                    .collect();
+                let r = rng.uniform(-1.0, 1.0);
                 let want = expm_step(&f, &w, r, dt);
                 let mut got = w.clone();
                 f.step(&mut got, r, dt);
@@ -115,11 +105,13 @@ fn cases() -> (ReferenceFilter, Vec<Case>) {
         bandwidth: 2.0,
         n: 3,
     };
-    let mut rng = Rng(11);
+    let mut rng = SplitMix64(11);
     let cases = (0..64)
         .map(|i| {
-            let w: Vec<f64> = (0..4).map(|k| rng.next() * 2f64.powi(k)).collect();
-            let r = 3.0 * rng.next();
+            let w: Vec<f64> = (0..4)
+                .map(|k| rng.uniform(-1.0, 1.0) * 2f64.powi(k))
+                .collect();
+            let r = 3.0 * rng.uniform(-1.0, 1.0);
             let dt = [1e-4, 1e-3, 0.01, 0.1, 1.0][i % 5];
             let mut next = w.clone();
             f.step(&mut next, r, dt);

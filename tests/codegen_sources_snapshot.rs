@@ -5,6 +5,7 @@
 //! changes with `cargo insta review`.
 
 mod codegen_support;
+mod common;
 
 use std::sync::OnceLock;
 
@@ -14,17 +15,10 @@ use codegen_support::{coverage, example, example_files, pendulum, tracking, Syst
 /// Generates `sys` for `target` with `opts` and snapshots it as
 /// `codegen_snapshots__<name>@<target><variant>`.
 fn snapshot(name: &str, sys: &System, target: Target, opts: &Options, variant: &str) {
-    let files = generate(&sys.lowered(), target, opts).unwrap();
-    let mut text = String::new();
-    for f in &files {
-        text.push_str(&format!("// ==== {} ====\n", f.path.display()));
-        text.push_str(&f.contents);
-    }
-    let mut settings = insta::Settings::clone_current();
-    settings.set_snapshot_path("../snapshots");
+    let text = common::file_set_text(&generate(&sys.lowered(), target, opts).unwrap());
     // The names are spelled out in full (with the prefix of the test binary these snapshots
     // were first written by), so they do not depend on this file's name or module path.
-    settings.set_prepend_module_to_snapshot(false);
+    let mut settings = common::snapshot_settings();
     settings.set_snapshot_suffix(format!("{target}{variant}"));
     settings.set_omit_expression(true);
     settings.bind(|| insta::assert_snapshot!(format!("codegen_snapshots__{name}"), text));

@@ -11,6 +11,7 @@
 //!   integrated at the control tick, the input held between ticks) converges on that example.
 
 mod codegen_support;
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -24,6 +25,7 @@ use baclns_codegen::internal::Derived;
 use baclns_codegen::{Method, SimRequest, Simulation};
 use codegen_support::harness::no_compile;
 use codegen_support::have_tool;
+use common::SplitMix64;
 
 fn example(stem: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -32,20 +34,6 @@ fn example(stem: &str) -> PathBuf {
 }
 
 const EXAMPLES: [&str; 3] = ["kkk_scalar", "parametric_chain3", "pendulum_adaptive"];
-
-/// SplitMix64, for reproducible draws.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
 
 /// Whether the run converged: the plant's error coordinates end below `tol`, from a start
 /// above it, and `V` never rose (beyond the tolerance of the metrics).
@@ -93,7 +81,7 @@ fn every_example_converges_with_v_non_increasing() {
 
 #[test]
 fn runs_with_true_unknowns_within_half_of_nominal_converge() {
-    let mut rng = Rng(0x5eed_ada9);
+    let mut rng = SplitMix64(0x5eed_ada9);
     for stem in EXAMPLES {
         for draw in 0..4 {
             let mut sys = System::from_file(example(stem)).expect("valid");

@@ -2,59 +2,29 @@
 //! allocation count does not grow with its number of steps.
 #![cfg(feature = "sim")]
 
-use std::alloc::{GlobalAlloc, Layout, System as Sys};
+mod common;
+
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use baclns_codegen::internal::design;
 use baclns_codegen::internal::program::Construction;
 use baclns_codegen::internal::sim::{simulate, ClosedLoop, Integrator, SimOptions};
 use baclns_codegen::internal::system::System;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    /// Whether this thread's allocations are counted: only the test's own thread counts, so
-    /// that the test harness's threads (which allocate when they print or wait) do not.
-    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-fn count_one() {
-    if COUNTED.try_with(|c| c.get()).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        unsafe { Sys.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { Sys.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        unsafe { Sys.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::Counting = common::Counting;
 
 // One test only: the counter is global, and tests in one binary run in parallel.
 #[test]
 fn law_loop_calls_and_runs_do_not_allocate_per_step() {
-    COUNTED.with(|c| c.set(true));
+    common::count_this_thread();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/jerk_tracking.toml");
     let mut sys = System::from_file(&path).unwrap();
     let law = design::derive(&mut sys).unwrap();
     let lp = baclns_codegen::internal::law_loop(&sys, &law, Construction::Auto).unwrap();
 
     let (x, mut dx, mut z) = ([0.1, -0.2, 0.3], [0.0; 3], [0.0; 3]);
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = common::allocations();
     let mut acc = 0.0;
     for k in 0..1000 {
         let t = k as f64 * 0.01;
@@ -64,11 +34,7 @@ fn law_loop_calls_and_runs_do_not_allocate_per_step() {
         acc += u + dx[2] + z[0] + lp.reference(t);
     }
     assert!(acc.is_finite());
-    assert_eq!(
-        ALLOCATIONS.load(Ordering::Relaxed) - before,
-        0,
-        "calls allocated"
-    );
+    assert_eq!(common::allocations() - before, 0, "calls allocated");
 
     let count = |t_final: f64, integrator: Integrator| {
         let options = SimOptions {
@@ -77,9 +43,9 @@ fn law_loop_calls_and_runs_do_not_allocate_per_step() {
             output_every: 10,
             ..baclns_codegen::internal::run_options(&sys)
         };
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = common::allocations();
         let run = simulate(&lp, &options).unwrap();
-        let after = ALLOCATIONS.load(Ordering::Relaxed);
+        let after = common::allocations();
         assert!(run.stats.steps > 0);
         after - before
     };

@@ -9,6 +9,7 @@
 
 use crate::chains::{sin_chain, square_chain};
 use crate::codegen_support::{self, harness::run};
+use crate::common::SplitMix64;
 use crate::{derived, Family, BACLNS_LOWERED, SWEEP};
 
 use std::fmt::Write as _;
@@ -32,23 +33,9 @@ fn system(src: &str) -> System {
     System::from_str(src, Path::new("chain.toml")).unwrap_or_else(|e| panic!("{e}\n{src}"))
 }
 
-/// SplitMix64 in `[lo, hi)`.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
-
 /// A random input vector for the control program: states in ±1, `t` in [0, 10],
 /// reference values in ±1, parameters and gains within ±20 % of nominal.
-fn random_inputs(input: &LawSpec, progs: &Lowered, rng: &mut Rng) -> Vec<f64> {
+fn random_inputs(input: &LawSpec, progs: &Lowered, rng: &mut SplitMix64) -> Vec<f64> {
     progs
         .control_slots
         .iter()
@@ -103,7 +90,7 @@ fn check_both_lowerings(sys: &mut System, law: &Law, what: &str) -> (usize, usiz
         Construction::Symbolic
     };
     assert_eq!(pa.selection.chosen, chosen, "{what}");
-    let mut rng = Rng(0x5eed ^ so as u64);
+    let mut rng = SplitMix64(0x5eed ^ so as u64);
     let mut points = 0;
     for _ in 0..POINTS * 20 {
         if points == POINTS {
@@ -540,7 +527,7 @@ fn a_taylor_program_runs_in_python_and_agrees() {
     }
     let dir = workdir(test);
     baclns_codegen::write_files(&dir, &files).unwrap();
-    let mut rng = Rng(0x9e7);
+    let mut rng = SplitMix64(0x9e7);
     let states: Vec<Vec<f64>> = (0..20)
         .map(|_| (0..10).map(|_| rng.uniform(-1.0, 1.0)).collect())
         .collect();

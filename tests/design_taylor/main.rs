@@ -17,6 +17,8 @@
 mod chains;
 #[path = "../codegen_support/mod.rs"]
 mod codegen_support;
+#[path = "../common/mod.rs"]
+mod common;
 
 mod lowering;
 mod symbolic;

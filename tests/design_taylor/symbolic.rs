@@ -4,6 +4,7 @@
 //! certificate) chains too long for the symbolic law.
 
 use crate::chains::{sin_chain, square_chain};
+use crate::common::SplitMix64;
 use crate::{derived, Family, BACLNS_LOWERED, SWEEP};
 use std::path::{Path, PathBuf};
 
@@ -19,27 +20,9 @@ const TOLERANCE: f64 = 1e-10;
 /// Random points per comparison.
 const POINTS: usize = 50;
 
-/// A small deterministic generator (SplitMix64).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
 /// Random values of every symbol: states in ±1, `t` in [0, 10], reference components in ±1,
 /// parameters and gains within ±20 % of nominal.
-fn random_env(sys: &System, rng: &mut Rng) -> Vec<f64> {
+fn random_env(sys: &System, rng: &mut SplitMix64) -> Vec<f64> {
     let mut env = vec![f64::NAN; sys.pool.symbol_count()];
     for s in &sys.states {
         env[s.sym.index()] = rng.uniform(-1.0, 1.0);
@@ -74,7 +57,7 @@ enum Exact {
 fn assert_same(sys: &mut System, pairs: &[(ExprId, ExprId)], exact: Exact, what: &str) -> f64 {
     let roots: Vec<ExprId> = pairs.iter().flat_map(|&(a, b)| [a, b]).collect();
     let tape = sys.pool.tape(&roots);
-    let mut rng = Rng(0x7a71_0e5e_ed00 ^ roots.len() as u64);
+    let mut rng = SplitMix64(0x7a71_0e5e_ed00 ^ roots.len() as u64);
     let mut slots = Vec::new();
     let (mut points, mut worst) = (0, 0.0f64);
     for _ in 0..POINTS * 20 {
