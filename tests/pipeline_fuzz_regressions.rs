@@ -2,14 +2,26 @@
 //! code as the fuzz targets in `fuzz/` (`tests/fuzz_support`): the minimised corpus of
 //! interesting inputs and every crash or timeout found, which must now be handled.
 
+mod common;
 mod fuzz_support;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
 
-/// Generous for a debug build; the fuzzers ran with a 10 s timeout in release mode.
-const PER_INPUT_LIMIT: Duration = Duration::from_secs(60);
+#[global_allocator]
+static GLOBAL: common::Counting = common::Counting;
+
+/// The most work one input may take, counted as the allocations of the thread that checks
+/// it and the bytes they ask for (a count does not depend on the machine or its load, as a
+/// time would). The fuzzers' timeouts were unbounded work on big numbers and expansions,
+/// and that allocates: replayed with `FOLD_MAX_BITS` and the expansion's coefficient bound
+/// set back to their values before those fixes (16 384 bits, unbounded), the corpus has
+/// inputs of 0.8 to 5.8 million allocations and 64 MB to 8.7 GB (4 s to 19 min in a debug
+/// build), each above one of these bounds, where today's largest makes 0.18 million and
+/// 4.8 MB.
+const MAX_ALLOCATIONS: usize = 1_000_000;
+/// See [`MAX_ALLOCATIONS`].
+const MAX_BYTES: usize = 50 << 20;
 
 /// Runs `check` on every file of `tests/fuzz_regressions/<target>/`, reporting all failures.
 fn run_corpus(target: &str, check: &dyn Fn(&[u8])) {
@@ -27,9 +39,10 @@ fn run_corpus(target: &str, check: &dyn Fn(&[u8])) {
         dir.display()
     );
     let mut failures = Vec::new();
+    common::count_this_thread();
     for file in &files {
         let data = std::fs::read(file).expect("a corpus file");
-        let start = Instant::now();
+        let (allocations, bytes) = (common::allocations(), common::allocated_bytes());
         if let Err(panic) = catch_unwind(AssertUnwindSafe(|| check(&data))) {
             let msg = panic
                 .downcast_ref::<String>()
@@ -38,9 +51,15 @@ fn run_corpus(target: &str, check: &dyn Fn(&[u8])) {
                 .unwrap_or_default();
             failures.push(format!("{}: panicked: {msg}", file.display()));
         }
-        let elapsed = start.elapsed();
-        if elapsed > PER_INPUT_LIMIT {
-            failures.push(format!("{}: took {elapsed:?}", file.display()));
+        let allocations = common::allocations() - allocations;
+        let bytes = common::allocated_bytes() - bytes;
+        if allocations > MAX_ALLOCATIONS || bytes > MAX_BYTES {
+            failures.push(format!(
+                "{}: {allocations} allocations of {bytes} bytes in all, more than \
+                 {MAX_ALLOCATIONS} or {MAX_BYTES}: a fixed timeout is back, or the work \
+                 per input grew (see MAX_ALLOCATIONS)",
+                file.display()
+            ));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

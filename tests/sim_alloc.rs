@@ -27,7 +27,6 @@ fn allocations(integrator: Integrator, t_final: f64, output_every: usize) -> usi
     after - before
 }
 
-// One test only: the counter is global, and tests in one binary run in parallel.
 #[test]
 fn allocation_count_does_not_depend_on_the_run_length() {
     common::count_this_thread();

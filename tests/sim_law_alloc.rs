@@ -14,7 +14,6 @@ use baclns_codegen::internal::system::System;
 #[global_allocator]
 static GLOBAL: common::Counting = common::Counting;
 
-// One test only: the counter is global, and tests in one binary run in parallel.
 #[test]
 fn law_loop_calls_and_runs_do_not_allocate_per_step() {
     common::count_this_thread();

@@ -5,7 +5,6 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// SplitMix64: a small deterministic generator, so that a randomised test draws the same
 /// cases on every run and a failure can be replayed from its seed.
@@ -51,16 +50,19 @@ pub fn file_set_text(files: &[baclns_codegen::GeneratedFile]) -> String {
 }
 
 /// A global allocator that counts the allocations (and reallocations) of the threads that
-/// asked for it ([`count_this_thread`]): only the test's own thread, so that the test
-/// harness's threads (which allocate when they print or wait) do not count. A test binary
-/// installs it with `#[global_allocator] static GLOBAL: common::Counting = common::Counting;`.
+/// asked for it ([`count_this_thread`]), and the bytes they asked for: each thread its own
+/// counts, so that the test harness's threads (which allocate when they print or wait) and
+/// tests running beside each other do not add to them. A test binary installs it with
+/// `#[global_allocator] static GLOBAL: common::Counting = common::Counting;`.
 pub struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
 thread_local! {
     /// Whether this thread's allocations are counted.
     static COUNTED: Cell<bool> = const { Cell::new(false) };
+    /// This thread's allocations so far.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+    /// The bytes of this thread's allocations so far (a reallocation counts its new size).
+    static BYTES: Cell<usize> = const { Cell::new(0) };
 }
 
 /// From now on, count this thread's allocations.
@@ -68,29 +70,35 @@ pub fn count_this_thread() {
     COUNTED.with(|c| c.set(true));
 }
 
-/// The allocations counted so far (by every counted thread).
+/// This thread's allocations counted so far.
 pub fn allocations() -> usize {
-    ALLOCATIONS.load(Ordering::Relaxed)
+    ALLOCATIONS.with(Cell::get)
 }
 
-fn count_one() {
-    if COUNTED.try_with(|c| c.get()).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+/// The bytes of this thread's allocations counted so far.
+pub fn allocated_bytes() -> usize {
+    BYTES.with(Cell::get)
+}
+
+fn count_one(bytes: usize) {
+    if COUNTED.try_with(Cell::get).unwrap_or(false) {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        let _ = BYTES.try_with(|c| c.set(c.get().saturating_add(bytes)));
     }
 }
 
-// SAFETY: every call goes to the system allocator unchanged; counting touches only an
-// atomic and a const-initialised thread-local, neither of which allocates.
+// SAFETY: every call goes to the system allocator unchanged; counting touches only
+// const-initialised thread-locals without destructors, which do not allocate.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
+        count_one(layout.size());
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
+        count_one(new_size);
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
