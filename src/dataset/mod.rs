@@ -183,7 +183,8 @@ impl Dataset {
     /// Splits the ids into `k` contiguous shards, one Parquet file each.
     ///
     /// # Errors
-    /// [`Error::Config`] when `k` is 0 or above [`MAX_SHARDS`].
+    /// [`Error::Config`] when `k` is 0 or above 99 999 (the part files number their shards
+    /// in five digits).
     pub fn shards(&mut self, k: u32) -> Result<&mut Self> {
         if k == 0 || k > MAX_SHARDS {
             return Err(Error::Config {

@@ -1,10 +1,11 @@
 //! A downstream crate whose controllers are generated at build time.
 //!
-//! `build.rs` calls [`baclns_codegen::compile`] on `controllers/pendulum.toml` and
-//! `controllers/jerk_tracking.toml`; each becomes `$OUT_DIR/NAME.rs` holding `pub mod NAME`
-//! (the law `control`, the plant model `dynamics`, their `Params`), included below. The
-//! functions of this crate run each controller against its own plant model with a
-//! fixed-step RK4 loop, which is what the tests check.
+//! `build.rs` calls `baclns_codegen::compile` (a build dependency, so not linked from
+//! here) on `controllers/pendulum.toml` and `controllers/jerk_tracking.toml`; each becomes
+//! `$OUT_DIR/NAME.rs` holding `pub mod NAME` (the law `control`, the plant model
+//! `dynamics`, their `Params`), included below. The functions of this crate run each
+//! controller against its own plant model with a fixed-step RK4 loop, which is what the
+//! tests check.
 //!
 //! The `firmware` crate next to this one builds the same system files in single
 //! precision, calling `libm`, inside a `#![no_std]` library.
