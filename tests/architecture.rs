@@ -601,15 +601,6 @@ fn violations(src: &Path, rules: &[Rule]) -> Vec<Violation> {
     out
 }
 
-/// The imports that broke a rule when this test was written, as (file, module imported):
-/// issue #22 moves `Derived` out of `config.rs` into `src/pipeline.rs` and the run options
-/// with it. The test fails on any other import across a rule, and on an entry here that no
-/// longer breaks one, so this list only shrinks; when it is empty, delete it.
-const NOT_YET_FIXED: &[(&str, &str)] = &[
-    ("src/dataset/row.rs", "config"),
-    ("src/dataset/row.rs", "simulate"),
-];
-
 #[test]
 fn no_module_imports_across_a_dependency_rule() {
     let doc_path = root().join("docs/architecture.md");
@@ -634,22 +625,7 @@ fn no_module_imports_across_a_dependency_rule() {
         );
     }
     let found = violations(&src, &active);
-    let known = |v: &Violation| NOT_YET_FIXED.contains(&(v.file.as_str(), v.to.as_str()));
-    let mut problems: Vec<String> = found
-        .iter()
-        .filter(|v| !known(v))
-        .map(|v| v.to_string())
-        .collect();
-    for &(file, to) in NOT_YET_FIXED {
-        if !found.iter().any(|v| v.file == file && v.to == to) {
-            problems.push(format!(
-                "{file} no longer imports `{to}` across a rule: remove it from NOT_YET_FIXED"
-            ));
-        }
-    }
-    for v in found.iter().filter(|v| known(v)) {
-        eprintln!("not yet fixed: {v}");
-    }
+    let problems: Vec<String> = found.iter().map(|v| v.to_string()).collect();
     assert!(
         problems.is_empty(),
         "the dependency rules of docs/architecture.md:\n{}",

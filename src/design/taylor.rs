@@ -38,7 +38,7 @@
 //! derivative uses (`cos a` for `d sin a`, `1 + tan² a` for `d tan a`, `b^(r−1)` for
 //! `d b^r`, and the series of the canonical `g_i^-1` rather than a division by `g_i`, which
 //! for `g_i = exp(x1)` would pair the atoms `exp(x1)` and `exp(−x1)`): the randomized
-//! identity test of [`Pool::decide_zero`] can then prove the two lowerings equal in time
+//! identity test of `Pool::decide_zero` can then prove the two lowerings equal in time
 //! linear in their DAGs. It cannot when a non-integer power (`sqrt`, `asin`, `acos`,
 //! `b^(3/2)`) or a varying exponent is differentiated: it reads `b^(1/2)` as a free atom
 //! without `(b^(1/2))² = b`, and the two lowerings group such powers differently (the

@@ -13,7 +13,7 @@ use crate::pipeline::{Derived, Warning};
 use crate::program::Construction;
 use crate::system::Method;
 
-/// The output formats of [`law`].
+/// The output formats of [`law()`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LawFormat {
     /// Plain text in the system-file grammar.
@@ -79,7 +79,7 @@ pub fn law(path: impl AsRef<Path>, method: Option<Method>, format: LawFormat) ->
 /// the one-paragraph summary `check` prints.
 ///
 /// # Errors
-/// As for [`law`].
+/// As for [`law()`].
 pub fn check(path: impl AsRef<Path>) -> Result<Report> {
     check_sampled(path, None)
 }
@@ -92,7 +92,7 @@ pub fn check(path: impl AsRef<Path>) -> Result<Report> {
 /// period `Ts*`, and with a period its spectral radius.
 ///
 /// # Errors
-/// As for [`law`]; and [`Error::Invalid`] at
+/// As for [`law()`]; and [`Error::Invalid`] at
 /// `controller.sample_period` when the period gives an unstable sampled loop (the message
 /// gives the spectral radius and `Ts*`).
 pub fn check_sampled(path: impl AsRef<Path>, sample_period: Option<f64>) -> Result<Report> {
